@@ -1,0 +1,136 @@
+//! Serving a ROS 2 action with one goal at a time, the policy every epc action uses (a robot
+//! pulling a door must not be handed a second door mid-pull): a goal is validated and rejected
+//! with a logged reason if malformed; a goal arriving while another executes is rejected; the
+//! executing goal runs as its own task, sends feedback through a channel, and sees cancel
+//! requests through a watch flag; its outcome becomes the action result.
+
+use std::future::Future;
+use std::time::Duration;
+
+use epc_msgs::RosAction;
+use ros2_client::action::{AsyncActionServer, GoalEndStatus};
+use tokio::sync::{mpsc, watch};
+
+use crate::log::Logger;
+use crate::node::Shutdown;
+
+/// What the executing goal sees.
+pub struct GoalContext<F> {
+    feedback: mpsc::Sender<F>,
+    cancel: watch::Receiver<bool>,
+}
+
+impl<F> GoalContext<F> {
+    /// Queue feedback for publishing (dropped if the server cannot keep up).
+    pub fn feedback(&self, f: F) {
+        let _ = self.feedback.try_send(f);
+    }
+
+    pub fn is_cancel_requested(&self) -> bool {
+        *self.cancel.borrow()
+    }
+
+    /// Resolves when the client asks to cancel (or the node shuts down).
+    pub async fn cancelled(&mut self) {
+        let _ = self.cancel.wait_for(|c| *c).await;
+    }
+}
+
+/// How a goal ended.
+pub enum GoalOutcome<R> {
+    Succeeded(R),
+    Aborted(R),
+    Canceled(R),
+}
+
+/// Serve `server` until shutdown. `check` validates a goal (Err = reject with that reason);
+/// `execute` runs an accepted goal.
+pub async fn serve<A, C, E, Fut>(server: AsyncActionServer<A::Goal, A::Result, A::Feedback>, logger: Logger, shutdown: Shutdown, check: C, execute: E)
+where
+    A: RosAction,
+    A::Goal: Clone,
+    A::Result: Clone,
+    C: Fn(&A::Goal) -> Result<(), String>,
+    E: Fn(A::Goal, GoalContext<A::Feedback>) -> Fut,
+    Fut: Future<Output = GoalOutcome<A::Result>> + Send + 'static,
+{
+    let name = A::NAME;
+    loop {
+        let handle = tokio::select! {
+            _ = shutdown.wait() => return,
+            h = server.receive_new_goal() => match h {
+                Ok(h) => h,
+                Err(e) => { logger.warn_throttled("action_rx", &format!("{name}: bad goal request: {e:?}")); continue; }
+            },
+        };
+        let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
+        if let Err(reason) = check(&goal) {
+            logger.warn(&format!("{name}: goal rejected: {reason}"));
+            let _ = server.reject_goal(handle).await;
+            continue;
+        }
+        let accepted = match server.accept_goal(handle).await {
+            Ok(a) => a,
+            Err(e) => {
+                logger.warn(&format!("{name}: cannot accept goal: {e:?}"));
+                continue;
+            }
+        };
+        let executing = match server.start_executing_goal(accepted).await {
+            Ok(x) => x,
+            Err(e) => {
+                logger.warn(&format!("{name}: cannot start goal: {e:?}"));
+                continue;
+            }
+        };
+        logger.info(&format!("{name}: goal accepted"));
+        let (fb_tx, mut fb_rx) = mpsc::channel::<A::Feedback>(64);
+        let (cancel_tx, cancel_rx) = watch::channel(false);
+        let mut task = tokio::spawn(execute(goal, GoalContext { feedback: fb_tx, cancel: cancel_rx }));
+        let my_id = executing.goal_id();
+        let outcome = loop {
+            tokio::select! {
+                done = &mut task => break done,
+                Some(fb) = fb_rx.recv() => {
+                    if let Err(e) = server.publish_feedback(executing.clone(), fb).await {
+                        logger.warn_throttled("action_fb", &format!("{name}: cannot publish feedback: {e:?}"));
+                    }
+                }
+                c = server.receive_cancel_request() => match c {
+                    Ok(cancel) if cancel.contains_goal(&my_id) => {
+                        logger.info(&format!("{name}: cancel requested"));
+                        let _ = server.respond_to_cancel_requests(&cancel, std::iter::once(my_id)).await;
+                        cancel_tx.send_replace(true);
+                    }
+                    Ok(cancel) => { let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await; }
+                    Err(e) => logger.warn_throttled("action_cancel", &format!("{name}: bad cancel request: {e:?}")),
+                },
+                h = server.receive_new_goal() => if let Ok(h) = h {
+                    logger.warn(&format!("{name}: goal rejected: another goal is executing"));
+                    let _ = server.reject_goal(h).await;
+                },
+                _ = shutdown.wait() => { cancel_tx.send_replace(true); }
+            }
+        };
+        // Publish the feedback still queued, then the result.
+        while let Ok(fb) = fb_rx.try_recv() {
+            let _ = server.publish_feedback(executing.clone(), fb).await;
+        }
+        let (status, result) = match outcome {
+            Ok(GoalOutcome::Succeeded(r)) => (GoalEndStatus::Succeeded, r),
+            Ok(GoalOutcome::Aborted(r)) => (GoalEndStatus::Aborted, r),
+            Ok(GoalOutcome::Canceled(r)) => (GoalEndStatus::Canceled, r),
+            Err(e) => {
+                logger.error(&format!("{name}: goal task failed: {e}"));
+                (GoalEndStatus::Aborted, A::Result::default())
+            }
+        };
+        logger.info(&format!("{name}: goal ended: {status:?}"));
+        // The result goes out when the client asks for it (rclpy does so right after accept).
+        match tokio::time::timeout(Duration::from_secs(10), server.send_result_response(executing, status, result)).await {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => logger.warn(&format!("{name}: cannot send result: {e:?}")),
+            Err(_) => logger.warn(&format!("{name}: no client asked for the result within 10 s")),
+        }
+    }
+}
