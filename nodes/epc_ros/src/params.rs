@@ -449,7 +449,7 @@ impl<P: NodeParams> ParamStore<P> {
         };
         for path in files {
             for (name, value, wildcard) in read_params_file(path, fully_qualified_name)? {
-                set(&name, value, wildcard)?;
+                set(&name, value, wildcard).map_err(|e| ParamError::File { path: path.display().to_string(), reason: e.to_string() })?;
             }
         }
         for o in overrides {
