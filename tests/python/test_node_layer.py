@@ -31,6 +31,16 @@ def call(node, future, timeout=10.0):
     return future.result()
 
 
+def publish_until(node, pub, msg, predicate, timeout=15.0):
+    """Publish `msg` every 0.25 s until predicate() holds (discovery may lag the first ones)."""
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        if pub.get_subscription_count() > 0:
+            pub.publish(msg)
+        spin_until(node, predicate, 0.25)
+    return predicate()
+
+
 def echo_once(node, msg_type, in_topic, out_topic, msg, timeout=15.0):
     """Publish `msg` to in_topic until something arrives on out_topic; return what arrived."""
     got = []
@@ -122,16 +132,12 @@ def test_non_finite_and_malformed_input_is_rejected_with_topic_and_field_named(n
     pub = node.create_publisher(PoseStamped, f"{ns}/pose", 10)
     bad = PoseStamped()
     bad.pose.orientation.z = float("nan")
-    spin_until(node, lambda: pub.get_subscription_count() > 0, 5)
-    pub.publish(bad)
-    assert spin_until(node, lambda: "pose.orientation.z" in p.text(), 10), p.text()
+    assert publish_until(node, pub, bad, lambda: "pose.orientation.z" in p.text()), p.text()
     assert not got, "a NaN pose was echoed"
     assert f"{ns}/pose" in p.text()
     jep = JointEquilibriumPoint(name=["arm_j0", "arm_j1"], position=[0.0])
     jpub = node.create_publisher(JointEquilibriumPoint, f"{ns}/joint_equilibrium", 10)
-    spin_until(node, lambda: jpub.get_subscription_count() > 0, 5)
-    jpub.publish(jep)
-    assert spin_until(node, lambda: "lengths must match" in p.text(), 10), p.text()
+    assert publish_until(node, jpub, jep, lambda: "lengths must match" in p.text()), p.text()
 
 
 def test_parameters_list_get_describe_set_and_a_bad_value_is_refused_with_reason(node, spawn, ns):
@@ -191,25 +197,36 @@ def test_remapping_node_name_and_namespace_from_the_command_line(node, spawn, ns
 
 def test_services_trigger_and_setbool(node, spawn, ns):
     start_echo(spawn, ns)
-    echo_once(node, String, f"{ns}/chatter", f"{ns}/chatter_echo", String(data="a"))
+    got = []
+    node.create_subscription(String, f"{ns}/chatter_echo", lambda m: got.append(m.data), 10)
+    pub = node.create_publisher(String, f"{ns}/chatter", 10)
+
+    def publish_until_echoed(text, timeout=15.0):
+        deadline = time.monotonic() + timeout
+        while text not in got and time.monotonic() < deadline:
+            if pub.get_subscription_count() > 0:
+                pub.publish(String(data=text))
+            spin_until(node, lambda: text in got, 0.25)
+        assert text in got, got
+
+    publish_until_echoed("a")
     reset = node.create_client(Trigger, f"{ns}/epc_echo/reset")
     enable = node.create_client(SetBool, f"{ns}/epc_echo/enable")
     assert reset.wait_for_service(timeout_sec=10) and enable.wait_for_service(timeout_sec=10)
-    spin_until(node, lambda: False, 0.5)  # let repeated publishes of echo_once drain
+    spin_until(node, lambda: False, 0.5)  # let repeated publishes drain
     r = call(node, reset.call_async(Trigger.Request()))
     assert r.success and r.message.startswith("echoed ") and not r.message.startswith("echoed 0,"), r.message
     assert call(node, reset.call_async(Trigger.Request())).message == "echoed 0, rejected 0"
     off = call(node, enable.call_async(SetBool.Request(data=False)))
     assert off.success and off.message == "echo was on, now off"
-    got = []
-    node.create_subscription(String, f"{ns}/chatter_echo", got.append, 10)
-    pub = node.create_publisher(String, f"{ns}/chatter", 10)
     for _ in range(5):
         pub.publish(String(data="silent"))
-        spin_until(node, lambda: bool(got), 0.2)
-    assert not got
+        spin_until(node, lambda: "silent" in got, 0.2)
+    spin_until(node, lambda: "silent" in got, 0.5)
+    assert "silent" not in got
     call(node, enable.call_async(SetBool.Request(data=True)))
-    assert echo_once(node, String, f"{ns}/chatter", f"{ns}/chatter_echo", String(data="b")).data == "b"
+    publish_until_echoed("b")
+    assert "silent" not in got
 
 
 def test_action_goal_feedback_result_and_bad_goal_rejected(node, spawn, ns):

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs the system packages the project needs on a fresh Debian 12 machine (as root), if
+# they are missing. The Rust toolchain and Python 3.11 come with the machine.
+set -euo pipefail
+need=()
+command -v ip >/dev/null || need+=(iproute2)
+command -v unshare >/dev/null || need+=(util-linux)
+command -v cc >/dev/null || need+=(gcc)
+command -v c++ >/dev/null || need+=(g++)
+command -v python3.11 >/dev/null || command -v python3 >/dev/null || need+=(python3 python3-venv)
+if [ ${#need[@]} -gt 0 ]; then
+  echo "[install_deps] apt-get install ${need[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${need[@]}"
+fi
+command -v cargo >/dev/null || { echo "[install_deps] cargo not found: install the Rust toolchain (rustup)"; exit 1; }
+echo "[install_deps] system packages ok"

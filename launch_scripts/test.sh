@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs what the tests need and runs every test: Rust unit and integration tests (golden
+# CDR, architecture), then the rclpy harness against the Rust nodes. Everything that opens
+# DDS runs inside a private loopback-only network namespace (netns_run.sh).
+#   usage: launch_scripts/test.sh            (from anywhere; exits non-zero on any failure)
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$repo"
+start=$(date +%s)
+step() { echo; echo "== $* ($(( $(date +%s) - start )) s)"; }
+
+step "system packages"
+bash launch_scripts/install_deps.sh
+step "Python venv with rclpy and epc_msgs"
+bash launch_scripts/setup_python.sh "$repo/.venv"
+step "cargo build (one dev profile for tests and binaries)"
+cargo build --locked --workspace --exclude epc_kinematics_bench --bins --tests
+step "cargo test (in a private network namespace)"
+bash launch_scripts/netns_run.sh cargo test --locked --offline --workspace --exclude epc_kinematics_bench
+step "pytest: rclpy harness against the Rust nodes (in a private network namespace)"
+export AMENT_PREFIX_PATH="$repo/.venv" EPC_BIN_DIR="$repo/target/debug"
+bash launch_scripts/netns_run.sh "$repo/.venv/bin/python" -m pytest -q -p no:cacheprovider tests/python
+step "all tests passed"

@@ -1,0 +1,1 @@
+//! No code: see `tests/` for the workspace architecture checks.
