@@ -28,10 +28,10 @@ fi
 # shellcheck disable=SC1091
 . "$venv/bin/activate"
 stamp="$venv/.epc_packages"
-want="$(printf '%s\n' "${packages[@]}" | sort | tr '\n' ' ')"
+want="$(printf '%s\n' "${packages[@]}" | sort | tr '\n' ' ') $(sha256sum < "$repo/tests/python/constraints.txt" | cut -c1-16)"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "[setup_python] installing ${#packages[@]} packages"
-  pip install --disable-pip-version-check -q "${packages[@]}"
+  pip install --disable-pip-version-check -q -c "$repo/tests/python/constraints.txt" "${packages[@]}"
   echo "$want" > "$stamp"
 fi
 
@@ -44,7 +44,7 @@ grep -rlZ '/opt/python/cp311-cp311' "$venv/share" --include='*.cmake' 2>/dev/nul
                        -e "s#/opt/python/cp311-cp311/include/python3.11#$pyinc#g" || true
 
 # Build epc_msgs for Python when any interface file changed.
-hash="$(cd "$repo/msgs" && cat package.xml CMakeLists.txt msg/*.msg srv/*.srv action/*.action | sha256sum | cut -c1-16)"
+hash="$(cd "$repo/msgs" && cat package.xml CMakeLists.txt $(ls msg/*.msg srv/*.srv action/*.action 2>/dev/null) | sha256sum | cut -c1-16)"
 if [ "$(cat "$venv/.epc_msgs_hash" 2>/dev/null)" != "$hash" ] || ! python -c 'import epc_msgs.msg' 2>/dev/null; then
   echo "[setup_python] building epc_msgs for Python"
   build="$venv/build/epc_msgs"

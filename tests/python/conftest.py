@@ -4,6 +4,7 @@ Runs inside a private loopback-only network namespace (launch_scripts/netns_run.
 test command does this). Every test gets its own namespace (`/t_<test name>`), so no test sees
 another's topics; every process a test starts is ended by its PID when the test ends.
 """
+import hashlib
 import os
 import pathlib
 import re
@@ -35,7 +36,9 @@ def ros_context():
 @pytest.fixture
 def ns(request):
     """A namespace of this test's own."""
-    return "/t_" + re.sub(r"[^A-Za-z0-9_]", "_", request.node.name).strip("_")[:60].rstrip("_")
+    name = re.sub(r"[^A-Za-z0-9]+", "_", request.node.name).strip("_")
+    digest = hashlib.sha1(request.node.nodeid.encode()).hexdigest()[:8]
+    return f"/t_{name[:48].rstrip('_')}_{digest}"
 
 
 @pytest.fixture

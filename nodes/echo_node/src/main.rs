@@ -97,7 +97,7 @@ fn spawn_echo<M: RosMessage>(
                 continue;
             }
             let params = store.snapshot();
-            if let Err(e) = publisher.publish(transform(msg, &params)) {
+            if let Err(e) = publisher.async_publish(transform(msg, &params)).await {
                 logger.warn_throttled("echo_pub", &format!("cannot publish echo: {e:?}"));
             } else {
                 counters.echoed.fetch_add(1, Ordering::Relaxed);
@@ -192,7 +192,7 @@ async fn run() -> anyhow::Result<()> {
                         tick = rate.tick() => {
                             count += 1;
                             let msg = Header { stamp: epc_ros::clock::ns_to_time(tick.now_ns), frame_id: count.to_string() };
-                            if let Err(e) = tick_pub.publish(msg) {
+                            if let Err(e) = tick_pub.async_publish(msg).await {
                                 logger.warn_throttled("tick", &format!("cannot publish tick: {e:?}"));
                             }
                         }

@@ -5,7 +5,6 @@
 //! requests through a watch flag; its outcome becomes the action result.
 
 use std::future::Future;
-use std::time::Duration;
 
 use epc_msgs::RosAction;
 use ros2_client::action::{AsyncActionServer, GoalEndStatus};
@@ -48,13 +47,15 @@ pub enum GoalOutcome<R> {
 pub async fn serve<A, C, E, Fut>(server: AsyncActionServer<A::Goal, A::Result, A::Feedback>, logger: Logger, shutdown: Shutdown, check: C, execute: E)
 where
     A: RosAction,
-    A::Goal: Clone,
-    A::Result: Clone,
+    A::Goal: Clone + Send + Sync,
+    A::Result: Clone + Send + Sync,
+    A::Feedback: Send + Sync,
     C: Fn(&A::Goal) -> Result<(), String>,
     E: Fn(A::Goal, GoalContext<A::Feedback>) -> Fut,
     Fut: Future<Output = GoalOutcome<A::Result>> + Send + 'static,
 {
     let name = A::NAME;
+    let server = std::sync::Arc::new(server);
     loop {
         let handle = tokio::select! {
             _ = shutdown.wait() => return,
@@ -62,6 +63,13 @@ where
                 Ok(h) => h,
                 Err(e) => { logger.warn_throttled("action_rx", &format!("{name}: bad goal request: {e:?}")); continue; }
             },
+            // Idle: answer cancel requests (there is nothing to cancel) so clients do not hang.
+            c = server.receive_cancel_request() => {
+                if let Ok(cancel) = c {
+                    let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await;
+                }
+                continue;
+            }
         };
         let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
         if let Err(reason) = check(&goal) {
@@ -88,6 +96,7 @@ where
         let (cancel_tx, cancel_rx) = watch::channel(false);
         let mut task = tokio::spawn(execute(goal, GoalContext { feedback: fb_tx, cancel: cancel_rx }));
         let my_id = executing.goal_id();
+        let mut stopping = false;
         let outcome = loop {
             tokio::select! {
                 done = &mut task => break done,
@@ -109,7 +118,7 @@ where
                     logger.warn(&format!("{name}: goal rejected: another goal is executing"));
                     let _ = server.reject_goal(h).await;
                 },
-                _ = shutdown.wait() => { cancel_tx.send_replace(true); }
+                _ = shutdown.wait(), if !stopping => { stopping = true; cancel_tx.send_replace(true); }
             }
         };
         // Publish the feedback still queued, then the result.
@@ -126,11 +135,13 @@ where
             }
         };
         logger.info(&format!("{name}: goal ended: {status:?}"));
-        // The result goes out when the client asks for it (rclpy does so right after accept).
-        match tokio::time::timeout(Duration::from_secs(10), server.send_result_response(executing, status, result)).await {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => logger.warn(&format!("{name}: cannot send result: {e:?}")),
-            Err(_) => logger.warn(&format!("{name}: no client asked for the result within 10 s")),
-        }
+        // The result goes out when the client asks for it (rclpy does so right after accept);
+        // waiting for that must not hold up the next goal or cancel requests.
+        let (server2, logger2) = (std::sync::Arc::clone(&server), logger.clone());
+        tokio::spawn(async move {
+            if let Err(e) = server2.send_result_response(executing, status, result).await {
+                logger2.warn(&format!("{name}: cannot send result: {e:?}"));
+            }
+        });
     }
 }

@@ -21,6 +21,8 @@ pub enum ArgsError {
     BadParam { name: String, reason: String },
     #[error("--ros-args: unknown log level `{level}` (debug, info, warn, error, fatal)")]
     BadLogLevel { level: String },
+    #[error("--ros-args: namespace `{ns}` must be absolute (start with '/')")]
+    RelativeNamespace { ns: String },
 }
 
 /// A remapping rule `[node:]from:=to`.
@@ -74,7 +76,10 @@ pub struct RosArgs {
     pub remaps: Vec<Remap>,
     pub params: Vec<ParamOverride>,
     pub params_files: Vec<PathBuf>,
+    /// `--log-level LEVEL`.
     pub log_level: Option<LogLevel>,
+    /// `--log-level logger:=LEVEL`, for named loggers.
+    pub logger_levels: Vec<(String, LogLevel)>,
 }
 
 impl RosArgs {
@@ -111,9 +116,10 @@ impl RosArgs {
                     "--params-file" => ros.params_files.push(PathBuf::from(value(&mut i, arg)?)),
                     "--log-level" => {
                         let level = value(&mut i, arg)?;
-                        // `name:=level` sets a logger's level; we have one logger per node.
-                        let level = level.rsplit(":=").next().unwrap_or(&level);
-                        ros.log_level = Some(level.parse()?);
+                        match level.split_once(":=") {
+                            Some((logger, l)) => ros.logger_levels.push((logger.to_string(), l.parse()?)),
+                            None => ros.log_level = Some(level.parse()?),
+                        }
                     }
                     "-e" | "--enclave" => {
                         value(&mut i, arg)?;
@@ -128,9 +134,13 @@ impl RosArgs {
     }
 
     fn add_remap(&mut self, rule: &str) -> Result<(), ArgsError> {
-        let (node, from, to) = split_rule(rule).ok_or(ArgsError::BadRule { rule: rule.into() })?;
+        // `rostopic://` and `rosservice://` restrict a rule to topics or services in rcl; here a
+        // rule applies to every name it matches.
+        let stripped: String = rule.replacen("rostopic://", "", 1).replacen("rosservice://", "", 1);
+        let (node, from, to) = split_rule(&stripped).ok_or(ArgsError::BadRule { rule: rule.into() })?;
         let node = node.map(String::from);
         match from {
+            "__ns" if !to.starts_with('/') => return Err(ArgsError::RelativeNamespace { ns: to.into() }),
             "__ns" => self.namespace.push((node, to.into())),
             "__node" | "__name" => self.node_name.push((node, to.into())),
             _ => self.remaps.push(Remap { node, from: from.into(), to: to.into() }),
@@ -138,25 +148,30 @@ impl RosArgs {
         Ok(())
     }
 
-    /// The node name after `__node:=` rules (a rule for a named node applies to that name).
+    /// The node name after `__node:=` rules: the first rule that applies wins, as in rcl (a
+    /// rule for a named node applies to that name only).
     pub fn resolved_node_name(&self, default: &str) -> String {
-        let mut name = default.to_string();
-        for (node, to) in &self.node_name {
-            if node.as_deref().is_none_or(|n| n == default) {
-                name = to.clone();
-            }
-        }
-        name
+        self.node_name
+            .iter()
+            .find(|(node, _)| node.as_deref().is_none_or(|n| n == default))
+            .map(|(_, to)| to.clone())
+            .unwrap_or_else(|| default.to_string())
+    }
+
+    /// The log level for the node `node_name`: a `--log-level` naming its logger, else the
+    /// unnamed one.
+    pub fn resolved_log_level(&self, node_name: &str) -> Option<LogLevel> {
+        self.logger_levels.iter().find(|(l, _)| l == node_name).map(|(_, v)| *v).or(self.log_level)
     }
 
     /// The namespace after `__ns:=` rules, always absolute.
     pub fn resolved_namespace(&self, default_node_name: &str, default: &str) -> String {
-        let mut ns = default.to_string();
-        for (node, to) in &self.namespace {
-            if node.as_deref().is_none_or(|n| n == default_node_name) {
-                ns = to.clone();
-            }
-        }
+        let mut ns = self
+            .namespace
+            .iter()
+            .find(|(node, _)| node.as_deref().is_none_or(|n| n == default_node_name))
+            .map(|(_, to)| to.clone())
+            .unwrap_or_else(|| default.to_string());
         if !ns.starts_with('/') {
             ns.insert(0, '/');
         }
@@ -215,6 +230,16 @@ mod tests {
         assert_eq!(ros.resolved_node_name("other"), "renamed");
         assert_eq!(ros.resolved_namespace("echo", "/"), "/a");
         assert_eq!(ros.resolved_namespace("other", "/"), "/");
+    }
+
+    #[test]
+    fn first_matching_name_rule_wins_and_relative_namespaces_are_refused() {
+        let (ros, _) = parse("--ros-args -r echo:__node:=a -r __node:=b -r rostopic://x:=y --log-level rcl:=debug").unwrap();
+        assert_eq!(ros.resolved_node_name("echo"), "a");
+        assert_eq!(ros.resolved_node_name("other"), "b");
+        assert_eq!(ros.remaps[0].from, "x");
+        assert_eq!(ros.resolved_log_level("echo"), None, "a named logger does not set the node's level");
+        assert!(matches!(parse("--ros-args -r __ns:=robot").unwrap_err(), ArgsError::RelativeNamespace { .. }));
     }
 
     #[test]

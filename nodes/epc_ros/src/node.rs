@@ -116,7 +116,7 @@ impl<P: NodeParams> EpcNode<P> {
             )
             .with_context(|| format!("creating node {fqn}"))?;
         let clock = RosClock::new(params.watch_use_sim_time());
-        let logger = Logger::new(&fqn, args.log_level.unwrap_or(LogLevel::Info), clock.clone(), Some(node.logging_handle()));
+        let logger = Logger::new(&fqn, args.resolved_log_level(&name).unwrap_or(LogLevel::Info), clock.clone(), Some(node.logging_handle()));
 
         // The node's time source: /clock, used whenever use_sim_time is true.
         let clock_topic = node.create_topic(

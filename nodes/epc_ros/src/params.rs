@@ -322,27 +322,26 @@ fn builtin_specs() -> Vec<ParamSpec> {
 }
 
 /// Read the parameters for the node `fully_qualified_name` (`/ns/name`) from a params file.
-/// Keys that match: `/**`, `name`, `/ns/name`, and `/ns/*`-style wildcards. Entries for this node
-/// by name must be declared parameters; `/**` entries for parameters the node does not have
-/// are ignored (they are meant for other nodes).
+/// Node keys match as rclcpp matches them: a relative key is made absolute (`arm` means `/arm`),
+/// `*` stands for one namespace token and `**` for any number, nested keys join with `/`
+/// (`robot: {arm: {ros__parameters: ...}}` is `/robot/arm`). Entries under a key naming this node
+/// exactly must be declared parameters; entries under wildcard keys (`/**`) for parameters the
+/// node does not have are ignored: they are meant for other nodes.
 pub fn read_params_file(path: &Path, fully_qualified_name: &str) -> Result<Vec<(String, ParamValue, bool)>, ParamError> {
     let file_err = |reason: String| ParamError::File { path: path.display().to_string(), reason };
     let text = std::fs::read_to_string(path).map_err(|e| file_err(e.to_string()))?;
     let yaml: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| file_err(format!("not valid YAML: {e}")))?;
-    let serde_yaml::Value::Mapping(nodes) = yaml else {
+    if !matches!(yaml, serde_yaml::Value::Mapping(_)) {
         return Err(file_err("the top level must map node names to `ros__parameters`".into()));
-    };
-    let base = fully_qualified_name.rsplit('/').next().unwrap_or(fully_qualified_name);
+    }
+    let mut blocks = Vec::new();
+    node_blocks(&yaml, String::new(), &mut blocks).map_err(file_err)?;
     let mut out = Vec::new();
-    for (key, body) in nodes {
-        let key = key.as_str().ok_or_else(|| file_err("node keys must be strings".into()))?;
-        let wildcard = key.contains('*');
-        if !node_key_matches(key, fully_qualified_name, base) {
+    for (key, params) in blocks {
+        if !node_key_matches(&key, fully_qualified_name) {
             continue;
         }
-        let params = body
-            .get("ros__parameters")
-            .ok_or_else(|| file_err(format!("`{key}` has no `ros__parameters` section")))?;
+        let wildcard = key.contains('*');
         flatten(params, "", &mut |name, value| match ParamValue::from_yaml(value) {
             Ok(v) => {
                 out.push((name.to_string(), v, wildcard));
@@ -354,18 +353,44 @@ pub fn read_params_file(path: &Path, fully_qualified_name: &str) -> Result<Vec<(
     Ok(out)
 }
 
-fn node_key_matches(key: &str, fqn: &str, base: &str) -> bool {
-    if key == "/**" || key == "**" || key == base || key == fqn || key.trim_start_matches('/') == fqn.trim_start_matches('/') {
-        return true;
+/// Collect (absolute node key, ros__parameters body) from nested mappings.
+fn node_blocks<'a>(value: &'a serde_yaml::Value, path: String, out: &mut Vec<(String, &'a serde_yaml::Value)>) -> Result<(), String> {
+    let serde_yaml::Value::Mapping(map) = value else {
+        return Err(format!("`{path}` must be a mapping of node names or `ros__parameters`"));
+    };
+    for (k, v) in map {
+        let k = k.as_str().ok_or_else(|| format!("under `{path}`: node keys must be strings"))?;
+        if k == "ros__parameters" {
+            if path.is_empty() {
+                return Err("`ros__parameters` needs a node name above it".into());
+            }
+            out.push((path.clone(), v));
+            continue;
+        }
+        let key = if path.is_empty() {
+            format!("/{}", k.trim_matches('/'))
+        } else {
+            format!("{}/{}", path, k.trim_matches('/'))
+        };
+        node_blocks(v, key, out)?;
     }
-    // `/ns/*` matches one level, `/ns/**` any number.
-    if let Some(prefix) = key.strip_suffix("/**") {
-        return fqn.starts_with(&format!("{prefix}/"));
+    Ok(())
+}
+
+/// rclcpp's node-key matching: `*` is one name token, `**` any number (including none).
+fn node_key_matches(key: &str, fqn: &str) -> bool {
+    fn tokens(s: &str) -> Vec<&str> {
+        s.split('/').filter(|t| !t.is_empty()).collect()
     }
-    if let Some(prefix) = key.strip_suffix("/*") {
-        return fqn.rsplit_once('/').is_some_and(|(ns, _)| ns == prefix || (prefix.is_empty() && ns.is_empty()));
+    fn m(pattern: &[&str], name: &[&str]) -> bool {
+        match pattern.split_first() {
+            None => name.is_empty(),
+            Some((&"**", rest)) => (0..=name.len()).any(|i| m(rest, &name[i..])),
+            Some((&"*", rest)) => !name.is_empty() && m(rest, &name[1..]),
+            Some((p, rest)) => name.first() == Some(p) && m(rest, &name[1..]),
+        }
     }
-    false
+    m(&tokens(key), &tokens(fqn))
 }
 
 fn flatten(
@@ -524,9 +549,11 @@ impl<P: NodeParams> ParamStore<P> {
         let typed = Arc::new(P::from_values(&candidate)?);
         let use_sim = candidate.bool(USE_SIM_TIME).unwrap_or(false);
         *state = StoreState { values: candidate, typed: Arc::clone(&typed) };
-        drop(state);
-        self.snapshot_tx.send_replace(typed);
+        // Publish while holding the lock, so concurrent sets reach watchers in the order they
+        // were applied; the time base first, so a loop rebuilt on the new snapshot sees it.
         self.use_sim_time_tx.send_if_modified(|v| std::mem::replace(v, use_sim) != use_sim);
+        self.snapshot_tx.send_replace(typed);
+        drop(state);
         Ok(changes)
     }
 }
@@ -561,7 +588,9 @@ mod tests {
     }
 
     fn write(text: &str) -> std::path::PathBuf {
-        let path = std::env::temp_dir().join(format!("epc_params_{}_{}.yaml", std::process::id(), text.len()));
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("epc_params_{}_{n}.yaml", std::process::id()));
         std::fs::write(&path, text).unwrap();
         path
     }
@@ -618,6 +647,26 @@ mod tests {
         store.set_all(&[("kp".into(), ParamValue::Double(25.0))]).unwrap();
         assert!(watch.has_changed().unwrap());
         assert_eq!(watch.borrow_and_update().kp, 25.0);
+    }
+
+    #[test]
+    fn node_keys_match_as_rclcpp_matches_them() {
+        assert!(node_key_matches("/**", "/a/b/arm"));
+        assert!(node_key_matches("arm", "/arm"));
+        assert!(!node_key_matches("arm", "/left/arm"), "a relative key is absolute");
+        assert!(node_key_matches("/**/arm", "/left/arm"));
+        assert!(node_key_matches("/**/arm", "/arm"));
+        assert!(node_key_matches("/*/arm", "/left/arm"));
+        assert!(!node_key_matches("/*/arm", "/a/b/arm"));
+        assert!(!node_key_matches("/*", "/left/arm"));
+        assert!(node_key_matches("/left/**", "/left/arm"));
+    }
+
+    #[test]
+    fn nested_node_keys_join_with_slashes() {
+        let f = write("robot:\n  arm:\n    ros__parameters:\n      kp: 33.0\n/other:\n  ros__parameters:\n    kp: 1.0\n");
+        let got = read_params_file(&f, "/robot/arm").unwrap();
+        assert_eq!(got, vec![("kp".to_string(), ParamValue::Double(33.0), false)]);
     }
 
     #[test]

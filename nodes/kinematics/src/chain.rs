@@ -15,7 +15,7 @@
 //!   are lumped into the chain segment they hang from, with their own joints at q = 0.
 
 use nalgebra::{
-    DVector, Isometry3, Matrix6xX, Point3, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
+    DMatrix, DVector, Isometry3, Matrix3, Matrix6xX, Point3, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
 };
 
 use crate::error::{KinematicsError, Result};
@@ -45,6 +45,8 @@ pub struct ChainJoint {
     segment_mass_kg: f64,
     /// Centre of mass of that segment in this joint's (moved) frame (m).
     segment_com_m: Point3<f64>,
+    /// Rotational inertia of that segment about its centre of mass, in this joint's axes (kg m^2).
+    segment_inertia_kg_m2: Matrix3<f64>,
     /// Chain links rigidly attached to this joint's frame, with their pose in it.
     links: Vec<(String, Isometry3<f64>)>,
 }
@@ -90,6 +92,7 @@ impl SerialChain {
                 let excluded: Vec<usize> = next_movable.into_iter().collect();
                 let (mass, moment) = model.lumped_mass(mj.child, &excluded);
                 let com = if mass > 0.0 { Point3::from(moment / mass) } else { Point3::origin() };
+                let inertia = model.lumped_inertia(mj.child, &excluded, &com);
                 joints.push(ChainJoint {
                     name: mj.name.clone(),
                     kind: mj.kind,
@@ -101,6 +104,7 @@ impl SerialChain {
                     axis: mj.axis,
                     segment_mass_kg: mass,
                     segment_com_m: com,
+                    segment_inertia_kg_m2: inertia,
                     links: vec![(model.links[mj.child].name.clone(), Isometry3::identity())],
                 });
                 acc = Isometry3::identity();
@@ -322,6 +326,43 @@ impl SerialChain {
             tau[i] = s;
         }
         Ok(tau)
+    }
+}
+
+impl SerialChain {
+    /// The joint-space inertia matrix M(q) (N x N; kg m^2, kg for prismatic joints) of the
+    /// chain's segments, M = sum_k m_k Jv_k^T Jv_k + Jw_k^T I_k Jw_k with Jv_k, Jw_k the
+    /// Jacobians of segment k's centre of mass. Used to choose the impedance damping (sec. IV).
+    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        self.check_len(q)?;
+        let n = self.dof();
+        let mut frames = Vec::with_capacity(n);
+        let mut t = Isometry3::identity();
+        for (j, &v) in self.joints.iter().zip(q) {
+            t = t * j.prev_from_joint * j.motion(v);
+            frames.push((t, t.rotation * j.axis.into_inner()));
+        }
+        let mut m = DMatrix::zeros(n, n);
+        for k in 0..n {
+            let seg = &self.joints[k];
+            let (tk, _) = frames[k];
+            let c = tk * seg.segment_com_m;
+            let r = tk.rotation.to_rotation_matrix();
+            let inertia = r.matrix() * seg.segment_inertia_kg_m2 * r.matrix().transpose();
+            let mut jv = nalgebra::Matrix3xX::zeros(n);
+            let mut jw = nalgebra::Matrix3xX::zeros(n);
+            for (i, (ti, z)) in frames.iter().enumerate().take(k + 1) {
+                match self.joints[i].kind {
+                    JointKind::Prismatic => jv.set_column(i, z),
+                    _ => {
+                        jv.set_column(i, &z.cross(&(c.coords - ti.translation.vector)));
+                        jw.set_column(i, z);
+                    }
+                }
+            }
+            m += seg.segment_mass_kg * jv.transpose() * &jv + jw.transpose() * inertia * &jw;
+        }
+        Ok(m)
     }
 }
 

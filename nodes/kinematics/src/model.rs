@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::error::{KinematicsError, Result};
 
@@ -99,6 +99,8 @@ pub struct LinkInertial {
     pub mass_kg: f64,
     /// Centre of mass in the link frame (m).
     pub com_link_m: Point3<f64>,
+    /// Rotational inertia about the centre of mass, axes of the link frame (kg m^2).
+    pub inertia_com_link_kg_m2: Matrix3<f64>,
 }
 
 /// One URDF link.
@@ -164,12 +166,16 @@ impl RobotModel {
                 return Err(KinematicsError::InvalidModel { reason: format!("duplicate link `{}`", l.name) });
             }
             let o = &l.inertial.origin;
-            // The inertial frame's rotation does not move the centre of mass; only xyz matters here.
+            let i = &l.inertial.inertia;
+            let inertia_inertial_frame = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+            // The inertial frame's rotation turns the tensor into the link's axes.
+            let link_from_inertial = pose_to_isometry(o.xyz.0, o.rpy.0).rotation.to_rotation_matrix();
             links.push(ModelLink {
                 name: l.name.clone(),
                 inertial: LinkInertial {
                     mass_kg: l.inertial.mass.value,
                     com_link_m: Point3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+                    inertia_com_link_kg_m2: link_from_inertial.matrix() * inertia_inertial_frame * link_from_inertial.matrix().transpose(),
                 },
                 parent_joint: None,
                 child_joints: Vec::new(),
@@ -298,6 +304,29 @@ impl RobotModel {
     /// Mass-weighted sum over the subtree hanging from `link` through joints not in
     /// `excluded_joints`, with every such joint at q = 0: (total mass kg, mass * com in the `link`
     /// frame, kg m). Used to lump off-chain bodies into chain segments for gravity.
+    /// Rotational inertia (kg m^2) of `link` and everything rigidly attached to it (children
+    /// through joints not in `excluded_joints`, at q = 0), about `about_link_m` in `link`'s axes.
+    pub(crate) fn lumped_inertia(&self, link: usize, excluded_joints: &[usize], about_link_m: &Point3<f64>) -> Matrix3<f64> {
+        let mut total = Matrix3::zeros();
+        let mut stack = vec![(link, Isometry3::identity())];
+        while let Some((l, link_from_l)) = stack.pop() {
+            let inertial = self.links[l].inertial;
+            let r = link_from_l.rotation.to_rotation_matrix();
+            let d = (link_from_l * inertial.com_link_m) - about_link_m;
+            // Parallel axis theorem: I_about = R I_com R^T + m (|d|^2 E - d d^T).
+            total += r.matrix() * inertial.inertia_com_link_kg_m2 * r.matrix().transpose()
+                + inertial.mass_kg * (Matrix3::identity() * d.norm_squared() - d * d.transpose());
+            for &j in &self.links[l].child_joints {
+                if excluded_joints.contains(&j) {
+                    continue;
+                }
+                let joint = &self.joints[j];
+                stack.push((joint.child, link_from_l * joint.parent_from_joint));
+            }
+        }
+        total
+    }
+
     pub(crate) fn lumped_mass(&self, link: usize, excluded_joints: &[usize]) -> (f64, Vector3<f64>) {
         let mut mass = 0.0;
         let mut moment = Vector3::zeros();

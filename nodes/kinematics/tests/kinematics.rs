@@ -315,3 +315,46 @@ fn ik_config_validation_names_the_bad_field() {
         other => panic!("{other:?}"),
     }
 }
+
+/// M(q) is symmetric positive definite, the torso lift carries the whole moving mass, and the
+/// arm's kinetic energy 1/2 qd^T M qd equals the sum over its URDF links of 1/2 m |v_c|^2 +
+/// 1/2 w^T I w, with v_c and w from central differences of forward kinematics.
+#[test]
+fn mass_matrix_is_spd_and_matches_kinetic_energy_from_finite_differences() {
+    use nalgebra::{DVector, UnitQuaternion};
+    let model = epc_kinematics::RobotModel::epc_robot().unwrap();
+    let with_torso = model.chain("base_link", "hook_tip").unwrap();
+    let m = with_torso.mass_matrix(&[0.3, 0.4, 0.2, -0.3, 1.1, 0.5, 0.2, -0.1]).unwrap();
+    assert!((&m - m.transpose()).abs().max() < 1e-12);
+    assert!(m.clone().symmetric_eigen().eigenvalues.min() > 0.0);
+    assert!((m[(0, 0)] - with_torso.moving_mass_kg()).abs() < 1e-9);
+
+    let arm = model.chain("torso_link", "hook_tip").unwrap();
+    let links: Vec<&str> = ["arm_link0", "arm_link1", "arm_link2", "arm_link3", "arm_link4", "arm_link5", "arm_link6", "ft_sensor_link", "hook_link", "hook_tip"]
+        .into_iter()
+        .filter(|l| model.has_link(l))
+        .collect();
+    let q = DVector::from_vec(vec![0.4, 0.3, -0.2, 1.2, 0.5, -0.3, 0.2]);
+    let qd = DVector::from_vec(vec![0.5, -0.4, 0.3, 0.2, -0.6, 0.7, 0.1]);
+    let h = 1e-6;
+    let (qp, qm) = (&q + &qd * h, &q - &qd * h);
+    let mut t_fd = 0.0;
+    for name in &links {
+        let inertial = model.links[model.link_id(name).unwrap()].inertial;
+        let (tp, tm, t0) = (
+            arm.fk_link(qp.as_slice(), name).unwrap(),
+            arm.fk_link(qm.as_slice(), name).unwrap(),
+            arm.fk_link(q.as_slice(), name).unwrap(),
+        );
+        let v = ((tp * inertial.com_link_m) - (tm * inertial.com_link_m)) / (2.0 * h);
+        let dr: UnitQuaternion<f64> = tp.rotation * tm.rotation.inverse();
+        let w = dr.scaled_axis() / (2.0 * h);
+        let r = t0.rotation.to_rotation_matrix();
+        let i_world = r.matrix() * inertial.inertia_com_link_kg_m2 * r.matrix().transpose();
+        t_fd += 0.5 * inertial.mass_kg * v.norm_squared() + 0.5 * w.dot(&(i_world * w));
+    }
+    let m_arm = arm.mass_matrix(q.as_slice()).unwrap();
+    let t_m = 0.5 * qd.dot(&(&m_arm * &qd));
+    assert!(t_fd > 1e-3, "{t_fd}");
+    assert!((t_m - t_fd).abs() < 1e-6 * t_fd.max(1.0), "1/2 qd^T M qd = {t_m}, links = {t_fd}");
+}
