@@ -94,6 +94,19 @@ class Arm:
             tau.append(s)
         return np.array(tau)
 
+    def joint_axes(self, q):
+        """Unit axis of every movable joint in the root frame at q, in path order."""
+        values = {j["name"]: v for j, v in zip(self.movable, q)}
+        rot = np.eye(3)
+        axes = []
+        for j in self.path:
+            rot = rot @ j["rot"]
+            if j["type"] in ("revolute", "continuous", "prismatic"):
+                axes.append(rot @ (j["axis"] / np.linalg.norm(j["axis"])))
+                if j["type"] != "prismatic":
+                    rot = rot @ axis_angle(j["axis"], values[j["name"]])
+        return np.array(axes)
+
     def _subtree(self, link):
         out, stack = [], [link]
         while stack:

@@ -1,0 +1,264 @@
+//! Configuration of the simulation core: one struct, defaults = the documented model (see the
+//! crate header for where each number comes from), `validate()` naming the bad field.
+
+use serde::Deserialize;
+
+use crate::error::{Result, SimError};
+
+/// Number of arm joints (J0..J6).
+pub const ARM_DOF: usize = 7;
+/// Number of torque-controlled arm joints (J0..J4); J5, J6 are position-controlled.
+pub const TORQUE_DOF: usize = 5;
+
+/// Parameters of one series elastic actuator (motor -> torsional spring -> joint), all on the
+/// joint side of the gearbox (reflected through the gear ratio).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeaParams {
+    /// Torsional spring stiffness between motor output and joint (Nm/rad).
+    pub spring_stiffness_nm_per_rad: f64,
+    /// Motor rotor inertia reflected through the gearbox, rotor inertia x ratio^2 (kg m^2).
+    pub motor_inertia_kg_m2: f64,
+    /// Viscous damping of motor + gearbox, joint side (Nm s/rad).
+    pub motor_damping_nms_per_rad: f64,
+    /// Closed-loop torque-tracking bandwidth of the inner loop with the joint held (Hz). The
+    /// inner-loop gains are derived from it (crate docs). Unused by J5, J6 (position servo).
+    pub torque_bandwidth_hz: f64,
+    /// Motor torque saturation, joint side (Nm). Commanded efforts are clamped separately, to
+    /// the URDF joint effort limits.
+    pub motor_torque_limit_nm: f64,
+}
+
+impl SeaParams {
+    /// Natural frequency of the motor on its spring with the joint held and no control (Hz).
+    pub fn passive_natural_frequency_hz(&self) -> f64 {
+        (self.spring_stiffness_nm_per_rad / self.motor_inertia_kg_m2).sqrt() / (2.0 * std::f64::consts::PI)
+    }
+}
+
+/// How the base (the multibody root) moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BaseMode {
+    /// Fixed to the world at `base_pose_world` (this issue). The next issue adds a driven planar
+    /// base here (a kinematic root body moved by the omni-base model each step).
+    #[default]
+    Fixed,
+}
+
+/// Configuration of [`crate::Simulation`]. `Default` is the documented model.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics step (s). Default 0.001 (1 kHz, the arm impedance rate).
+    pub dt_s: f64,
+    /// URDF file to load; `None` (default) with `urdf_text` `None` = the repository's
+    /// `urdf/epc_robot.urdf` (embedded at build time).
+    pub urdf_path: Option<String>,
+    /// URDF text to load instead of a file (at most one of `urdf_path`, `urdf_text`).
+    pub urdf_text: Option<String>,
+    /// How the base moves. Default `fixed`.
+    pub base_mode: BaseMode,
+    /// Base pose in the world: x (m), y (m), yaw (rad). Default (0, 0, 0).
+    pub base_pose_world: [f64; 3],
+    /// SEA parameters of J0..J6 (crate docs for the numbers and their sources).
+    pub sea: [SeaParams; ARM_DOF],
+    /// Damping ratio of the inner torque loop (J0..J4), joint held. Default 1/sqrt(2), so the
+    /// -3 dB bandwidth equals `torque_bandwidth_hz`.
+    pub torque_loop_damping_ratio: f64,
+    /// Closed-loop bandwidth of the motor position servo (J5, J6 always; every joint in
+    /// `Hold`) (Hz). Default 30.
+    pub position_servo_bandwidth_hz: f64,
+    /// Damping ratio of that servo. Default 1.0.
+    pub position_servo_damping_ratio: f64,
+    /// Viscous damping at each joint's output (bearings; rapier's multibody joint damping, set
+    /// explicitly instead of rapier's hidden 0.1) (Nm s/rad). Default 0.1 each.
+    pub joint_damping_nms_per_rad: [f64; ARM_DOF],
+    /// Extra joint-side inertia added to each joint's diagonal (rapier "armature") (kg m^2).
+    /// Default 0: the implicit SEA springs keep the light wrist links stable without it.
+    pub joint_armature_kg_m2: [f64; ARM_DOF],
+    /// Torso lift speed limit (m/s). Default 0.08 (the URDF's velocity limit).
+    pub torso_speed_limit_m_per_s: f64,
+    /// Torso lift acceleration limit of the set-point profile (m/s^2). Default 0.5.
+    pub torso_accel_limit_m_per_s2: f64,
+    /// Stiffness of the torso lift servo: an implicit joint spring pulling the torso to its
+    /// speed-limited set-point profile (N/m). Default 1e7 (14 um sag under the ~14 kg it lifts).
+    pub torso_servo_stiffness_n_per_m: f64,
+    /// Damping of that servo (implicit joint damping, N s/m). Default 2.5e4 (about critical for
+    /// the ~15 kg carriage); its lag is fed forward (set point + c/k * profile velocity).
+    pub torso_servo_damping_ns_per_m: f64,
+    /// Rapier solver iterations (joint limits, later contacts). Default 1 (enough for joint
+    /// limits alone; see the benchmark in the crate docs).
+    pub solver_iterations: usize,
+    /// Create colliders from the URDF collision shapes (robot group; they never touch each
+    /// other). Default true.
+    pub robot_colliders: bool,
+    /// Joint encoder noise, standard deviation (rad). Default 1e-4 (~ a 14-bit encoder's
+    /// quantisation, 2 pi / 2^14 / sqrt(12)).
+    pub position_noise_std_rad: f64,
+    /// Joint velocity noise, standard deviation (rad/s). Default 2e-3.
+    pub velocity_noise_std_rad_per_s: f64,
+    /// Spring-deflection torque sensing noise, standard deviation (Nm). Default 0.03.
+    pub effort_noise_std_nm: f64,
+    /// Torso position sensing noise, standard deviation (m). Default 0.
+    pub torso_noise_std_m: f64,
+    /// Seed of the sensor-noise generator (ChaCha8). Default 1.
+    pub seed: u64,
+    /// Arm configuration at construction (rad, MEKA angles). Default: elbow bent, arm forward.
+    pub initial_position_rad: [f64; ARM_DOF],
+    /// Torso lift at construction (m above its lower limit). Default 0.4.
+    pub initial_torso_position_m: f64,
+}
+
+/// The default SEA parameters of J0..J6 (crate docs: sources and estimates).
+pub const DEFAULT_SEA: [SeaParams; ARM_DOF] = [
+    sea(400.0, 0.1987, 0.5, 25.0, 72.5),
+    sea(400.0, 0.138, 0.5, 25.0, 60.4),
+    sea(200.0, 0.135, 0.3, 25.0, 33.7),
+    sea(200.0, 0.135, 0.3, 25.0, 33.7),
+    sea(40.0, 0.035, 0.05, 25.0, 8.5),
+    sea(40.0, 0.0124, 0.03, 25.0, 5.06),
+    sea(40.0, 0.0124, 0.03, 25.0, 5.06),
+];
+
+const fn sea(k: f64, j: f64, b: f64, f: f64, limit: f64) -> SeaParams {
+    SeaParams {
+        spring_stiffness_nm_per_rad: k,
+        motor_inertia_kg_m2: j,
+        motor_damping_nms_per_rad: b,
+        torque_bandwidth_hz: f,
+        motor_torque_limit_nm: limit,
+    }
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            dt_s: 0.001,
+            urdf_path: None,
+            urdf_text: None,
+            base_mode: BaseMode::Fixed,
+            base_pose_world: [0.0; 3],
+            sea: DEFAULT_SEA,
+            torque_loop_damping_ratio: std::f64::consts::FRAC_1_SQRT_2,
+            position_servo_bandwidth_hz: 30.0,
+            position_servo_damping_ratio: 1.0,
+            joint_damping_nms_per_rad: [0.1; ARM_DOF],
+            joint_armature_kg_m2: [0.0; ARM_DOF],
+            torso_speed_limit_m_per_s: 0.08,
+            torso_accel_limit_m_per_s2: 0.5,
+            torso_servo_stiffness_n_per_m: 1e7,
+            torso_servo_damping_ns_per_m: 2.5e4,
+            solver_iterations: 1,
+            robot_colliders: true,
+            position_noise_std_rad: 1e-4,
+            velocity_noise_std_rad_per_s: 2e-3,
+            effort_noise_std_nm: 0.03,
+            torso_noise_std_m: 0.0,
+            seed: 1,
+            initial_position_rad: [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0],
+            initial_torso_position_m: 0.4,
+        }
+    }
+}
+
+fn bad(field: impl Into<String>, reason: impl Into<String>) -> SimError {
+    SimError::InvalidConfig { field: field.into(), reason: reason.into() }
+}
+
+fn positive(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, format!("{v} must be finite and > 0")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, format!("{v} must be finite and >= 0")))
+    }
+}
+
+impl SimConfig {
+    /// Check every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        positive("dt_s", self.dt_s)?;
+        if self.dt_s > 0.01 {
+            return Err(bad("dt_s", format!("{} s is too coarse for the SEA springs (max 0.01)", self.dt_s)));
+        }
+        if self.urdf_path.is_some() && self.urdf_text.is_some() {
+            return Err(bad("urdf_text", "give at most one of urdf_path and urdf_text"));
+        }
+        for (i, v) in self.base_pose_world.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(bad(format!("base_pose_world[{i}]"), format!("{v} must be finite")));
+            }
+        }
+        // A discrete 1 kHz loop is well behaved while omega * dt stays small.
+        let max_bw_hz = 0.5 / (2.0 * std::f64::consts::PI * self.dt_s);
+        for (i, p) in self.sea.iter().enumerate() {
+            let f = |name: &str| format!("sea[{i}].{name}");
+            positive(&f("spring_stiffness_nm_per_rad"), p.spring_stiffness_nm_per_rad)?;
+            positive(&f("motor_inertia_kg_m2"), p.motor_inertia_kg_m2)?;
+            non_negative(&f("motor_damping_nms_per_rad"), p.motor_damping_nms_per_rad)?;
+            positive(&f("motor_torque_limit_nm"), p.motor_torque_limit_nm)?;
+            if i < crate::config::TORQUE_DOF {
+                positive(&f("torque_bandwidth_hz"), p.torque_bandwidth_hz)?;
+                let passive = p.passive_natural_frequency_hz();
+                if p.torque_bandwidth_hz < passive {
+                    return Err(bad(
+                        f("torque_bandwidth_hz"),
+                        format!(
+                            "{} Hz is below the passive motor-spring frequency {passive:.2} Hz (negative loop gain)",
+                            p.torque_bandwidth_hz
+                        ),
+                    ));
+                }
+                if p.torque_bandwidth_hz > max_bw_hz {
+                    return Err(bad(
+                        f("torque_bandwidth_hz"),
+                        format!("{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)", p.torque_bandwidth_hz, self.dt_s),
+                    ));
+                }
+            } else {
+                non_negative(&f("torque_bandwidth_hz"), p.torque_bandwidth_hz)?;
+            }
+        }
+        positive("torque_loop_damping_ratio", self.torque_loop_damping_ratio)?;
+        positive("position_servo_bandwidth_hz", self.position_servo_bandwidth_hz)?;
+        if self.position_servo_bandwidth_hz > max_bw_hz {
+            return Err(bad(
+                "position_servo_bandwidth_hz",
+                format!("{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)", self.position_servo_bandwidth_hz, self.dt_s),
+            ));
+        }
+        positive("position_servo_damping_ratio", self.position_servo_damping_ratio)?;
+        for i in 0..ARM_DOF {
+            non_negative(&format!("joint_damping_nms_per_rad[{i}]"), self.joint_damping_nms_per_rad[i])?;
+            non_negative(&format!("joint_armature_kg_m2[{i}]"), self.joint_armature_kg_m2[i])?;
+        }
+        positive("torso_speed_limit_m_per_s", self.torso_speed_limit_m_per_s)?;
+        positive("torso_accel_limit_m_per_s2", self.torso_accel_limit_m_per_s2)?;
+        positive("torso_servo_stiffness_n_per_m", self.torso_servo_stiffness_n_per_m)?;
+        non_negative("torso_servo_damping_ns_per_m", self.torso_servo_damping_ns_per_m)?;
+        if self.solver_iterations == 0 || self.solver_iterations > 100 {
+            return Err(bad("solver_iterations", format!("{} must be in 1..=100", self.solver_iterations)));
+        }
+        non_negative("position_noise_std_rad", self.position_noise_std_rad)?;
+        non_negative("velocity_noise_std_rad_per_s", self.velocity_noise_std_rad_per_s)?;
+        non_negative("effort_noise_std_nm", self.effort_noise_std_nm)?;
+        non_negative("torso_noise_std_m", self.torso_noise_std_m)?;
+        for (i, v) in self.initial_position_rad.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(bad(format!("initial_position_rad[{i}]"), format!("{v} must be finite")));
+            }
+        }
+        if !self.initial_torso_position_m.is_finite() {
+            return Err(bad("initial_torso_position_m", "must be finite"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,155 @@
+"""The compliant arm over DDS: mock_hardware (lock-step simulation of the SEA arm) and
+arm_impedance, driven and observed from rclpy (issue 3, section 4)."""
+import math
+import time
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Vector3, Wrench
+from sensor_msgs.msg import JointState
+
+from epc_msgs.msg import JointEquilibriumPoint
+from epc_msgs.srv import ApplyWrench, ResetSimulation
+
+from conftest import spin_until
+from urdf_gravity import Arm
+
+JOINTS = [f"arm_j{i}" for i in range(7)]
+KP = np.array([20.0, 50.0, 15.0, 25.0, 2.5])
+Q0 = np.radians([10.0, 20.0, 0.0, 90.0, 0.0, 0.0, 0.0])
+
+
+def stamp_s(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Robot:
+    """mock_hardware + arm_impedance in one namespace, with the truth recorded."""
+
+    def __init__(self, node, spawn, ns, *hw_args):
+        self.node, self.ns = node, ns
+        self.hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", "report_period_s:=1.0", *hw_args)
+        self.imp = spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}")
+        self.truth = []
+        node.create_subscription(JointState, f"{ns}/ground_truth/joint_states", self.truth.append, 1000)
+        self.jep_pub = node.create_publisher(JointEquilibriumPoint, f"{ns}/arm/jep", 10)
+        self.reset_client = node.create_client(ResetSimulation, f"{ns}/mock_hardware/reset")
+        self.wrench_client = node.create_client(ApplyWrench, f"{ns}/mock_hardware/apply_wrench")
+        assert self.reset_client.wait_for_service(timeout_sec=20) and self.wrench_client.wait_for_service(timeout_sec=20)
+        assert spin_until(node, lambda: len(self.truth) > 5 and self.jep_pub.get_subscription_count() > 0, 20)
+        spin_until(node, lambda: False, 0.5)  # let the Rust side match our JEP writer too
+
+    def call(self, client, request, timeout=20.0):
+        f = client.call_async(request)
+        assert spin_until(self.node, f.done, timeout)
+        return f.result()
+
+    def reset(self, q, seed=0):
+        r = self.call(self.reset_client, ResetSimulation.Request(name=JOINTS, position=list(q), seed=seed))
+        assert r.success, r.message
+        return r
+
+    def jep(self, q):
+        msg = JointEquilibriumPoint(name=JOINTS, position=list(q))
+        for _ in range(3):
+            self.jep_pub.publish(msg)
+            spin_until(self.node, lambda: False, 0.02)
+
+    def now(self):
+        return stamp_s(self.truth[-1])
+
+    def wait_sim(self, seconds, timeout=60.0):
+        end = self.now() + seconds
+        assert spin_until(self.node, lambda: self.now() >= end, timeout), "simulation did not advance"
+
+    def q_at(self, t):
+        """Truth joint positions at the first sample at or after sim time t."""
+        return np.array(next(m for m in self.truth if stamp_s(m) >= t).position[:7])
+
+    def window(self, t0, t1):
+        return np.array([m.position[:7] for m in self.truth if t0 <= stamp_s(m) <= t1])
+
+
+@pytest.fixture
+def robot(node, spawn, ns):
+    return Robot(node, spawn, ns)
+
+
+def test_a_jep_sent_by_rclpy_is_reached_within_half_a_degree_in_2_s(robot):
+    robot.jep(Q0)
+    robot.reset(Q0)
+    robot.wait_sim(0.5)
+    target = np.radians([30.0, 40.0, 15.0, 70.0, 20.0, 10.0, -10.0])
+    t_sent = robot.now()
+    robot.jep(target)
+    robot.wait_sim(2.5)
+    err = np.degrees(robot.q_at(t_sent + 2.0) - target)
+    assert np.all(np.abs(err) < 0.5), err
+    # It moved there (not already there).
+    assert np.max(np.abs(np.degrees(robot.q_at(t_sent) - target))) > 10.0
+
+
+def test_static_stiffness_an_external_torque_deflects_j0_to_j4_by_tau_over_kp(robot):
+    arm = Arm()
+    robot.jep(Q0)
+    robot.reset(Q0)
+    robot.wait_sim(1.0)
+    t = robot.now()
+    q_before = robot.window(t - 0.3, t).mean(axis=0)
+    torque = np.array([0.6, 1.2, -0.4])  # Nm, world frame, on the hook
+    r = robot.call(robot.wrench_client, ApplyWrench.Request(link_name="hook_link", frame_id="world",
+                                                           wrench=Wrench(torque=Vector3(x=torque[0], y=torque[1], z=torque[2]))))
+    assert r.success, r.message
+    robot.wait_sim(3.0)
+    t = robot.now()
+    q_after = robot.window(t - 0.3, t).mean(axis=0)
+    tau = arm.joint_axes(q_after) @ torque  # joint torques of a pure torque on the last link
+    deflection = (q_after - q_before)[:5]
+    predicted = tau[:5] / KP
+    for i in range(5):
+        if abs(tau[i]) > 0.2:
+            assert abs(deflection[i] - predicted[i]) <= 0.1 * abs(predicted[i]), (i, deflection, predicted)
+
+
+def test_gravity_compensation_holds_the_arm_within_0_1_deg_for_10_s(robot):
+    q = np.radians([30.0, 35.0, -10.0, 100.0, 15.0, 5.0, 0.0])
+    robot.jep(q)
+    robot.reset(q)
+    t0 = robot.now()
+    robot.wait_sim(10.2)
+    w = robot.window(t0 + 0.05, t0 + 10.05)
+    assert len(w) > 900
+    drift = np.degrees(np.max(np.abs(w - q), axis=0))
+    assert np.all(drift < 0.1), drift
+
+
+def test_lockstep_runs_are_identical(robot):
+    q = np.radians([15.0, 25.0, 5.0, 85.0, 5.0, 0.0, 0.0])
+    target = np.radians([25.0, 35.0, 10.0, 75.0, 10.0, 5.0, -5.0])
+    robot.jep(target)
+    spin_until(robot.node, lambda: False, 0.3)
+    runs = []
+    for _ in range(2):
+        robot.reset(q, seed=7)
+        t0 = robot.now()
+        robot.wait_sim(1.5)
+        runs.append([(round(stamp_s(m) - t0, 4), tuple(m.position)) for m in robot.truth if t0 <= stamp_s(m) <= t0 + 1.2])
+    a, b = dict(runs[0]), dict(runs[1])
+    common = sorted(set(a) & set(b))
+    assert len(common) > 100
+    assert all(a[k] == b[k] for k in common), "the two lock-step runs differ"
+
+
+def test_bad_service_requests_are_refused_with_a_reason(robot):
+    r = robot.call(robot.reset_client, ResetSimulation.Request(name=["elbow"], position=[0.1]))
+    assert not r.success and "unknown joint" in r.message
+    r = robot.call(robot.reset_client, ResetSimulation.Request(name=JOINTS, position=[0.0]))
+    assert not r.success and "names but" in r.message
+    r = robot.call(robot.wrench_client, ApplyWrench.Request(link_name="hook_link", wrench=Wrench(force=Vector3(x=math.nan))))
+    assert not r.success and "force.x" in r.message
+    r = robot.call(robot.wrench_client, ApplyWrench.Request(link_name="no_such_link", wrench=Wrench(force=Vector3(x=1.0))))
+    assert not r.success and "no_such_link" in r.message
+    r = robot.call(robot.wrench_client, ApplyWrench.Request(link_name="hook_link", frame_id="hook_tip", wrench=Wrench(force=Vector3(x=1.0)),
+                                                            duration=Duration(sec=1)))
+    assert not r.success and "frame_id" in r.message
