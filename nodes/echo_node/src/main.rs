@@ -205,44 +205,18 @@ async fn run() -> anyhow::Result<()> {
     }
 
     let reset = node.service_server::<Trigger>("~/reset")?;
-    {
-        let counters = counters.clone();
-        let logger = logger.clone();
-        tokio::spawn(async move {
-            loop {
-                match reset.async_receive_request().await {
-                    Ok((id, _)) => {
-                        let echoed = counters.echoed.swap(0, Ordering::Relaxed);
-                        let rejected = counters.rejected.swap(0, Ordering::Relaxed);
-                        let response = TriggerResponse { success: true, message: format!("echoed {echoed}, rejected {rejected}") };
-                        if let Err(e) = reset.async_send_response(id, response).await {
-                            logger.warn(&format!("~/reset: cannot respond: {e:?}"));
-                        }
-                    }
-                    Err(e) => logger.warn_throttled("reset_rx", &format!("~/reset: bad request: {e:?}")),
-                }
-            }
-        });
-    }
+    let c = counters.clone();
+    tokio::spawn(epc_ros::service::serve::<Trigger, _, _>(reset, logger.clone(), "~/reset".into(), move |_| {
+        let echoed = c.echoed.swap(0, Ordering::Relaxed);
+        let rejected = c.rejected.swap(0, Ordering::Relaxed);
+        std::future::ready(TriggerResponse { success: true, message: format!("echoed {echoed}, rejected {rejected}") })
+    }));
     let enable = node.service_server::<SetBool>("~/enable")?;
-    {
-        let counters = counters.clone();
-        let logger = logger.clone();
-        tokio::spawn(async move {
-            loop {
-                match enable.async_receive_request().await {
-                    Ok((id, req)) => {
-                        let was = counters.enabled.swap(req.data, Ordering::Relaxed);
-                        let response = SetBoolResponse { success: true, message: format!("echo was {}, now {}", on_off(was), on_off(req.data)) };
-                        if let Err(e) = enable.async_send_response(id, response).await {
-                            logger.warn(&format!("~/enable: cannot respond: {e:?}"));
-                        }
-                    }
-                    Err(e) => logger.warn_throttled("enable_rx", &format!("~/enable: bad request: {e:?}")),
-                }
-            }
-        });
-    }
+    let c = counters.clone();
+    tokio::spawn(epc_ros::service::serve::<SetBool, _, _>(enable, logger.clone(), "~/enable".into(), move |req| {
+        let was = c.enabled.swap(req.data, Ordering::Relaxed);
+        std::future::ready(SetBoolResponse { success: true, message: format!("echo was {}, now {}", on_off(was), on_off(req.data)) })
+    }));
 
     let server = node.action_server::<SelfTest>("~/self_test")?;
     let clock = node.clock();

@@ -29,6 +29,7 @@ pub mod node;
 pub mod param_server;
 pub mod params;
 pub mod qos;
+pub mod service;
 
 pub use clock::{Rate, RosClock};
 pub use node::{EpcNode, Shutdown};

@@ -397,29 +397,28 @@ async fn run() -> anyhow::Result<()> {
     macro_rules! service {
         ($srv:ty, $name:expr, $variant:ident, $resp:ident) => {{
             let server = node.service_server::<$srv>($name)?;
-            let (tx, logger) = (req_tx.clone(), logger.clone());
-            tokio::spawn(async move {
-                loop {
-                    let Ok((id, req)) = server.async_receive_request().await else { continue };
+            let (tx, log) = (req_tx.clone(), logger.clone());
+            tokio::spawn(epc_ros::service::serve::<$srv, _, _>(server, logger.clone(), $name.into(), move |req| {
+                let (tx, log) = (tx.clone(), log.clone());
+                async move {
                     let (reply, answer) = oneshot::channel();
                     let result = if tx.send(Request::$variant { req, reply }).is_ok() {
                         answer.await.unwrap_or_else(|_| Err("the simulation stopped".into()))
                     } else {
                         Err("the simulation stopped".into())
                     };
-                    match &result {
-                        Ok(m) => logger.info(&format!("{}: {m}", $name)),
-                        Err(m) => logger.warn(&format!("{}: refused: {m}", $name)),
-                    }
-                    let response = match result {
-                        Ok(message) => $resp { success: true, message },
-                        Err(message) => $resp { success: false, message },
-                    };
-                    if let Err(e) = server.async_send_response(id, response).await {
-                        logger.warn(&format!("{}: cannot respond: {e:?}", $name));
+                    match result {
+                        Ok(message) => {
+                            log.info(&format!("{}: {message}", $name));
+                            $resp { success: true, message }
+                        }
+                        Err(message) => {
+                            log.warn(&format!("{}: refused: {message}", $name));
+                            $resp { success: false, message }
+                        }
                     }
                 }
-            });
+            }));
         }};
     }
     service!(ResetSimulation, "~/reset", Reset, ResetSimulationResponse);
