@@ -1,6 +1,7 @@
 """The compliant arm over DDS: mock_hardware (lock-step simulation of the SEA arm) and
 arm_impedance, driven and observed from rclpy (issue 3, section 4)."""
 import math
+import re
 import time
 
 import numpy as np
@@ -153,3 +154,46 @@ def test_bad_service_requests_are_refused_with_a_reason(robot):
     r = robot.call(robot.wrench_client, ApplyWrench.Request(link_name="hook_link", frame_id="hook_tip", wrench=Wrench(force=Vector3(x=1.0)),
                                                             duration=Duration(sec=1)))
     assert not r.success and "frame_id" in r.message
+
+
+def test_torso_follows_its_command_at_the_speed_limit(robot):
+    from std_msgs.msg import Float64
+    robot.jep(Q0)
+    robot.reset(Q0)
+    robot.wait_sim(0.2)
+    pub = robot.node.create_publisher(Float64, f"{robot.ns}/torso/command", 10)
+    assert spin_until(robot.node, lambda: pub.get_subscription_count() > 0, 10)
+    start_z = robot.truth[-1].position[7]
+    t0 = robot.now()
+    # Repeat the (idempotent) target until the torso starts moving: the first samples may go
+    # out before the Rust reader has matched.
+    deadline = time.monotonic() + 10
+    while robot.truth[-1].position[7] < start_z + 0.002 and time.monotonic() < deadline:
+        pub.publish(Float64(data=start_z + 0.1))
+        spin_until(robot.node, lambda: False, 0.05)
+    robot.wait_sim(2.5)
+    samples = [(stamp_s(m), m.position[7]) for m in robot.truth if stamp_s(m) >= t0]
+    speeds = [(z1 - z0) / (t1 - t0_) for (t0_, z0), (t1, z1) in zip(samples, samples[1:]) if t1 > t0_]
+    assert max(speeds) <= 0.08 * 1.02, max(speeds)
+    assert abs(samples[-1][1] - (start_z + 0.1)) < 1e-3, samples[-1]
+
+
+def test_lockstep_without_a_controller_falls_back_and_counts_missed_deadlines(node, spawn, ns):
+    hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", "command_timeout_s:=0.002", "-p", "report_period_s:=0.5")
+    truth = []
+    node.create_subscription(JointState, f"{ns}/ground_truth/joint_states", truth.append, 100)
+    assert spin_until(node, lambda: len(truth) > 20, 20), hw.text()
+    missed = lambda: [int(n) for n in re.findall(r"(\d+) missed deadlines", hw.text())]
+    # No controller answers: every step times out, reuses the last command (Hold), and counts.
+    assert spin_until(node, lambda: any(n > 50 for n in missed()), 10), hw.text()
+
+
+def test_realtime_mode_is_paced_by_the_wall_clock(node, spawn, ns):
+    spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", "mode:=realtime")
+    truth = []
+    node.create_subscription(JointState, f"{ns}/ground_truth/joint_states", truth.append, 100)
+    assert spin_until(node, lambda: len(truth) > 5, 20)
+    w0, s0 = time.monotonic(), stamp_s(truth[-1])
+    spin_until(node, lambda: False, 2.0)
+    rate = (stamp_s(truth[-1]) - s0) / (time.monotonic() - w0)
+    assert 0.7 <= rate <= 1.1, rate
