@@ -69,9 +69,10 @@ where
     }
     let (decoded, used): (T, usize) =
         cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..]).map_err(|e| format!("{stem}: decode: {e}"))?;
-    // Fast CDR pads the payload to a multiple of 4 (uninitialised); nothing else may be left over.
+    // Fast CDR pads the payload (uninitialised), and aligns an empty trailing sequence of 8-byte
+    // elements to 8 as well; nothing but such padding may be left over.
     let rest = &bytes[4 + used..];
-    if rest.len() >= 4 {
+    if rest.len() >= 8 {
         return Err(format!("{stem}: {} undecoded bytes", rest.len()));
     }
     let value = serde_json::to_value(&decoded).map_err(|e| format!("{stem}: to json: {e}"))?;

@@ -76,14 +76,17 @@ class Filler:
         if t == "char":
             return chr(65 + c % 26)
         if t == "string" or t.startswith("string<"):
-            return f"s{c}-\u00fc\u00df" if c % 2 else f"value {c}"
+            return ["", f"s{c}-\u00fc\u00df", f"value {c}"][c % 3]
         raise ValueError(f"unsupported scalar {t}")
 
     def value(self, t):
         m = re.fullmatch(r"sequence<(.+?)(?:, (\d+))?>", t)
         if m:
             bound = int(m.group(2)) if m.group(2) else 3
-            return [self.value(m.group(1)) for _ in range(min(bound, 2 + self.counter % 2))]
+            c = self.next()
+            # Empty sequences too (every 4th), else 2 or 3 elements within the bound.
+            n = 0 if c % 4 == 0 else min(bound, 2 + c % 2)
+            return [self.value(m.group(1)) for _ in range(n)]
         m = re.fullmatch(r"(.+)\[(\d+)\]", t)
         if m:
             return [self.value(m.group(1)) for _ in range(int(m.group(2)))]

@@ -120,6 +120,9 @@ def test_custom_messages_round_trip_with_equal_values(node, spawn, ns):
     jep.position = [0.1 * i - 0.3 for i in range(7)]
     jep.stiffness_scale = [1.0, 0.5, 1.0, 1.0, 0.25, 1.0, 1.0]
     assert echo_once(node, JointEquilibriumPoint, f"{ns}/joint_equilibrium", f"{ns}/joint_equilibrium_echo", jep) == jep
+    # An empty trailing sequence of doubles (Fast CDR aligns it, RustDDS does not) both ways.
+    jep.stiffness_scale = []
+    assert echo_once(node, JointEquilibriumPoint, f"{ns}/joint_equilibrium", f"{ns}/joint_equilibrium_echo", jep) == jep
 
 
 def test_non_finite_and_malformed_input_is_rejected_with_topic_and_field_named(node, spawn, ns):
