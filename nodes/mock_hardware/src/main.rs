@@ -17,7 +17,9 @@
 //! - `lockstep` (default): after publishing the state of step k, the simulation waits for the
 //!   `arm/command` whose `step` is k, at most `command_timeout_s` of wall time; on timeout it
 //!   applies the last command and counts a missed deadline. Results do not depend on host timing:
-//!   the same seed and commands give the same trajectory.
+//!   the same seed and commands give the same trajectory. The command round trip (wall time from
+//!   publishing the state of step k to the subscription receiving the command for step k) is
+//!   reported.
 //! - `realtime`: the simulation is paced by the wall clock (a dedicated thread sleeping to each
 //!   1 ms deadline), commands are zero-order held, and the loop's lateness is reported.
 //!
@@ -129,26 +131,34 @@ fn to_sim_command(msg: &ArmCommandMsg) -> ArmCommand {
     }
 }
 
-/// Lateness statistics of the realtime loop, and missed deadlines of either mode.
+/// Lateness statistics of the realtime loop, command round trips of the lock step, and missed
+/// deadlines of either mode.
 #[derive(Default)]
 struct Timing {
     lateness_us: Vec<f64>,
+    /// Lock step: wall time from publishing the state of step k to receiving its command (us).
+    round_trip_us: Vec<f64>,
     missed: u64,
     steps: u64,
 }
 
+/// `, <what> p50 .. us p99 .. us max .. us` of the samples (emptied), or nothing without samples.
+fn distribution(what: &str, samples: &mut Vec<f64>) -> String {
+    let mut v = std::mem::take(samples);
+    if v.is_empty() {
+        return String::new();
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((v.len() - 1) as f64 * p) as usize];
+    format!(", {what} p50 {:.0} us p99 {:.0} us max {:.0} us", q(0.5), q(0.99), v[v.len() - 1])
+}
+
 impl Timing {
     fn report(&mut self, logger: &Logger, mode: &Mode, elapsed_s: f64) {
-        let mut l = std::mem::take(&mut self.lateness_us);
-        let text = if l.is_empty() {
-            String::new()
-        } else {
-            l.sort_by(f64::total_cmp);
-            let q = |p: f64| l[((l.len() - 1) as f64 * p) as usize];
-            format!(", wake lateness p50 {:.0} us p99 {:.0} us max {:.0} us", q(0.5), q(0.99), l[l.len() - 1])
-        };
+        let lateness = distribution("wake lateness", &mut self.lateness_us);
+        let round_trip = distribution("command round trip", &mut self.round_trip_us);
         logger.info(&format!(
-            "{mode:?}: {} steps in {elapsed_s:.1} s wall ({:.2}x real time), {} missed deadlines{text}",
+            "{mode:?}: {} steps in {elapsed_s:.1} s wall ({:.2}x real time), {} missed deadlines{round_trip}{lateness}",
             self.steps,
             self.steps as f64 * 0.001 / elapsed_s.max(1e-9),
             self.missed
@@ -175,7 +185,7 @@ fn physics_thread(
     mut sim: Simulation,
     params: Params,
     outputs: Outputs,
-    commands: mpsc::Receiver<ArmCommandMsg>,
+    commands: mpsc::Receiver<(ArmCommandMsg, Instant)>,
     requests: mpsc::Receiver<Request>,
     shutdown: epc_ros::Shutdown,
     logger: Logger,
@@ -226,6 +236,7 @@ fn physics_thread(
         let header = Header { stamp: stamp.clone(), frame_id: String::new() };
         let _ = outputs.clock.publish(Clock { clock: stamp.clone() });
         let msg = ArmStateMsg { header, step, position: s.position_rad, velocity: s.velocity_rad_per_s, effort: s.effort_nm, torso_position: s.torso_position_m };
+        let published = Instant::now();
         if let Err(e) = outputs.state.publish(msg) {
             logger.warn_throttled("state_pub", &format!("cannot publish arm/state: {e:?}"));
         }
@@ -248,12 +259,13 @@ fn physics_thread(
                 loop {
                     let left = deadline.saturating_duration_since(Instant::now());
                     match commands.recv_timeout(left) {
-                        Ok(c) if c.step == step => {
+                        Ok((c, received)) if c.step == step => {
                             last_cmd = to_sim_command(&c);
                             answered = true;
+                            timing.round_trip_us.push(received.saturating_duration_since(published).as_secs_f64() * 1e6);
                             break;
                         }
-                        Ok(c) if c.step > step => {
+                        Ok((c, _)) if c.step > step => {
                             // From the future cannot happen; take it rather than stall.
                             last_cmd = to_sim_command(&c);
                             answered = true;
@@ -269,7 +281,7 @@ fn physics_thread(
                 }
             }
             Mode::Realtime => {
-                while let Ok(c) = commands.try_recv() {
+                while let Ok((c, _)) = commands.try_recv() {
                     last_cmd = to_sim_command(&c);
                 }
                 rt_step += 1;
@@ -357,7 +369,8 @@ async fn run() -> anyhow::Result<()> {
         truth_joints: node.publisher("ground_truth/joint_states", qos::reliable())?,
         truth_hook: node.publisher("ground_truth/hook_tip", qos::reliable())?,
     };
-    let (cmd_tx, cmd_rx) = mpsc::channel::<ArmCommandMsg>();
+    // Each command with the wall time its sample was read (for the lock step's round trip).
+    let (cmd_tx, cmd_rx) = mpsc::channel::<(ArmCommandMsg, Instant)>();
     let (req_tx, req_rx) = mpsc::channel::<Request>();
 
     let commands = node.subscription::<ArmCommandMsg>("arm/command", qos::reliable_depth(100))?;
@@ -369,7 +382,7 @@ async fn run() -> anyhow::Result<()> {
             while let Some(sample) = stream.next().await {
                 match sample {
                     Ok((c, _)) => {
-                        if cmd_tx.send(c).is_err() {
+                        if cmd_tx.send((c, Instant::now())).is_err() {
                             return;
                         }
                     }
