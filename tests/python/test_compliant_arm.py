@@ -197,3 +197,16 @@ def test_realtime_mode_is_paced_by_the_wall_clock(node, spawn, ns):
     spin_until(node, lambda: False, 2.0)
     rate = (stamp_s(truth[-1]) - s0) / (time.monotonic() - w0)
     assert 0.7 <= rate <= 1.1, rate
+
+
+def test_a_non_finite_arm_command_is_reported_and_held(node, spawn, ns):
+    from epc_msgs.msg import ArmCommand
+    hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", "command_timeout_s:=0.002")
+    pub = node.create_publisher(ArmCommand, f"{ns}/arm/command", 10)
+    bad = ArmCommand(mode=ArmCommand.MODE_EFFORT, effort=[0.0, 0.0, math.nan, 0.0, 0.0], position=[0.0, 0.0])
+    deadline = time.monotonic() + 15
+    while "effort[2]" not in hw.text() and time.monotonic() < deadline:
+        if pub.get_subscription_count() > 0:
+            pub.publish(bad)
+        spin_until(node, lambda: False, 0.2)
+    assert "effort[2]" in hw.text() and "holding" in hw.text(), hw.text()

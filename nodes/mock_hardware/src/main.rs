@@ -378,10 +378,16 @@ async fn run() -> anyhow::Result<()> {
         let logger = logger.clone();
         let topic = node.resolve("arm/command")?.to_string();
         tokio::spawn(async move {
+            let mut guard = epc_ros::guard::InputGuard::new(&topic);
             let mut stream = Box::pin(commands.async_stream());
             while let Some(sample) = stream.next().await {
                 match sample {
-                    Ok((c, _)) => {
+                    Ok((mut c, _)) => {
+                        // A non-finite command still answers its step (the lock step must not
+                        // stall), as Hold: the safe state. The simulation would hold too.
+                        if guard.check(&c, |_| Ok(()), |t| logger.warn(&format!("{t}; holding"))).is_err() {
+                            c.mode = ArmCommandMsg::MODE_HOLD;
+                        }
                         if cmd_tx.send((c, Instant::now())).is_err() {
                             return;
                         }
