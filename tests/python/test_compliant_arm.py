@@ -132,14 +132,16 @@ def test_lockstep_runs_are_identical(robot):
     spin_until(robot.node, lambda: False, 0.3)
     runs = []
     for _ in range(2):
+        first = len(robot.truth)
         robot.reset(q, seed=7)
-        t0 = robot.now()
         robot.wait_sim(1.5)
-        runs.append([(round(stamp_s(m) - t0, 4), tuple(m.position)) for m in robot.truth if t0 <= stamp_s(m) <= t0 + 1.2])
-    a, b = dict(runs[0]), dict(runs[1])
-    common = sorted(set(a) & set(b))
-    assert len(common) > 100
-    assert all(a[k] == b[k] for k in common), "the two lock-step runs differ"
+        # The run starts at the reset state itself: the first sample at exactly q (truth has no
+        # noise), published at step 0 of the new run; from there samples are 10 ms apart.
+        samples = robot.truth[first:]
+        start = next(i for i, m in enumerate(samples) if np.max(np.abs(np.array(m.position[:7]) - q)) < 1e-9)
+        runs.append([tuple(m.position) for m in samples[start:start + 120]])
+    assert len(runs[0]) == len(runs[1]) == 120
+    assert runs[0] == runs[1], "the two lock-step runs differ"
 
 
 def test_bad_service_requests_are_refused_with_a_reason(robot):
