@@ -32,7 +32,8 @@ pub struct SeaParams {
 impl SeaParams {
     /// Natural frequency of the motor on its spring with the joint held and no control (Hz).
     pub fn passive_natural_frequency_hz(&self) -> f64 {
-        (self.spring_stiffness_nm_per_rad / self.motor_inertia_kg_m2).sqrt() / (2.0 * std::f64::consts::PI)
+        (self.spring_stiffness_nm_per_rad / self.motor_inertia_kg_m2).sqrt()
+            / (2.0 * std::f64::consts::PI)
     }
 }
 
@@ -87,12 +88,26 @@ pub struct SimConfig {
     /// Damping of that servo (implicit joint damping, N s/m). Default 2.5e4 (about critical for
     /// the ~15 kg carriage); its lag is fed forward (set point + c/k * profile velocity).
     pub torso_servo_damping_ns_per_m: f64,
-    /// Rapier solver iterations (joint limits, later contacts). Default 1 (enough for joint
-    /// limits alone; see the benchmark in the crate docs).
+    /// Rapier solver iterations (joint limits and the hook-handle contacts). Default 4 (1 is
+    /// enough for joint limits alone; see the benchmark in the crate docs).
     pub solver_iterations: usize,
     /// Create colliders from the URDF collision shapes (robot group; they never touch each
     /// other). Default true.
     pub robot_colliders: bool,
+    /// Friction coefficient of the hook's colliders (rubber coating). rapier averages it with
+    /// the other collider's (mechanisms 0.5): 0.9 -> 0.7 hook on handle. Default 0.9.
+    pub hook_friction: f64,
+    /// Wrist F/T sensor (ATI Mini40 class) force noise, 1 sigma per axis, per 1 kHz sample (N).
+    /// Default 0.06 (estimate; Mini40 resolution ~0.01 N, the noise floor of a real install is
+    /// several times that).
+    pub ft_force_noise_std_n: f64,
+    /// F/T torque noise, 1 sigma per axis, per sample (Nm). Default 0.002.
+    pub ft_torque_noise_std_nm: f64,
+    /// F/T sensor bias (offset), drawn once per reset from N(0, sigma) per force axis (N). The
+    /// tare removes it with the hook's weight. Default 1.0.
+    pub ft_force_bias_std_n: f64,
+    /// F/T torque bias sigma per axis (Nm). Default 0.03.
+    pub ft_torque_bias_std_nm: f64,
     /// Joint encoder noise, standard deviation (rad). Default 1e-4 (~ a 14-bit encoder's
     /// quantisation, 2 pi / 2^14 / sqrt(12)).
     pub position_noise_std_rad: f64,
@@ -149,8 +164,13 @@ impl Default for SimConfig {
             torso_accel_limit_m_per_s2: 0.5,
             torso_servo_stiffness_n_per_m: 1e7,
             torso_servo_damping_ns_per_m: 2.5e4,
-            solver_iterations: 1,
+            solver_iterations: 4,
             robot_colliders: true,
+            hook_friction: 0.9,
+            ft_force_noise_std_n: 0.06,
+            ft_torque_noise_std_nm: 0.002,
+            ft_force_bias_std_n: 1.0,
+            ft_torque_bias_std_nm: 0.03,
             position_noise_std_rad: 1e-4,
             velocity_noise_std_rad_per_s: 2e-3,
             effort_noise_std_nm: 0.03,
@@ -163,7 +183,10 @@ impl Default for SimConfig {
 }
 
 fn bad(field: impl Into<String>, reason: impl Into<String>) -> SimError {
-    SimError::InvalidConfig { field: field.into(), reason: reason.into() }
+    SimError::InvalidConfig {
+        field: field.into(),
+        reason: reason.into(),
+    }
 }
 
 fn positive(field: &str, v: f64) -> Result<()> {
@@ -187,21 +210,36 @@ impl SimConfig {
     pub fn validate(&self) -> Result<()> {
         positive("dt_s", self.dt_s)?;
         if self.dt_s > 0.01 {
-            return Err(bad("dt_s", format!("{} s is too coarse for the SEA springs (max 0.01)", self.dt_s)));
+            return Err(bad(
+                "dt_s",
+                format!(
+                    "{} s is too coarse for the SEA springs (max 0.01)",
+                    self.dt_s
+                ),
+            ));
         }
         if self.urdf_path.is_some() && self.urdf_text.is_some() {
-            return Err(bad("urdf_text", "give at most one of urdf_path and urdf_text"));
+            return Err(bad(
+                "urdf_text",
+                "give at most one of urdf_path and urdf_text",
+            ));
         }
         for (i, v) in self.base_pose_world.iter().enumerate() {
             if !v.is_finite() {
-                return Err(bad(format!("base_pose_world[{i}]"), format!("{v} must be finite")));
+                return Err(bad(
+                    format!("base_pose_world[{i}]"),
+                    format!("{v} must be finite"),
+                ));
             }
         }
         // A discrete 1 kHz loop is well behaved while omega * dt stays small.
         let max_bw_hz = 0.5 / (2.0 * std::f64::consts::PI * self.dt_s);
         for (i, p) in self.sea.iter().enumerate() {
             let f = |name: &str| format!("sea[{i}].{name}");
-            positive(&f("spring_stiffness_nm_per_rad"), p.spring_stiffness_nm_per_rad)?;
+            positive(
+                &f("spring_stiffness_nm_per_rad"),
+                p.spring_stiffness_nm_per_rad,
+            )?;
             positive(&f("motor_inertia_kg_m2"), p.motor_inertia_kg_m2)?;
             non_negative(&f("motor_damping_nms_per_rad"), p.motor_damping_nms_per_rad)?;
             positive(&f("motor_torque_limit_nm"), p.motor_torque_limit_nm)?;
@@ -220,7 +258,10 @@ impl SimConfig {
                 if p.torque_bandwidth_hz > max_bw_hz {
                     return Err(bad(
                         f("torque_bandwidth_hz"),
-                        format!("{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)", p.torque_bandwidth_hz, self.dt_s),
+                        format!(
+                            "{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)",
+                            p.torque_bandwidth_hz, self.dt_s
+                        ),
                     ));
                 }
             } else {
@@ -228,32 +269,70 @@ impl SimConfig {
             }
         }
         positive("torque_loop_damping_ratio", self.torque_loop_damping_ratio)?;
-        positive("position_servo_bandwidth_hz", self.position_servo_bandwidth_hz)?;
+        positive(
+            "position_servo_bandwidth_hz",
+            self.position_servo_bandwidth_hz,
+        )?;
         if self.position_servo_bandwidth_hz > max_bw_hz {
             return Err(bad(
                 "position_servo_bandwidth_hz",
-                format!("{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)", self.position_servo_bandwidth_hz, self.dt_s),
+                format!(
+                    "{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)",
+                    self.position_servo_bandwidth_hz, self.dt_s
+                ),
             ));
         }
-        positive("position_servo_damping_ratio", self.position_servo_damping_ratio)?;
+        positive(
+            "position_servo_damping_ratio",
+            self.position_servo_damping_ratio,
+        )?;
         for i in 0..ARM_DOF {
-            non_negative(&format!("joint_damping_nms_per_rad[{i}]"), self.joint_damping_nms_per_rad[i])?;
-            non_negative(&format!("joint_armature_kg_m2[{i}]"), self.joint_armature_kg_m2[i])?;
+            non_negative(
+                &format!("joint_damping_nms_per_rad[{i}]"),
+                self.joint_damping_nms_per_rad[i],
+            )?;
+            non_negative(
+                &format!("joint_armature_kg_m2[{i}]"),
+                self.joint_armature_kg_m2[i],
+            )?;
         }
         positive("torso_speed_limit_m_per_s", self.torso_speed_limit_m_per_s)?;
-        positive("torso_accel_limit_m_per_s2", self.torso_accel_limit_m_per_s2)?;
-        positive("torso_servo_stiffness_n_per_m", self.torso_servo_stiffness_n_per_m)?;
-        non_negative("torso_servo_damping_ns_per_m", self.torso_servo_damping_ns_per_m)?;
+        positive(
+            "torso_accel_limit_m_per_s2",
+            self.torso_accel_limit_m_per_s2,
+        )?;
+        positive(
+            "torso_servo_stiffness_n_per_m",
+            self.torso_servo_stiffness_n_per_m,
+        )?;
+        non_negative(
+            "torso_servo_damping_ns_per_m",
+            self.torso_servo_damping_ns_per_m,
+        )?;
         if self.solver_iterations == 0 || self.solver_iterations > 100 {
-            return Err(bad("solver_iterations", format!("{} must be in 1..=100", self.solver_iterations)));
+            return Err(bad(
+                "solver_iterations",
+                format!("{} must be in 1..=100", self.solver_iterations),
+            ));
         }
         non_negative("position_noise_std_rad", self.position_noise_std_rad)?;
-        non_negative("velocity_noise_std_rad_per_s", self.velocity_noise_std_rad_per_s)?;
+        non_negative(
+            "velocity_noise_std_rad_per_s",
+            self.velocity_noise_std_rad_per_s,
+        )?;
         non_negative("effort_noise_std_nm", self.effort_noise_std_nm)?;
         non_negative("torso_noise_std_m", self.torso_noise_std_m)?;
+        non_negative("hook_friction", self.hook_friction)?;
+        non_negative("ft_force_noise_std_n", self.ft_force_noise_std_n)?;
+        non_negative("ft_torque_noise_std_nm", self.ft_torque_noise_std_nm)?;
+        non_negative("ft_force_bias_std_n", self.ft_force_bias_std_n)?;
+        non_negative("ft_torque_bias_std_nm", self.ft_torque_bias_std_nm)?;
         for (i, v) in self.initial_position_rad.iter().enumerate() {
             if !v.is_finite() {
-                return Err(bad(format!("initial_position_rad[{i}]"), format!("{v} must be finite")));
+                return Err(bad(
+                    format!("initial_position_rad[{i}]"),
+                    format!("{v} must be finite"),
+                ));
             }
         }
         if !self.initial_torso_position_m.is_finite() {

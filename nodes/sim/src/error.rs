@@ -63,6 +63,14 @@ pub enum SimError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A mechanism file that cannot be used.
+    #[error("mechanism `{name}`: {reason}")]
+    InvalidMechanism {
+        /// Mechanism (robot) name or file path.
+        name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// Result alias of this crate.

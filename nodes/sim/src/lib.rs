@@ -14,8 +14,23 @@
 //! at zero and merged into their parent body (URDF inertials summed, full inertia tensors).
 //! Colliders come from the URDF collision boxes/cylinders/spheres/capsules with zero density, in
 //! [`ROBOT_COLLISION_GROUP`] filtering only [`ENVIRONMENT_COLLISION_GROUP`]: the robot never
-//! collides with itself and no contact is computed until the next issue adds doors and handles.
-//! Self-contacts are disabled on the multibody too.
+//! collides with itself (self-contacts are disabled on the multibody too) but touches the
+//! mechanisms ([`mechanism`]: doors and drawers from `urdf/mechanisms/*.urdf`, each its own
+//! multibody with hinge or slide friction, damping, an optional closing spring and its limits).
+//! Friction coefficients: hook 0.9 (rubber coating), rest of the robot 0.3, mechanisms 0.5;
+//! rapier averages the pair (hook on handle 0.7).
+//!
+//! # Wrist F/T sensor
+//! The force and torque the environment exerts on the hook: every contact impulse on the
+//! `hook_link` colliders of the step (normal + friction, rapier's per-point impulses / dt),
+//! summed about the `ft_sensor_link` origin, in the sensor frame, plus the hook's weight
+//! (0.12 kg at its centre of mass), plus a bias drawn at each reset (1 N, 0.03 Nm per axis),
+//! plus noise per 1 kHz sample (0.06 N, 0.002 Nm). [`Simulation::tare_ft`] zeroes the reading in
+//! the current load, as a real sensor's driver does with the tool hanging free; reset tares once,
+//! so the hook's weight is removed for the start orientation and reappears only as the hook
+//! tilts. The static check in `tests/hook_contact.rs` pulls 20 N against a stuck drawer and reads
+//! 20 N back.
+//!
 //! - Joint damping (rapier's hidden multibody damping, default 0.1 Nms/rad per DoF, is set
 //!   explicitly for every DoF): `joint_damping_nms_per_rad` = 0.1 Nms/rad at each arm joint
 //!   (output bearings; it also damps the wrist ringing on its 40 Nm/rad springs to zeta ~ 0.2),
@@ -28,9 +43,9 @@
 //!   2.5e4 Ns/m, velocity lag fed forward): holds the arm with ~15 um sag. (A kinematic DoF
 //!   would be the obvious choice, but rapier 0.36 panics in the joint-limit constraints of a
 //!   multibody that has one: LU dimension mismatch.)
-//! - Solver iterations: 1 by default (only joint limits need the solver here). Measured with
-//!   `sim_bench` (2-core Xeon VM): 1 iteration ~26 us/step (~35x real time with a gravity
-//!   compensating command), 2 ~46 us, 4 ~82 us. The contact issue will need more.
+//! - Solver iterations: 4 by default, for the hook-handle contacts. Measured with `sim_bench`
+//!   (2-core Xeon VM, no mechanism): 1 iteration ~26 us/step (~35x real time with a gravity
+//!   compensating command), 2 ~46 us, 4 ~82 us.
 //!
 //! # Series elastic actuators ([`sea`])
 //! Each joint: motor (reflected inertia `J_m`, viscous damping `b_m`) -> torsional spring `k_s`
@@ -74,11 +89,15 @@
 
 pub mod config;
 pub mod error;
+pub mod mechanism;
+pub mod scenario;
 pub mod sea;
 pub mod sim;
 pub mod world;
 
 pub use config::{BaseMode, SeaParams, SimConfig, ARM_DOF, DEFAULT_SEA, TORQUE_DOF};
 pub use error::{Result, SimError};
-pub use sim::{ArmCommand, ArmCommandMode, ArmState, GroundTruth, Simulation};
+pub use mechanism::{MechanismKind, MechanismSpec, PlacedMechanism};
+pub use scenario::{hooked_start, HookedStart, TargetPosition};
+pub use sim::{ArmCommand, ArmCommandMode, ArmState, GroundTruth, MechanismTruth, Simulation};
 pub use world::{ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP};

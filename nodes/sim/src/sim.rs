@@ -24,8 +24,9 @@ use rapier3d_f64::prelude::*;
 
 use crate::config::{SimConfig, ARM_DOF, TORQUE_DOF};
 use crate::error::{Result, SimError};
+use crate::mechanism::{self, MechanismBodies, MechanismKind, PlacedMechanism};
 use crate::sea::{self, MotorState, TorqueLoopGains};
-use crate::world::{to_glam, to_isometry, RobotWorld};
+use crate::world::{to_glam, to_isometry, to_na, RobotWorld};
 
 /// What the arm command asks of the actuators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -57,11 +58,18 @@ impl ArmCommand {
 
     /// Effort command.
     pub fn effort(effort_nm: [f64; TORQUE_DOF], position_rad: [f64; 2]) -> Self {
-        Self { mode: ArmCommandMode::Effort, effort_nm, position_rad }
+        Self {
+            mode: ArmCommandMode::Effort,
+            effort_nm,
+            position_rad,
+        }
     }
 
     fn is_finite(&self) -> bool {
-        self.effort_nm.iter().chain(self.position_rad.iter()).all(|v| v.is_finite())
+        self.effort_nm
+            .iter()
+            .chain(self.position_rad.iter())
+            .all(|v| v.is_finite())
     }
 }
 
@@ -80,6 +88,32 @@ pub struct ArmState {
     pub effort_nm: [f64; ARM_DOF],
     /// Torso lift position (m), noise included.
     pub torso_position_m: f64,
+    /// Wrist F/T sensor: force the environment exerts on the hook, in `ft_sensor_link` (N),
+    /// tared ([`Simulation::tare_ft`]), bias and noise included.
+    pub ft_force_n: [f64; 3],
+    /// Wrist F/T torque on the hook about the sensor origin, in `ft_sensor_link` (Nm), tared.
+    pub ft_torque_nm: [f64; 3],
+}
+
+/// Ground truth of the mechanism in the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MechanismTruth {
+    /// Mechanism (URDF robot) name.
+    pub name: String,
+    /// Rotary or prismatic.
+    pub kind: MechanismKind,
+    /// Name of its joint.
+    pub joint: String,
+    /// Opening (rad or m; 0 = closed).
+    pub opening: f64,
+    /// Opening rate (rad/s or m/s).
+    pub opening_rate: f64,
+    /// A point on the joint axis (rotary: the hinge) in the world (m).
+    pub axis_point_world_m: Vector3<f64>,
+    /// Unit joint axis in the world (rotary: positive = opening; prismatic: opening direction).
+    pub axis_world: Vector3<f64>,
+    /// Pose of the grasp point (handle bar centre) in the world.
+    pub world_from_grasp: Isometry3<f64>,
 }
 
 /// Everything true about the simulated robot (for tests and tools, never for controllers).
@@ -123,6 +157,14 @@ pub struct GroundTruth {
     pub external_torque_world_nm: Vector3<f64>,
     /// The mode the actuators were in during the last step (`Hold` after a rejected command).
     pub applied_mode: ArmCommandMode,
+    /// Contact force on the hook's colliders in the last step, world frame (N).
+    pub hook_contact_force_world_n: Vector3<f64>,
+    /// Contact torque on the hook about the F/T sensor origin, world frame (Nm).
+    pub hook_contact_torque_world_nm: Vector3<f64>,
+    /// Contact points on the hook in the last step.
+    pub hook_contact_points: usize,
+    /// The mechanism, if one is loaded.
+    pub mechanism: Option<MechanismTruth>,
 }
 
 #[derive(Debug, Clone)]
@@ -153,6 +195,17 @@ pub struct Simulation {
     torso_velocity_m_per_s: f64,
     torso_profile_m: f64,
     wrenches: Vec<ExternalWrench>,
+    mechanism: Option<(PlacedMechanism, f64)>,
+    mech_bodies: Option<MechanismBodies>,
+    /// Hook contact wrench of the last step (world force, world torque about the sensor), points.
+    hook_contact: (Vector3<f64>, Vector3<f64>, usize),
+    /// F/T bias (force, torque) in the sensor frame, drawn at reset.
+    ft_bias: [f64; 6],
+    /// F/T tare offset subtracted from the raw reading.
+    ft_tare: [f64; 6],
+    hook_mass_kg: f64,
+    /// Hook centre of mass in `ft_sensor_link` (m).
+    hook_com_sensor_m: Vector3<f64>,
     rng: ChaCha8Rng,
     step: u64,
     rejected: u64,
@@ -177,25 +230,38 @@ impl Simulation {
     pub fn new(cfg: SimConfig) -> Result<Self> {
         cfg.validate()?;
         let text = match (&cfg.urdf_path, &cfg.urdf_text) {
-            (Some(p), _) => std::fs::read_to_string(p).map_err(|source| SimError::UrdfIo { path: p.clone(), source })?,
+            (Some(p), _) => std::fs::read_to_string(p).map_err(|source| SimError::UrdfIo {
+                path: p.clone(),
+                source,
+            })?,
             (None, Some(t)) => t.clone(),
             (None, None) => epc_kinematics::EPC_ROBOT_URDF.to_string(),
         };
         let model = RobotModel::from_urdf_str(&text)?;
-        let urdf = urdf_rs::read_from_string(&text).map_err(|e| SimError::InvalidModel { reason: e.to_string() })?;
+        let urdf = urdf_rs::read_from_string(&text).map_err(|e| SimError::InvalidModel {
+            reason: e.to_string(),
+        })?;
         let chain = epc_arm_chain(&model)?;
         if chain.joint_names() != frames::ARM_JOINTS {
-            return Err(SimError::InvalidModel { reason: format!("arm chain joints {:?}", chain.joint_names()) });
+            return Err(SimError::InvalidModel {
+                reason: format!("arm chain joints {:?}", chain.joint_names()),
+            });
         }
         let mut limits = [(0.0, 0.0); ARM_DOF];
         let mut effort_limits = [0.0; ARM_DOF];
         for (i, j) in chain.joints().iter().enumerate() {
             limits[i] = (j.lower, j.upper);
-            effort_limits[i] = if j.effort > 0.0 { j.effort } else { f64::INFINITY };
+            effort_limits[i] = if j.effort > 0.0 {
+                j.effort
+            } else {
+                f64::INFINITY
+            };
         }
         let tj = model.joint(frames::TORSO_LIFT_JOINT)?;
         let torso_limits = (tj.lower, tj.upper);
-        let gains = std::array::from_fn(|i| TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio));
+        let gains = std::array::from_fn(|i| {
+            TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio)
+        });
         let q0 = cfg.initial_position_rad;
         let t0 = cfg.initial_torso_position_m;
         // Field-named errors for the initial configuration.
@@ -203,7 +269,13 @@ impl Simulation {
             if q0[i] < limits[i].0 || q0[i] > limits[i].1 {
                 return Err(SimError::InvalidConfig {
                     field: format!("initial_position_rad[{i}]"),
-                    reason: format!("{} outside the limits [{}, {}] of {}", q0[i], limits[i].0, limits[i].1, frames::ARM_JOINTS[i]),
+                    reason: format!(
+                        "{} outside the limits [{}, {}] of {}",
+                        q0[i],
+                        limits[i].0,
+                        limits[i].1,
+                        frames::ARM_JOINTS[i]
+                    ),
                 });
             }
         }
@@ -214,6 +286,11 @@ impl Simulation {
             });
         }
         let world = RobotWorld::build(&model, &urdf, &cfg, &q0, t0)?;
+        // The tool the F/T sensor carries: the hook (its mass and centre in the sensor frame).
+        let hook = &model.links[model.link_id(frames::HOOK)?];
+        let sensor_from_hook = model.chain(frames::FT_SENSOR, frames::HOOK)?.fk(&[])?;
+        let hook_mass_kg = hook.inertial.mass_kg;
+        let hook_com_sensor_m = (sensor_from_hook * hook.inertial.com_link_m).coords;
         let rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let mut sim = Self {
             cfg,
@@ -233,11 +310,20 @@ impl Simulation {
             torso_velocity_m_per_s: 0.0,
             torso_profile_m: t0,
             wrenches: Vec::new(),
+            mechanism: None,
+            mech_bodies: None,
+            hook_contact: (Vector3::zeros(), Vector3::zeros(), 0),
+            ft_bias: [0.0; 6],
+            ft_tare: [0.0; 6],
+            hook_mass_kg: 0.0,
+            hook_com_sensor_m: Vector3::zeros(),
             rng,
             step: 0,
             rejected: 0,
             measured: ArmState::default(),
         };
+        sim.hook_mass_kg = hook_mass_kg;
+        sim.hook_com_sensor_m = hook_com_sensor_m;
         sim.reset(&q0, t0)?;
         Ok(sim)
     }
@@ -270,7 +356,11 @@ impl Simulation {
     /// Gravity torques g(q) of the arm chain (torques gravity exerts; -g compensates) at the
     /// true torso orientation (Nm).
     pub fn gravity_torques_nm(&self, position_rad: &[f64; ARM_DOF]) -> [f64; ARM_DOF] {
-        let g_torso = self.world_from_link_unchecked(frames::TORSO).rotation.inverse() * Vector3::new(0.0, 0.0, -9.81);
+        let g_torso = self
+            .world_from_link_unchecked(frames::TORSO)
+            .rotation
+            .inverse()
+            * Vector3::new(0.0, 0.0, -9.81);
         match self.chain.gravity_torques(position_rad, &g_torso) {
             Ok(g) => std::array::from_fn(|i| g[i]),
             Err(_) => [0.0; ARM_DOF],
@@ -285,15 +375,24 @@ impl Simulation {
         for i in 0..ARM_DOF {
             let v = position_rad[i];
             if !v.is_finite() {
-                return Err(SimError::NonFinite { what: format!("position_rad[{i}]") });
+                return Err(SimError::NonFinite {
+                    what: format!("position_rad[{i}]"),
+                });
             }
             let (lo, hi) = self.limits[i];
             if v < lo || v > hi {
-                return Err(SimError::OutOfLimit { joint: frames::ARM_JOINTS[i].to_string(), value: v, min: lo, max: hi });
+                return Err(SimError::OutOfLimit {
+                    joint: frames::ARM_JOINTS[i].to_string(),
+                    value: v,
+                    min: lo,
+                    max: hi,
+                });
             }
         }
         if !torso_position_m.is_finite() {
-            return Err(SimError::NonFinite { what: "torso_position_m".into() });
+            return Err(SimError::NonFinite {
+                what: "torso_position_m".into(),
+            });
         }
         let (lo, hi) = self.torso_limits;
         if torso_position_m < lo || torso_position_m > hi {
@@ -304,11 +403,24 @@ impl Simulation {
                 max: hi,
             });
         }
-        self.world = RobotWorld::build(&self.model, &self.urdf, &self.cfg, position_rad, torso_position_m)?;
+        self.world = RobotWorld::build(
+            &self.model,
+            &self.urdf,
+            &self.cfg,
+            position_rad,
+            torso_position_m,
+        )?;
+        self.mech_bodies = match &self.mechanism {
+            Some((placed, q)) => Some(mechanism::build(&mut self.world.physics, placed, *q)?),
+            None => None,
+        };
         let g = self.gravity_torques_nm(position_rad);
         for i in 0..ARM_DOF {
             let k = self.cfg.sea[i].spring_stiffness_nm_per_rad;
-            self.motors[i] = MotorState { theta_rad: position_rad[i] - g[i] / k, omega_rad_per_s: 0.0 };
+            self.motors[i] = MotorState {
+                theta_rad: position_rad[i] - g[i] / k,
+                omega_rad_per_s: 0.0,
+            };
             self.motor_torque[i] = -g[i];
         }
         self.set_springs();
@@ -319,17 +431,136 @@ impl Simulation {
         self.torso_profile_m = torso_position_m;
         self.wrenches.clear();
         self.rng = ChaCha8Rng::seed_from_u64(self.cfg.seed);
+        self.hook_contact = (Vector3::zeros(), Vector3::zeros(), 0);
+        for i in 0..6 {
+            let sd = if i < 3 {
+                self.cfg.ft_force_bias_std_n
+            } else {
+                self.cfg.ft_torque_bias_std_nm
+            };
+            self.ft_bias[i] = sd * gaussian(&mut self.rng);
+        }
+        self.ft_tare = [0.0; 6];
+        self.tare_ft();
         self.step = 0;
         self.rejected = 0;
         self.measured = self.sample_sensors();
         Ok(())
     }
 
+    /// Load (or with `None` remove) the mechanism, at `opening` (rad or m, clamped to its
+    /// travel), and reset the robot at its current true configuration (see [`Self::reset`]).
+    pub fn set_mechanism(
+        &mut self,
+        mechanism: Option<PlacedMechanism>,
+        opening: f64,
+    ) -> Result<()> {
+        if !opening.is_finite() {
+            return Err(SimError::NonFinite {
+                what: "mechanism opening".into(),
+            });
+        }
+        self.mechanism = mechanism.map(|m| (m, opening));
+        let (q, _) = self.joint_q_qd();
+        let (torso, _) = self.torso_q_qd();
+        let q = std::array::from_fn(|i| q[i].clamp(self.limits[i].0, self.limits[i].1));
+        self.reset(&q, torso.clamp(self.torso_limits.0, self.torso_limits.1))
+    }
+
+    /// The loaded mechanism and the opening it is reset to.
+    pub fn mechanism(&self) -> Option<&PlacedMechanism> {
+        self.mechanism.as_ref().map(|(m, _)| m)
+    }
+
+    /// The raw F/T reading (sensor frame: force N, torque Nm) without noise: the hook's load
+    /// on the sensor (contact wrench + the hook's weight; its inertial load is neglected: the
+    /// hook is 0.12 kg and pulls accelerate it by < 0.5 m/s^2, < 0.06 N) plus the bias.
+    fn ft_raw(&self) -> [f64; 6] {
+        let world_from_sensor = self.world_from_link_unchecked(frames::FT_SENSOR);
+        let r_inv = world_from_sensor.rotation.inverse();
+        let weight = r_inv * Vector3::new(0.0, 0.0, -9.81 * self.hook_mass_kg);
+        let (f_w, t_w, _) = self.hook_contact;
+        let f = r_inv * f_w + weight;
+        let t = r_inv * t_w + self.hook_com_sensor_m.cross(&weight);
+        [
+            f.x + self.ft_bias[0],
+            f.y + self.ft_bias[1],
+            f.z + self.ft_bias[2],
+            t.x + self.ft_bias[3],
+            t.y + self.ft_bias[4],
+            t.z + self.ft_bias[5],
+        ]
+    }
+
+    /// Tare the F/T sensor, as its driver does with the tool hanging free: the current reading
+    /// (bias + the hook's weight in the current orientation + any contact load) becomes zero.
+    /// The offset includes the noise of a 100-sample average (sigma / 10), drawn from the
+    /// simulation's generator. Reset tares once, with the robot at rest.
+    pub fn tare_ft(&mut self) {
+        let raw = self.ft_raw();
+        for i in 0..6 {
+            let sd = if i < 3 {
+                self.cfg.ft_force_noise_std_n
+            } else {
+                self.cfg.ft_torque_noise_std_nm
+            };
+            self.ft_tare[i] = raw[i] + sd / 10.0 * gaussian(&mut self.rng);
+        }
+    }
+
+    /// Sum the contact impulses on the hook's colliders of the last step: force on the hook
+    /// (world, N) and torque about the F/T sensor origin (world, Nm), and the contact count.
+    /// rapier reports per contact point the normal impulse along the manifold normal (from
+    /// collider 1 to 2, acting on collider 1 as `-impulse * normal`) and the friction impulse
+    /// (world vector, on collider 1 with the same sign convention).
+    fn hook_contact_wrench(&self) -> (Vector3<f64>, Vector3<f64>, usize) {
+        let Some(hook_colliders) = self.world.link_colliders.get(frames::HOOK) else {
+            return (Vector3::zeros(), Vector3::zeros(), 0);
+        };
+        let physics = &self.world.physics;
+        let origin = self
+            .world_from_link_unchecked(frames::FT_SENSOR)
+            .translation
+            .vector;
+        let dt = self.cfg.dt_s;
+        let mut f = Vector3::zeros();
+        let mut t = Vector3::zeros();
+        let mut n = 0;
+        for &ch in hook_colliders {
+            for pair in physics.narrow_phase.contact_pairs_with(ch) {
+                // Impulses act on collider 1 as stored; on collider 2 with the opposite sign.
+                let sign = if pair.collider1 == ch { 1.0 } else { -1.0 };
+                let Some(c1) = physics.colliders.get(pair.collider1) else {
+                    continue;
+                };
+                let pose1 = to_isometry(c1.position());
+                for m in pair.solver_manifolds() {
+                    let normal = to_na(m.data.normal);
+                    for p in &m.points {
+                        if p.data.impulse == 0.0 && p.data.warmstart_tangent_world == Vector::ZERO {
+                            continue;
+                        }
+                        let imp = -(normal * p.data.impulse)
+                            + to_na(p.data.warmstart_tangent_world) * CONTACT_TANGENT_SIGN;
+                        let force = sign * imp / dt;
+                        let point = pose1 * nalgebra::Point3::from(to_na(p.local_p1));
+                        f += force;
+                        t += (point.coords - origin).cross(&force);
+                        n += 1;
+                    }
+                }
+            }
+        }
+        (f, t, n)
+    }
+
     /// Set the torso lift target (m); clamped to the joint limits. The torso moves towards it at
     /// most at `torso_speed_limit_m_per_s` and then holds (kinematic DoF: holds any load).
     pub fn set_torso_target(&mut self, position_m: f64) -> Result<()> {
         if !position_m.is_finite() {
-            return Err(SimError::NonFinite { what: "torso target".into() });
+            return Err(SimError::NonFinite {
+                what: "torso target".into(),
+            });
         }
         self.torso_target_m = position_m.clamp(self.torso_limits.0, self.torso_limits.1);
         Ok(())
@@ -346,16 +577,36 @@ impl Simulation {
         duration_s: f64,
     ) -> Result<()> {
         if !self.world.link_bodies.contains_key(link) {
-            return Err(SimError::UnknownLink { name: link.to_string() });
+            return Err(SimError::UnknownLink {
+                name: link.to_string(),
+            });
         }
-        if !force_world_n.iter().chain(torque_world_nm.iter()).all(|v| v.is_finite()) {
-            return Err(SimError::NonFinite { what: "wrench".into() });
+        if !force_world_n
+            .iter()
+            .chain(torque_world_nm.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(SimError::NonFinite {
+                what: "wrench".into(),
+            });
         }
         if !(duration_s.is_finite() && duration_s >= 0.0) {
-            return Err(SimError::InvalidArgument { what: "duration_s".into(), reason: format!("{duration_s} must be >= 0") });
+            return Err(SimError::InvalidArgument {
+                what: "duration_s".into(),
+                reason: format!("{duration_s} must be >= 0"),
+            });
         }
-        let until_s = if duration_s == 0.0 { f64::INFINITY } else { self.time_s() + duration_s };
-        self.wrenches.push(ExternalWrench { link: link.to_string(), force_world_n, torque_world_nm, until_s });
+        let until_s = if duration_s == 0.0 {
+            f64::INFINITY
+        } else {
+            self.time_s() + duration_s
+        };
+        self.wrenches.push(ExternalWrench {
+            link: link.to_string(),
+            force_world_n,
+            torque_world_nm,
+            until_s,
+        });
         Ok(())
     }
 
@@ -400,24 +651,40 @@ impl Simulation {
     fn torso_q_qd(&self) -> (f64, f64) {
         let mb = self.multibody();
         match mb.link(self.world.torso_link_id) {
-            Some(l) => (l.joint().coords()[0], mb.generalized_velocity()[l.assembly_id()]),
+            Some(l) => (
+                l.joint().coords()[0],
+                mb.generalized_velocity()[l.assembly_id()],
+            ),
             None => (0.0, 0.0),
         }
     }
 
     fn set_springs(&mut self) {
         let ids = self.world.arm_link_ids;
-        let Some(mb) = self.world.physics.multibody_joints.get_multibody_mut(self.world.multibody) else { return };
+        let Some(mb) = self
+            .world
+            .physics
+            .multibody_joints
+            .get_multibody_mut(self.world.multibody)
+        else {
+            return;
+        };
         for i in 0..ARM_DOF {
             if let Some(l) = mb.link_mut(ids[i]) {
-                l.joint.set_spring(3, self.cfg.sea[i].spring_stiffness_nm_per_rad, self.motors[i].theta_rad);
+                l.joint.set_spring(
+                    3,
+                    self.cfg.sea[i].spring_stiffness_nm_per_rad,
+                    self.motors[i].theta_rad,
+                );
             }
         }
     }
 
     fn world_from_link_unchecked(&self, link: &str) -> Isometry3<f64> {
         match self.world.link_bodies.get(link) {
-            Some((h, body_from_link)) => to_isometry(self.world.physics.bodies[*h].position()) * body_from_link,
+            Some((h, body_from_link)) => {
+                to_isometry(self.world.physics.bodies[*h].position()) * body_from_link
+            }
             None => Isometry3::identity(),
         }
     }
@@ -425,7 +692,9 @@ impl Simulation {
     /// Pose of any URDF link in the world frame.
     pub fn world_from_link(&self, link: &str) -> Result<Isometry3<f64>> {
         if !self.world.link_bodies.contains_key(link) {
-            return Err(SimError::UnknownLink { name: link.to_string() });
+            return Err(SimError::UnknownLink {
+                name: link.to_string(),
+            });
         }
         Ok(self.world_from_link_unchecked(link))
     }
@@ -448,8 +717,10 @@ impl Simulation {
                 self.hold_latch = None;
                 for i in 0..TORQUE_DOF {
                     let p = &self.cfg.sea[i];
-                    let tau_d = cmd.effort_nm[i].clamp(-self.effort_limits[i], self.effort_limits[i]);
-                    self.motor_torque[i] = sea::torque_loop_nm(p, &self.gains[i], &self.motors[i], q[i], qd[i], tau_d);
+                    let tau_d =
+                        cmd.effort_nm[i].clamp(-self.effort_limits[i], self.effort_limits[i]);
+                    self.motor_torque[i] =
+                        sea::torque_loop_nm(p, &self.gains[i], &self.motors[i], q[i], qd[i], tau_d);
                 }
                 // J5, J6: stiff position servo; the set point includes the spring deflection
                 // that holds the wrist's own gravity load, so only external loads deflect it.
@@ -457,26 +728,38 @@ impl Simulation {
                 for i in TORQUE_DOF..ARM_DOF {
                     let p = &self.cfg.sea[i];
                     let (lo, hi) = self.limits[i];
-                    let target = cmd.position_rad[i - TORQUE_DOF].clamp(lo, hi) - g[i] / p.spring_stiffness_nm_per_rad;
-                    self.motor_torque[i] = sea::position_servo_nm(p, &self.motors[i], q[i], target, bw, zp);
+                    let target = cmd.position_rad[i - TORQUE_DOF].clamp(lo, hi)
+                        - g[i] / p.spring_stiffness_nm_per_rad;
+                    self.motor_torque[i] =
+                        sea::position_servo_nm(p, &self.motors[i], q[i], target, bw, zp);
                 }
             }
             ArmCommandMode::Hold => {
-                let latch = *self.hold_latch.get_or_insert(std::array::from_fn(|i| self.motors[i].theta_rad));
+                let latch = *self
+                    .hold_latch
+                    .get_or_insert(std::array::from_fn(|i| self.motors[i].theta_rad));
                 for i in 0..ARM_DOF {
                     let p = &self.cfg.sea[i];
-                    self.motor_torque[i] = sea::position_servo_nm(p, &self.motors[i], q[i], latch[i], bw, zp);
+                    self.motor_torque[i] =
+                        sea::position_servo_nm(p, &self.motors[i], q[i], latch[i], bw, zp);
                 }
             }
         }
         self.applied_mode = mode;
         for i in 0..ARM_DOF {
-            sea::integrate_motor(&self.cfg.sea[i], &mut self.motors[i], q[i], self.motor_torque[i], dt);
+            sea::integrate_motor(
+                &self.cfg.sea[i],
+                &mut self.motors[i],
+                q[i],
+                self.motor_torque[i],
+                dt,
+            );
         }
         self.set_springs();
         self.drive_torso(dt);
         self.apply_wrenches();
         self.world.physics.step();
+        self.hook_contact = self.hook_contact_wrench();
         self.step += 1;
         self.measured = self.sample_sensors();
         self.measured
@@ -493,13 +776,22 @@ impl Simulation {
         let v_lim = vmax.min(v_brake.max(amax * dt));
         let v_des = (err / dt).clamp(-v_lim, v_lim);
         let v_prev = self.torso_velocity_m_per_s;
-        let v = v_des.clamp(v_prev - amax * dt, v_prev + amax * dt).clamp(-vmax, vmax);
+        let v = v_des
+            .clamp(v_prev - amax * dt, v_prev + amax * dt)
+            .clamp(-vmax, vmax);
         self.torso_velocity_m_per_s = v;
         self.torso_profile_m += v * dt;
         let k = self.cfg.torso_servo_stiffness_n_per_m;
         let rest = self.torso_profile_m + self.cfg.torso_servo_damping_ns_per_m / k * v;
         let id = self.world.torso_link_id;
-        let Some(mb) = self.world.physics.multibody_joints.get_multibody_mut(self.world.multibody) else { return };
+        let Some(mb) = self
+            .world
+            .physics
+            .multibody_joints
+            .get_multibody_mut(self.world.multibody)
+        else {
+            return;
+        };
         if let Some(l) = mb.link_mut(id) {
             l.joint.set_spring(0, k, rest);
         }
@@ -515,7 +807,9 @@ impl Simulation {
             }
         }
         for w in &self.wrenches {
-            let Some(&(h, _)) = self.world.link_bodies.get(&w.link) else { continue };
+            let Some(&(h, _)) = self.world.link_bodies.get(&w.link) else {
+                continue;
+            };
             let origin = self.world_from_link_unchecked(&w.link).translation.vector;
             if let Some(rb) = self.world.physics.bodies.get_mut(h) {
                 rb.add_force_at_point(to_glam(&w.force_world_n), to_glam(&origin), true);
@@ -527,16 +821,59 @@ impl Simulation {
     fn sample_sensors(&mut self) -> ArmState {
         let (q, qd) = self.joint_q_qd();
         let (torso, _) = self.torso_q_qd();
-        let mut s = ArmState { step: self.step, time_s: self.time_s(), torso_position_m: torso, ..Default::default() };
+        let mut s = ArmState {
+            step: self.step,
+            time_s: self.time_s(),
+            torso_position_m: torso,
+            ..Default::default()
+        };
         // Fixed draw order and count per step, whatever the standard deviations.
         for i in 0..ARM_DOF {
             let tau_s = sea::spring_torque_nm(&self.cfg.sea[i], &self.motors[i], q[i]);
             s.position_rad[i] = q[i] + self.cfg.position_noise_std_rad * gaussian(&mut self.rng);
-            s.velocity_rad_per_s[i] = qd[i] + self.cfg.velocity_noise_std_rad_per_s * gaussian(&mut self.rng);
+            s.velocity_rad_per_s[i] =
+                qd[i] + self.cfg.velocity_noise_std_rad_per_s * gaussian(&mut self.rng);
             s.effort_nm[i] = tau_s + self.cfg.effort_noise_std_nm * gaussian(&mut self.rng);
         }
         s.torso_position_m += self.cfg.torso_noise_std_m * gaussian(&mut self.rng);
+        let raw = self.ft_raw();
+        for i in 0..6 {
+            let sd = if i < 3 {
+                self.cfg.ft_force_noise_std_n
+            } else {
+                self.cfg.ft_torque_noise_std_nm
+            };
+            let v = raw[i] - self.ft_tare[i] + sd * gaussian(&mut self.rng);
+            if i < 3 {
+                s.ft_force_n[i] = v;
+            } else {
+                s.ft_torque_nm[i - 3] = v;
+            }
+        }
         s
+    }
+
+    fn mechanism_truth(&self) -> Option<MechanismTruth> {
+        let (placed, _) = self.mechanism.as_ref()?;
+        let bodies = self.mech_bodies.as_ref()?;
+        let spec = &placed.spec;
+        let (opening, opening_rate) = mechanism::opening(&self.world.physics, bodies, spec.kind);
+        let (p, a) = spec.axis_in_root();
+        Some(MechanismTruth {
+            name: spec.name.clone(),
+            kind: spec.kind,
+            joint: spec.joint.clone(),
+            opening,
+            opening_rate,
+            axis_point_world_m: (placed.world_from_root * p).coords,
+            axis_world: placed.world_from_root.rotation * a.into_inner(),
+            world_from_grasp: mechanism::world_from_link(
+                &self.world.physics,
+                bodies,
+                &spec.grasp_link,
+            )
+            .unwrap_or_else(Isometry3::identity),
+        })
     }
 
     /// The true state (tests and tools).
@@ -557,7 +894,9 @@ impl Simulation {
             time_s: now,
             position_rad: q,
             velocity_rad_per_s: qd,
-            spring_torque_nm: std::array::from_fn(|i| sea::spring_torque_nm(&self.cfg.sea[i], &self.motors[i], q[i])),
+            spring_torque_nm: std::array::from_fn(|i| {
+                sea::spring_torque_nm(&self.cfg.sea[i], &self.motors[i], q[i])
+            }),
             motor_position_rad: std::array::from_fn(|i| self.motors[i].theta_rad),
             motor_velocity_rad_per_s: std::array::from_fn(|i| self.motors[i].omega_rad_per_s),
             motor_torque_nm: self.motor_torque,
@@ -572,6 +911,14 @@ impl Simulation {
             external_force_world_n: f,
             external_torque_world_nm: t,
             applied_mode: self.applied_mode,
+            hook_contact_force_world_n: self.hook_contact.0,
+            hook_contact_torque_world_nm: self.hook_contact.1,
+            hook_contact_points: self.hook_contact.2,
+            mechanism: self.mechanism_truth(),
         }
     }
 }
+
+/// Sign of rapier's world-frame friction impulse relative to the force on collider 1 (checked
+/// by `tests/hook_contact.rs` against a known applied load).
+const CONTACT_TANGENT_SIGN: f64 = -1.0;

@@ -23,7 +23,10 @@ pub const ENVIRONMENT_COLLISION_GROUP: Group = Group::GROUP_2;
 pub fn to_pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion();
-    Pose::from_parts(Vector::new(t.x, t.y, t.z), Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize())
+    Pose::from_parts(
+        Vector::new(t.x, t.y, t.z),
+        Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize(),
+    )
 }
 
 /// rapier (glam) pose -> nalgebra isometry.
@@ -46,7 +49,39 @@ pub fn to_glam(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }
 
-fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+/// Friction coefficient of the robot's colliders other than the hook (painted aluminium).
+pub const ROBOT_FRICTION: f64 = 0.3;
+
+/// A URDF collision element as a parry shape and its pose in the owning body (`body_from_l` =
+/// pose of the URDF link in that body). URDF cylinders and capsules run along z, parry's along
+/// y. Meshes are not supported (`None`; this robot and the mechanisms use none).
+pub fn urdf_collision_shape(
+    c: &urdf_rs::Collision,
+    body_from_l: &Isometry3<f64>,
+) -> Option<(SharedShape, Isometry3<f64>)> {
+    let pose = body_from_l * urdf_pose(&c.origin);
+    let y_to_z = Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    match &c.geometry {
+        urdf_rs::Geometry::Box { size } => Some((
+            SharedShape::cuboid(size.0[0] / 2.0, size.0[1] / 2.0, size.0[2] / 2.0),
+            pose,
+        )),
+        urdf_rs::Geometry::Cylinder { radius, length } => {
+            Some((SharedShape::cylinder(length / 2.0, *radius), pose * y_to_z))
+        }
+        urdf_rs::Geometry::Capsule { radius, length } => {
+            Some((SharedShape::capsule_y(length / 2.0, *radius), pose * y_to_z))
+        }
+        urdf_rs::Geometry::Sphere { radius } => Some((SharedShape::ball(*radius), pose)),
+        urdf_rs::Geometry::Mesh { .. } => None,
+    }
+}
+
+/// Pose of a URDF origin element.
+pub fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     epc_kinematics::model::pose_to_isometry(p.xyz.0, p.rpy.0)
 }
 
@@ -66,22 +101,34 @@ pub struct RobotWorld {
     pub link_bodies: HashMap<String, (RigidBodyHandle, Isometry3<f64>)>,
     /// Rigid bodies in insertion order (to reset forces).
     pub bodies: Vec<RigidBodyHandle>,
+    /// Colliders of every URDF link that has any (the hook's carry the F/T sensor's load).
+    pub link_colliders: HashMap<String, Vec<ColliderHandle>>,
 }
 
 impl RobotWorld {
     /// Build the world at `q_arm` (J0..J6) and `torso_m`.
-    pub fn build(model: &RobotModel, robot: &urdf_rs::Robot, cfg: &SimConfig, q_arm: &[f64; ARM_DOF], torso_m: f64) -> Result<Self> {
+    pub fn build(
+        model: &RobotModel,
+        robot: &urdf_rs::Robot,
+        cfg: &SimConfig,
+        q_arm: &[f64; ARM_DOF],
+        torso_m: f64,
+    ) -> Result<Self> {
         let torso_joint = model.joint_id(frames::TORSO_LIFT_JOINT)?;
         let mut active = vec![torso_joint];
         for name in frames::ARM_JOINTS {
             let j = model.joint_id(name)?;
             if model.joints[j].kind != JointKind::Revolute {
-                return Err(SimError::InvalidModel { reason: format!("`{name}` must be revolute") });
+                return Err(SimError::InvalidModel {
+                    reason: format!("`{name}` must be revolute"),
+                });
             }
             active.push(j);
         }
         if model.joints[torso_joint].kind != JointKind::Prismatic {
-            return Err(SimError::InvalidModel { reason: "`torso_lift_joint` must be prismatic".into() });
+            return Err(SimError::InvalidModel {
+                reason: "`torso_lift_joint` must be prismatic".into(),
+            });
         }
 
         // Owner body of every link: walk up through non-active joints (frozen at q = 0).
@@ -100,12 +147,16 @@ impl RobotWorld {
             }
             owner.push((cur, body_from_l));
         }
-        let body_links: Vec<usize> =
-            std::iter::once(model.root).chain(active.iter().map(|&j| model.joints[j].child)).collect();
+        let body_links: Vec<usize> = std::iter::once(model.root)
+            .chain(active.iter().map(|&j| model.joints[j].child))
+            .collect();
         if model.links[model.root].name != frames::BASE {
-            return Err(SimError::InvalidModel { reason: format!("root link must be `{}`", frames::BASE) });
+            return Err(SimError::InvalidModel {
+                reason: format!("root link must be `{}`", frames::BASE),
+            });
         }
-        let urdf_links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let urdf_links: HashMap<&str, &urdf_rs::Link> =
+            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
 
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
@@ -117,65 +168,68 @@ impl RobotWorld {
             Translation3::new(bx, by, 0.0),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), byaw),
         );
-        let groups = InteractionGroups::new(ROBOT_COLLISION_GROUP, ENVIRONMENT_COLLISION_GROUP, InteractionTestMode::And);
+        let groups = InteractionGroups::new(
+            ROBOT_COLLISION_GROUP,
+            ENVIRONMENT_COLLISION_GROUP,
+            InteractionTestMode::And,
+        );
         let mut handle_of_link: HashMap<usize, RigidBodyHandle> = HashMap::new();
         let mut bodies = Vec::new();
+        let mut link_colliders: HashMap<String, Vec<ColliderHandle>> = HashMap::new();
         for &bl in &body_links {
             let mut mprops = MassProperties::default();
-            let mut shapes: Vec<(SharedShape, Isometry3<f64>)> = Vec::new();
+            let mut shapes: Vec<(SharedShape, Isometry3<f64>, f64, String)> = Vec::new();
             for (l, (o, body_from_l)) in owner.iter().enumerate() {
                 if *o != bl {
                     continue;
                 }
-                let Some(ul) = urdf_links.get(model.links[l].name.as_str()) else { continue };
+                let Some(ul) = urdf_links.get(model.links[l].name.as_str()) else {
+                    continue;
+                };
                 let m = ul.inertial.mass.value;
                 if m > 0.0 {
                     let i = &ul.inertial.inertia;
-                    let inertia = Matrix::from_cols_array(&[i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz]);
+                    let inertia = Matrix::from_cols_array(&[
+                        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+                    ]);
                     let local = MassProperties::with_inertia_matrix(Vector::ZERO, m, inertia);
-                    mprops += local.transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
+                    mprops += local
+                        .transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
                 }
                 if cfg.robot_colliders {
                     for c in &ul.collision {
-                        let pose = body_from_l * urdf_pose(&c.origin);
-                        // URDF cylinders and capsules run along z; parry's along y.
-                        let y_to_z = Isometry3::from_parts(
-                            Translation3::identity(),
-                            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
-                        );
-                        let shape = match &c.geometry {
-                            urdf_rs::Geometry::Box { size } => {
-                                Some((SharedShape::cuboid(size.0[0] / 2.0, size.0[1] / 2.0, size.0[2] / 2.0), pose))
-                            }
-                            urdf_rs::Geometry::Cylinder { radius, length } => {
-                                Some((SharedShape::cylinder(length / 2.0, *radius), pose * y_to_z))
-                            }
-                            urdf_rs::Geometry::Capsule { radius, length } => {
-                                Some((SharedShape::capsule_y(length / 2.0, *radius), pose * y_to_z))
-                            }
-                            urdf_rs::Geometry::Sphere { radius } => Some((SharedShape::ball(*radius), pose)),
-                            // Meshes are not used by this robot; skipped.
-                            urdf_rs::Geometry::Mesh { .. } => None,
-                        };
-                        shapes.extend(shape);
+                        if let Some((shape, pose)) = urdf_collision_shape(c, body_from_l) {
+                            let friction = if model.links[l].name == frames::HOOK {
+                                cfg.hook_friction
+                            } else {
+                                ROBOT_FRICTION
+                            };
+                            shapes.push((shape, pose, friction, model.links[l].name.clone()));
+                        }
                     }
                 }
             }
             let builder = if bl == model.root {
                 RigidBodyBuilder::fixed().pose(to_pose(&world_from_base))
             } else {
-                RigidBodyBuilder::dynamic().pose(to_pose(&world_from_base)).additional_mass_properties(mprops)
+                RigidBodyBuilder::dynamic()
+                    .pose(to_pose(&world_from_base))
+                    .additional_mass_properties(mprops)
             };
             let rb = builder.can_sleep(false).build();
             let h = physics.bodies.insert(rb);
-            for (shape, pose) in shapes {
+            for (shape, pose, friction, link_name) in shapes {
                 let col = ColliderBuilder::new(shape)
                     .position(to_pose(&pose))
                     .density(0.0)
+                    .friction(friction)
                     .collision_groups(groups)
                     .solver_groups(groups)
                     .build();
-                physics.colliders.insert_with_parent(col, h, &mut physics.bodies);
+                let ch = physics
+                    .colliders
+                    .insert_with_parent(col, h, &mut physics.bodies);
+                link_colliders.entry(link_name).or_default().push(ch);
             }
             handle_of_link.insert(bl, h);
             bodies.push(h);
@@ -188,7 +242,8 @@ impl RobotWorld {
             let a = mj.axis.into_inner();
             let frame_rot = Rotation::from_rotation_arc(Vector::X, Vector::new(a.x, a.y, a.z));
             let frame_in_child = Pose::from_rotation(frame_rot);
-            let frame_in_parent = to_pose(&(body_from_parent * mj.parent_from_joint)) * frame_in_child;
+            let frame_in_parent =
+                to_pose(&(body_from_parent * mj.parent_from_joint)) * frame_in_child;
             let (locked, axis) = if n == 0 {
                 (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX)
             } else {
@@ -206,16 +261,24 @@ impl RobotWorld {
             // one (LU dimension mismatch panic); the torso is a stiff implicit servo instead.
             let inserted = physics.multibody_joints.insert(h1, h2, b.build(), true);
             if inserted.is_none() {
-                return Err(SimError::InvalidModel { reason: format!("cannot insert multibody joint `{}`", mj.name) });
+                return Err(SimError::InvalidModel {
+                    reason: format!("cannot insert multibody joint `{}`", mj.name),
+                });
             }
         }
         let base = handle_of_link[&model.root];
         let root_id = *physics
             .multibody_joints
             .rigid_body_link(base)
-            .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
+            .ok_or_else(|| SimError::InvalidModel {
+                reason: "no multibody".into(),
+            })?;
         let link_id = |physics: &PhysicsWorld, link: usize| -> usize {
-            physics.multibody_joints.rigid_body_link(handle_of_link[&link]).map(|l| l.id).unwrap_or(0)
+            physics
+                .multibody_joints
+                .rigid_body_link(handle_of_link[&link])
+                .map(|l| l.id)
+                .unwrap_or(0)
         };
         let torso_link_id = link_id(&physics, model.joints[torso_joint].child);
         let mut arm_link_ids = [0; ARM_DOF];
@@ -227,7 +290,9 @@ impl RobotWorld {
             let mb = physics
                 .multibody_joints
                 .get_multibody_mut(root_id.multibody)
-                .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
+                .ok_or_else(|| SimError::InvalidModel {
+                    reason: "no multibody".into(),
+                })?;
             mb.set_self_contacts_enabled(false);
             let ndofs = mb.ndofs();
             let mut disp = vec![0.0; ndofs];
@@ -239,10 +304,14 @@ impl RobotWorld {
             mb.damping_mut()[torso_dof] = cfg.torso_servo_damping_ns_per_m;
             disp[torso_dof] = torso_m;
             if let Some(l) = mb.link_mut(torso_link_id) {
-                l.joint.set_spring(0, cfg.torso_servo_stiffness_n_per_m, torso_m);
+                l.joint
+                    .set_spring(0, cfg.torso_servo_stiffness_n_per_m, torso_m);
             }
             for i in 0..ARM_DOF {
-                let dof = mb.link(arm_link_ids[i]).map(|l| l.assembly_id()).unwrap_or(0);
+                let dof = mb
+                    .link(arm_link_ids[i])
+                    .map(|l| l.assembly_id())
+                    .unwrap_or(0);
                 mb.damping_mut()[dof] = cfg.joint_damping_nms_per_rad[i];
                 mb.armature_mut()[dof] = cfg.joint_armature_kg_m2[i];
                 disp[dof] = q_arm[i];
@@ -265,8 +334,20 @@ impl RobotWorld {
 
         let mut link_bodies = HashMap::new();
         for (l, (o, body_from_l)) in owner.iter().enumerate() {
-            link_bodies.insert(model.links[l].name.clone(), (handle_of_link[o], *body_from_l));
+            link_bodies.insert(
+                model.links[l].name.clone(),
+                (handle_of_link[o], *body_from_l),
+            );
         }
-        Ok(Self { physics, base, multibody: root_id.multibody, torso_link_id, arm_link_ids, link_bodies, bodies })
+        Ok(Self {
+            physics,
+            base,
+            multibody: root_id.multibody,
+            torso_link_id,
+            arm_link_ids,
+            link_bodies,
+            bodies,
+            link_colliders,
+        })
     }
 }
