@@ -1,12 +1,22 @@
 #!/usr/bin/env bash
-# Installs what is needed and runs the main job. For now (foundation issue) that is the
-# kinematics report: the arm's planar workspace per hook orientation and the torso height that
-# maximises it (paper Fig. 7), written to out/workspace_fig7.png, with an IK check.
-# The simulated door opening joins here as the roadmap's nodes land.
-#   usage: launch_scripts/demo.sh
+# Installs what is needed and runs the main job: a simulated door opening, end to end over DDS.
+# mock_hardware starts hooked on Right Door 1 (target position 2, base fixed); arm_impedance,
+# kinematics_estimator and cep_controller run on its simulated clock; an rclpy client sends the
+# OpenMechanism goal and prints the feedback and the result (opening, stop reason, estimated
+# radius). Everything runs in a private loopback-only network namespace.
+#   usage: launch_scripts/demo.sh [MECHANISM] [up|left]      (default right_door_1 left)
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$repo"
+mechanism="${1:-right_door_1}"
+hook="${2:-left}"
 bash launch_scripts/install_deps.sh
-cargo build --locked -p epc_kinematics --bin epc_workspace_report
-"$repo/target/debug/epc_workspace_report" --out "$repo/out"
+bash launch_scripts/setup_python.sh "$repo/.venv"
+cargo build --locked -p epc_mock_hardware -p epc_arm_impedance -p epc_kinematics_estimator -p epc_cep_controller
+export AMENT_PREFIX_PATH="$repo/.venv" EPC_LOG_DIR="$repo/out/logs"
+echo "== opening $mechanism with the hook $hook (logs in out/logs)"
+bash launch_scripts/netns_run.sh bash -c '
+  launch_scripts/start_all.sh "$1" & stack=$!
+  "$2/.venv/bin/python" launch_scripts/open_mechanism.py --hook "$3"; rc=$?
+  kill -TERM "$stack"; wait "$stack" 2>/dev/null
+  exit $rc' demo "$mechanism" "$repo" "$hook"

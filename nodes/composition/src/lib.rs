@@ -36,6 +36,9 @@
 
 #![warn(missing_docs)]
 
+pub mod trial;
+pub mod trial_plot;
+
 use epc_impedance::{ImpedanceCommand, ImpedanceController, ImpedanceError, ImpedanceGains, JepReport, JointEquilibrium};
 use epc_sim::{ArmCommand, ArmState, GroundTruth, SimConfig, SimError, Simulation};
 
@@ -49,6 +52,9 @@ pub enum CompositionError {
     /// controller's error is large).
     #[error("impedance controller: {0}")]
     Impedance(Box<ImpedanceError>),
+    /// The CEP controller or the estimator refused a request.
+    #[error("{0}")]
+    Component(String),
     /// A duration that is negative or not finite.
     #[error("duration {duration_s} s: must be finite and >= 0")]
     BadDuration {

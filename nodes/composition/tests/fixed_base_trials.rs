@@ -1,0 +1,70 @@
+//! Fixed-base pulling in one process: a right door, a left door and a drawer start hooked at
+//! target position 2 and open until the arm's reach ends the pull (the end-to-end
+//! behaviour, without DDS; `launch_scripts` and the rclpy suite run the same over DDS).
+
+use epc_cep::StopReason;
+use epc_composition::trial::{run_trial, TrialConfig};
+use epc_estimator::Kind;
+use epc_sim::mechanism::MechanismSpec;
+
+const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../urdf/mechanisms");
+
+fn run(name: &str) -> epc_composition::trial::TrialResult {
+    let spec = MechanismSpec::from_file(format!("{DIR}/{name}.urdf")).unwrap();
+    run_trial(spec, &TrialConfig::default()).unwrap()
+}
+
+#[test]
+fn a_right_door_opens_until_the_reach_ends_and_its_radius_is_estimated() {
+    let r = run("right_door_1");
+    assert!(
+        r.opening_true.to_degrees() > 25.0,
+        "opened {:.1} deg: {}",
+        r.opening_true.to_degrees(),
+        r.message
+    );
+    assert_eq!(r.stop, Some(StopReason::LeftWorkspace), "{}", r.message);
+    assert_eq!(r.estimated_kind, Kind::Rotary);
+    assert!(
+        (r.radius_estimated_m - r.radius_true_m).abs() < 0.05,
+        "radius {} vs {}",
+        r.radius_estimated_m,
+        r.radius_true_m
+    );
+    // The force stayed under the threshold all along and the hook stayed on.
+    assert!(r.samples.iter().all(|s| s.force_n <= s.force_threshold_n));
+}
+
+#[test]
+fn a_left_door_opens_and_stops_for_a_reason() {
+    let r = run("left_door_2");
+    assert!(
+        r.opening_true.to_degrees() > 20.0,
+        "opened {:.1} deg: {}",
+        r.opening_true.to_degrees(),
+        r.message
+    );
+    assert!(r.stop.is_some(), "{}", r.message);
+    assert_ne!(r.stop, Some(StopReason::HookSlipped), "{}", r.message);
+}
+
+#[test]
+fn a_drawer_opens_past_the_papers_30_cm_and_is_classified_prismatic() {
+    let r = run("drawer_1");
+    assert!(
+        r.opening_true > 0.30,
+        "opened {:.3} m: {}",
+        r.opening_true,
+        r.message
+    );
+    assert!(r.success);
+    assert_eq!(r.estimated_kind, Kind::Prismatic);
+}
+
+#[test]
+fn trials_are_deterministic_for_a_seed() {
+    let a = run("drawer_3");
+    let b = run("drawer_3");
+    assert_eq!(a.opening_true, b.opening_true);
+    assert_eq!(a.samples, b.samples);
+}

@@ -1,0 +1,315 @@
+"""cep_controller fed fake /joint_states, odom, ft/wrench and mechanism/kinematics by rclpy
+(paper sec. V, eqs. (2)-(8); frames and signs of notes/issue4_contract.md).
+
+The posture is fixed (the hook tip does not move), so every tick moves the CEP by the same
+m + h of eq. (2): 1 cm along v_tan plus the radial correction of eq. (6). The wrench is given
+in frame w and turned into ft_sensor_link here with an independent numpy FK from the URDF; the
+JEPs are checked against the CEPs with the same FK. Sensor messages are republished by a 20 Hz
+timer for the whole test (never a single publish)."""
+import math
+import time
+
+import numpy as np
+import pytest
+from rclpy.action import ActionClient
+from rosgraph_msgs.msg import Clock
+
+from builtin_interfaces.msg import Time
+from epc_msgs.action import OpenMechanism
+from epc_msgs.msg import CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from conftest import spin_until
+from urdf_gravity import Arm, axis_angle
+
+ARM_JOINTS = [f"arm_j{i}" for i in range(7)]
+# An IK solution (epc_kinematics) for the hook tip at (0.45, -0.15, -0.2) m in torso_link, hook
+# Up, with the torso at 0.3 m; the FK below checks that independently.
+Q = np.radians([16.194896817782496, 13.15999115576344, -27.156519117225955, 92.36585326297539,
+                19.124758677001978, -10.768347426114243, 27.48941944758989])
+TORSO_M = 0.3
+R = OpenMechanism.Result
+STATUS_SUCCEEDED, STATUS_CANCELED, STATUS_ABORTED = 4, 5, 6
+HINGE_W = np.array([0.0, -0.5, 0.0])  # a door hinged 0.5 m to the robot's right, axis +z
+
+
+def fk(tip, q, torso_m):
+    """(rotation, position) of `tip` in odom for the identity base, numpy FK along the URDF."""
+    chain = Arm(root="base_link", tip=tip)
+    values = dict(zip(ARM_JOINTS, q), torso_lift_joint=torso_m)
+    rot, pos = np.eye(3), np.zeros(3)
+    for j in chain.path:
+        pos = pos + rot @ j["xyz"]
+        rot = rot @ j["rot"]
+        v = values.get(j["name"], 0.0)
+        if j["type"] == "prismatic":
+            pos = pos + rot @ (j["axis"] / np.linalg.norm(j["axis"]) * v)
+        elif j["type"] in ("revolute", "continuous"):
+            rot = rot @ axis_angle(j["axis"], v)
+    return rot, pos
+
+
+def quat_matrix(o):
+    x, y, z, w = o.x, o.y, o.z, o.w
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+@pytest.fixture(scope="module")
+def frames():
+    """Frame w (contract: origin at the hook tip, x_w = horizontal approach axis, z_w up) and
+    the rotation of ft_sensor_link, both in odom."""
+    r_hook, p_hook = fk("hook_tip", Q, TORSO_M)
+    r_ft, _ = fk("ft_sensor_link", Q, TORSO_M)
+    np.testing.assert_allclose(p_hook - [0.0, 0.0, 0.7 + TORSO_M], [0.45, -0.15, -0.2], atol=1e-4)  # IK tolerance
+    a = r_hook[:, 0]
+    x = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
+    r_w = np.column_stack([x, np.cross([0.0, 0.0, 1.0], x), [0.0, 0.0, 1.0]])
+    return dict(r_w=r_w, p_w=p_hook, r_ft=r_ft)
+
+
+class Harness:
+    """Republishes the sensors at 20 Hz; records JEPs, CEPs, feedback and reset calls."""
+
+    def __init__(self, node, ns, frames):
+        self.node, self.ns, self.f = node, ns, frames
+        self.jeps, self.ceps, self.feedback, self.resets = [], [], [], []
+        node.create_subscription(JointEquilibriumPoint, f"{ns}/arm/jep", self.jeps.append, 100)
+        node.create_subscription(CartesianEquilibriumPoint, f"{ns}/cep", self.ceps.append, 100)
+        self.pubs = [node.create_publisher(JointState, "/joint_states", 10),
+                     node.create_publisher(WrenchStamped, f"{ns}/ft/wrench", 10),
+                     node.create_publisher(Odometry, f"{ns}/odom", 10),
+                     node.create_publisher(MechanismKinematics, f"{ns}/mechanism/kinematics", 10)]
+        node.create_service(Trigger, f"{ns}/kinematics_estimator/reset", self._reset)
+        self.force_w = np.array([20.0, 0.0, 0.0])
+        self.rotary = True
+        node.create_timer(0.05, self._publish)
+        self.client = ActionClient(node, OpenMechanism, f"{ns}/open_mechanism")
+
+    def _reset(self, request, response):
+        self.resets.append(time.monotonic())
+        response.success = True
+        response.message = "cleared (test)"
+        return response
+
+    def _publish(self):
+        now = self.node.get_clock().now().to_msg()
+        js, wr, od, mk = JointState(), WrenchStamped(), Odometry(), MechanismKinematics()
+        # /joint_states is absolute: other tests' nodes see it too; the posture is the same.
+        js.header.stamp = now
+        js.name = ["torso_lift_joint"] + ARM_JOINTS[::-1]
+        js.position = [TORSO_M] + list(Q[::-1])
+        wr.header.stamp, wr.header.frame_id = now, "ft_sensor_link"
+        f_ft = self.f["r_ft"].T @ (self.f["r_w"] @ self.force_w)
+        wr.wrench.force.x, wr.wrench.force.y, wr.wrench.force.z = (float(v) for v in f_ft)
+        od.header.stamp, od.header.frame_id, od.child_frame_id = now, "odom", "base_link"
+        od.pose.pose.orientation.w = 1.0
+        mk.header.stamp, mk.header.frame_id = now, "odom"
+        if self.rotary:
+            c = self.f["p_w"] + self.f["r_w"] @ HINGE_W
+            mk.kind = MechanismKinematics.KIND_ROTARY
+            mk.rotation_center.x, mk.rotation_center.y, mk.rotation_center.z = (float(v) for v in c)
+            mk.axis.z = 1.0
+            mk.radius, mk.fit_residual, mk.num_points, mk.opening = 0.5, 0.001, 40, 0.05
+        for p, m in zip(self.pubs, (js, wr, od, mk)):
+            if p.get_subscription_count() > 0:
+                p.publish(m)
+
+    def ready(self):
+        assert self.client.wait_for_server(timeout_sec=15)
+        assert spin_until(self.node, lambda: all(p.get_subscription_count() > 0 for p in self.pubs[:3]), 15)
+        spin_until(self.node, lambda: False, 0.5)  # a few samples reach the node
+
+    def send(self, **kw):
+        goal = OpenMechanism.Goal(hook_orientation=OpenMechanism.Goal.HOOK_UP, start_hooked=True)
+        for k, v in kw.items():
+            setattr(goal, k, v)
+        f = self.client.send_goal_async(goal, feedback_callback=lambda m: self.feedback.append(m.feedback))
+        assert spin_until(self.node, f.done, 10)
+        return f.result()
+
+    def result(self, handle, timeout=30.0):
+        f = handle.get_result_async()
+        assert spin_until(self.node, f.done, timeout), "no result"
+        return f.result()
+
+    def pull_steps_w(self):
+        """Per-tick CEP displacement in w over the PULL-mode CEPs (mode 2)."""
+        pts = [self.f["r_w"].T @ (np.array([c.pose.position.x, c.pose.position.y, c.pose.position.z]) - self.f["p_w"])
+               for c in self.ceps if c.mode == CartesianEquilibriumPoint.MODE_PULL]
+        return np.diff(np.array(pts), axis=0)
+
+
+@pytest.fixture
+def harness(node, spawn, ns, frames):
+    proc = spawn("cep_controller", "--ros-args", "-r", f"__ns:={ns}")
+    h = Harness(node, ns, frames)
+    h.ready()
+    h.proc = proc
+    return h
+
+
+def run_pull(h, force_w, min_ticks=6):
+    """Pull with `force_w` (in w) until `min_ticks` PULL-mode CEPs arrived, then cancel."""
+    h.force_w = np.asarray(force_w, float)
+    handle = h.send()
+    assert handle.accepted
+    assert spin_until(h.node, lambda: len(h.pull_steps_w()) >= min_ticks, 20), h.proc.text()[-2000:]
+    cancel = handle.cancel_goal_async()
+    assert spin_until(h.node, cancel.done, 10)
+    res = h.result(handle)
+    return h.pull_steps_w(), res
+
+
+def check_jeps_reach_ceps(h, frames):
+    """FK(JEP) = CEP (position and orientation) for every pair with the same stamp."""
+    ceps = {(c.header.stamp.sec, c.header.stamp.nanosec): c for c in h.ceps}
+    n = 0
+    for j in h.jeps:
+        c = ceps.get((j.header.stamp.sec, j.header.stamp.nanosec))
+        if c is None:
+            continue
+        assert list(j.name) == ARM_JOINTS
+        r, p = fk("hook_tip", np.array(j.position), TORSO_M)
+        cp = np.array([c.pose.position.x, c.pose.position.y, c.pose.position.z])
+        assert np.linalg.norm(p - cp) < 5e-4, (p, cp)
+        assert np.linalg.norm(r - quat_matrix(c.pose.orientation)) < 5e-3
+        n += 1
+    assert n >= 3
+
+
+def test_radial_force_above_5n_moves_the_cep_inward_compared_to_no_radial_force(harness, frames):
+    # v_rad at the handle is -y_w (towards the hinge): F_rad = 10 N is a force along -y_w.
+    steps_in, res_in = run_pull(harness, [20.0, -10.0, 0.0])
+    assert res_in.status == STATUS_CANCELED and res_in.result.stop_reason == R.STOP_CANCELED
+    check_jeps_reach_ceps(harness, frames)
+    fb = [f for f in harness.feedback if f.phase == OpenMechanism.Feedback.PHASE_PULL]
+    assert fb and abs(fb[-1].force_threshold - 80.0) < 1e-9
+    assert abs(fb[-1].force_magnitude - math.hypot(20.0, 10.0)) < 1e-3
+    assert fb[-1].estimate.kind == MechanismKinematics.KIND_ROTARY
+    assert harness.resets, "kinematics_estimator/reset was not called at goal start"
+    harness.ceps.clear()
+    steps_zero, _ = run_pull(harness, [20.0, 0.0, 0.0])
+    v_rad = np.array([0.0, -1.0, 0.0])
+    inward = steps_in @ v_rad
+    zero = steps_zero @ v_rad
+    # Eq. (6): k (F_rad - 5 N), 0.001 m/N above the target, 0.002 m/N below it.
+    np.testing.assert_allclose(inward, 0.005, atol=1e-6)
+    np.testing.assert_allclose(zero, -0.010, atol=1e-6)
+    assert np.all(inward > zero)
+    # m of eq. (5): 1 cm along v_tan = -x_w (the handle comes towards the robot); z_w stays 0.
+    np.testing.assert_allclose(steps_in[:, 0], -0.01, atol=1e-6)
+    np.testing.assert_allclose(steps_in[:, 2], 0.0, atol=1e-9)
+
+
+def test_zero_radial_force_moves_the_cep_outward(harness):
+    steps, _ = run_pull(harness, [20.0, 0.0, 0.0])
+    # F_rad = 0: h = 0.002 m/N * (0 - 5 N) along v_rad = -y_w, i.e. 1 cm per tick away from the hinge.
+    np.testing.assert_allclose(steps[:, 1], 0.010, atol=1e-6)
+    # F_rad = 5 N: no radial motion at all.
+    harness.ceps.clear()
+    steps5, _ = run_pull(harness, [20.0, -5.0, 0.0])
+    np.testing.assert_allclose(steps5[:, 1], 0.0, atol=1e-6)
+
+
+def test_force_above_80n_stops_with_force_threshold(harness):
+    harness.force_w = np.array([85.0, 0.0, 0.0])
+    handle = harness.send()
+    assert handle.accepted
+    res = harness.result(handle)
+    assert res.status == STATUS_ABORTED
+    assert res.result.stop_reason == R.STOP_FORCE_THRESHOLD, res.result.message
+    assert not res.result.success
+    assert "F_th = 80.0 N" in res.result.message
+    # The first tick stops: no estimate of this goal has arrived yet (UNKNOWN, frame odom).
+    assert res.result.final_kinematics.header.frame_id == "odom"
+    assert [c.mode for c in harness.ceps] == [CartesianEquilibriumPoint.MODE_HOLD], "stopped without moving"
+
+
+def test_force_below_1n_for_more_than_1s_is_a_slipped_hook(harness):
+    harness.force_w = np.array([0.5, 0.0, 0.0])
+    harness.rotary = False  # straight pull: stays in the workspace for 3 s
+    t0 = time.monotonic()
+    handle = harness.send()
+    assert handle.accepted
+    res = harness.result(handle)
+    assert res.result.stop_reason == R.STOP_HOOK_SLIPPED, res.result.message
+    assert time.monotonic() - t0 > 1.0
+    # Straight pull (no usable estimate): 1 cm per tick along -x_w, mode STRAIGHT_PULL.
+    assert any(c.mode == CartesianEquilibriumPoint.MODE_STRAIGHT_PULL for c in harness.ceps)
+    assert res.result.final_kinematics.kind == MechanismKinematics.KIND_UNKNOWN
+
+
+def test_cancel_holds_the_last_jep_and_reports_canceled(harness):
+    handle = harness.send()
+    assert handle.accepted
+    assert spin_until(harness.node, lambda: len(harness.jeps) >= 5, 20)
+    cancel = handle.cancel_goal_async()
+    assert spin_until(harness.node, cancel.done, 10)
+    res = harness.result(handle)
+    assert res.status == STATUS_CANCELED
+    assert res.result.stop_reason == R.STOP_CANCELED and "cancel" in res.result.message
+    # The last JEP repeats the one before it (hold), and nothing is published between goals.
+    n = len(harness.jeps)
+    spin_until(harness.node, lambda: len(harness.jeps) > n, 1.0)
+    assert len(harness.jeps) == n, "published arm/jep after the goal ended"
+    assert list(harness.jeps[-1].position) == list(harness.jeps[-2].position)
+    assert harness.ceps[-1].mode == CartesianEquilibriumPoint.MODE_HOLD
+
+
+def test_start_hooked_false_and_bad_goals_are_refused(harness):
+    handle = harness.send(start_hooked=False)
+    assert handle.accepted
+    res = harness.result(handle)
+    assert res.status == STATUS_ABORTED
+    assert res.result.stop_reason == R.STOP_INVALID_GOAL
+    assert "start_hooked" in res.result.message
+    for bad in (dict(goal_angle=-0.1), dict(goal_distance=math.nan), dict(goal_angle=math.inf), dict(hook_orientation=7)):
+        assert not harness.send(**bad).accepted, bad
+    assert spin_until(harness.node, lambda: "goal_angle = -0.1" in harness.proc.text(), 5)
+    assert not harness.jeps, "a refused goal must not move the arm"
+
+
+def test_goal_angle_reached_succeeds(harness):
+    # The fake estimate says 0.05 rad open: a goal of 0.04 rad is reached at once.
+    handle = harness.send(goal_angle=0.04)
+    res = harness.result(handle)
+    assert res.status == STATUS_SUCCEEDED, res.result.message
+    assert res.result.stop_reason == R.STOP_GOAL_REACHED and res.result.success
+    assert abs(res.result.final_opening - 0.05) < 1e-9
+
+
+def test_sim_time_paces_the_loop_and_a_missing_stream_times_out(node, spawn, ns, frames):
+    spawn("cep_controller", "--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true")
+    h = Harness(node, ns, frames)
+    clock = node.create_publisher(Clock, "/clock", 10)
+    t = [1000 * 10**9]
+
+    def tick_clock():
+        t[0] += 50 * 10**6
+        clock.publish(Clock(clock=Time(sec=t[0] // 10**9, nanosec=t[0] % 10**9)))
+
+    timer = node.create_timer(0.05, tick_clock)  # sim time at wall speed
+    h.ready()
+    handle = h.send()
+    assert handle.accepted
+    assert spin_until(node, lambda: len(h.jeps) >= 3, 20)
+    stamps = [j.header.stamp.sec + j.header.stamp.nanosec * 1e-9 for j in h.jeps]
+    assert all(1000.0 < s < t[0] * 1e-9 + 1e-6 for s in stamps), stamps  # stamped on the sim clock
+    d = np.diff(stamps)  # 10 Hz of sim time (a late loop skips to the next /clock value)
+    assert np.all(d > 0.1 - 1e-6) and abs(np.median(d) - 0.1) < 1e-6, d
+    # Stop the sim clock: no ticks, no timeout (no sim time passes).
+    timer.cancel()
+    n = len(h.jeps)
+    spin_until(node, lambda: False, 1.0)
+    assert len(h.jeps) <= n + 1
+    # Clock runs again but ft/wrench stops: hold, then STOP_SENSOR_TIMEOUT.
+    h.pubs[1] = node.create_publisher(WrenchStamped, f"{ns}/unused_wrench", 10)
+    timer = node.create_timer(0.05, tick_clock)
+    res = h.result(handle)
+    assert res.result.stop_reason == R.STOP_SENSOR_TIMEOUT, res.result.message
+    assert "ft/wrench" in res.result.message
