@@ -124,6 +124,11 @@ class Harness:
         assert spin_until(self.node, lambda: all(p.get_subscription_count() > 0 for p in self.pubs[:3]), 15)
         spin_until(self.node, lambda: False, 0.5)  # a few samples reach the node
 
+    def set_force(self, force_w):
+        """Change the published force (w) and let the node receive it before the next goal."""
+        self.force_w = np.asarray(force_w, float)
+        spin_until(self.node, lambda: False, 0.3)
+
     def send(self, **kw):
         goal = OpenMechanism.Goal(hook_orientation=OpenMechanism.Goal.HOOK_UP, start_hooked=True)
         for k, v in kw.items():
@@ -155,7 +160,7 @@ def harness(node, spawn, ns, frames):
 
 def run_pull(h, force_w, min_ticks=6):
     """Pull with `force_w` (in w) until `min_ticks` PULL-mode CEPs arrived, then cancel."""
-    h.force_w = np.asarray(force_w, float)
+    h.set_force(force_w)
     handle = h.send()
     assert handle.accepted
     assert spin_until(h.node, lambda: len(h.pull_steps_w()) >= min_ticks, 20), h.proc.text()[-2000:]
@@ -217,7 +222,7 @@ def test_zero_radial_force_moves_the_cep_outward(harness):
 
 
 def test_force_above_80n_stops_with_force_threshold(harness):
-    harness.force_w = np.array([85.0, 0.0, 0.0])
+    harness.set_force([85.0, 0.0, 0.0])
     handle = harness.send()
     assert handle.accepted
     res = harness.result(handle)
@@ -231,7 +236,7 @@ def test_force_above_80n_stops_with_force_threshold(harness):
 
 
 def test_force_below_1n_for_more_than_1s_is_a_slipped_hook(harness):
-    harness.force_w = np.array([0.5, 0.0, 0.0])
+    harness.set_force([0.5, 0.0, 0.0])
     harness.rotary = False  # straight pull: stays in the workspace for 3 s
     t0 = time.monotonic()
     handle = harness.send()
