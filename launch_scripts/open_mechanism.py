@@ -15,6 +15,8 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.node import Node
 
+from sensor_msgs.msg import JointState
+
 from epc_msgs.action import OpenMechanism
 from epc_msgs.msg import MechanismKinematics
 
@@ -39,6 +41,9 @@ def main():
     rclpy.init()
     node = Node("open_mechanism_client", namespace=args.namespace)
     client = ActionClient(node, OpenMechanism, "open_mechanism")
+    # The simulation's ground truth, when there is one (mock_hardware), to print beside the estimate.
+    truth = []
+    node.create_subscription(JointState, "ground_truth/mechanism", truth.append, 10)
     if not client.wait_for_server(timeout_sec=30.0):
         print("no open_mechanism action server", file=sys.stderr)
         return 2
@@ -72,6 +77,11 @@ def main():
           + (f", radius {k.radius:.3f} m, centre ({k.rotation_center.x:.3f}, {k.rotation_center.y:.3f}) m in {k.header.frame_id}"
              if k.kind == MechanismKinematics.KIND_ROTARY else "")
           + f"; {r.message}")
+    rclpy.spin_once(node, timeout_sec=0.2)
+    if truth and truth[-1].position:
+        t = truth[-1]
+        value = f"{math.degrees(t.position[0]):.1f} deg" if k.kind == MechanismKinematics.KIND_ROTARY else f"{t.position[0]:.3f} m"
+        print(f"simulation ground truth: {t.name[0] if t.name else 'mechanism'} opened {value}")
     node.destroy_node()
     rclpy.shutdown()
     return 0 if (r.success or not args.require_success) else 1

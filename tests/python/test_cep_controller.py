@@ -122,7 +122,10 @@ class Harness:
     def ready(self):
         assert self.client.wait_for_server(timeout_sec=15)
         assert spin_until(self.node, lambda: all(p.get_subscription_count() > 0 for p in self.pubs[:3]), 15)
-        spin_until(self.node, lambda: False, 0.5)  # a few samples reach the node
+        # Our subscriptions must see the node's publishers too, or the first tick's CEP is lost.
+        outputs = (f"{self.ns}/cep", f"{self.ns}/arm/jep")
+        assert spin_until(self.node, lambda: all(self.node.count_publishers(t) > 0 for t in outputs), 15)
+        spin_until(self.node, lambda: False, 1.0)  # a few samples reach the node; matching settles
 
     def set_force(self, force_w):
         """Change the published force (w) and let the node receive it before the next goal."""

@@ -30,12 +30,15 @@ def call(node, future, timeout=30.0):
     return future.result()
 
 
-@pytest.mark.parametrize("mechanism,kind,min_opening", [
-    ("right_door_1", MechanismKinematics.KIND_ROTARY, math.radians(20.0)),
-    ("left_door_2", MechanismKinematics.KIND_ROTARY, math.radians(15.0)),
-    ("drawer_1", MechanismKinematics.KIND_PRISMATIC, 0.25),
+LEFT, UP = OpenMechanism.Goal.HOOK_LEFT, OpenMechanism.Goal.HOOK_UP
+
+
+@pytest.mark.parametrize("mechanism,hook,kind,min_opening", [
+    ("right_door_1", LEFT, MechanismKinematics.KIND_ROTARY, math.radians(45.0)),
+    ("left_door_2", LEFT, MechanismKinematics.KIND_ROTARY, math.radians(15.0)),
+    ("drawer_1", UP, MechanismKinematics.KIND_PRISMATIC, 0.30),
 ])
-def test_a_hooked_mechanism_is_pulled_open_over_dds(node, ns, spawn, mechanism, kind, min_opening):
+def test_a_hooked_mechanism_is_pulled_open_over_dds(node, ns, spawn, mechanism, hook, kind, min_opening):
     procs = start_stack(spawn, ns, mechanism)
     for name in ("mock_hardware", "arm_impedance", "kinematics_estimator", "cep_controller"):
         assert wait_for_node(node, name, ns, 20.0), f"{name} did not start:\n" + "\n".join(p.text()[-2000:] for p in procs)
@@ -43,9 +46,7 @@ def test_a_hooked_mechanism_is_pulled_open_over_dds(node, ns, spawn, mechanism, 
     node.create_subscription(JointState, f"{ns}/ground_truth/mechanism", truth.append, 10)
     client = ActionClient(node, OpenMechanism, f"{ns}/open_mechanism")
     assert client.wait_for_server(timeout_sec=20.0)
-    goal = OpenMechanism.Goal(hook_orientation=OpenMechanism.Goal.HOOK_UP, start_hooked=True)
-    if mechanism == "right_door_1":
-        goal.hook_orientation = OpenMechanism.Goal.HOOK_LEFT
+    goal = OpenMechanism.Goal(hook_orientation=hook, start_hooked=True)
     feedback = []
     handle = call(node, client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback)))
     assert handle.accepted

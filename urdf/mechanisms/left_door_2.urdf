@@ -5,7 +5,7 @@
      Friction 0.5 Nm (Coulomb, URDF dynamics friction), damping 0.3 Nms/rad,
      closing spring 0.0 Nm/rad (rest at closed). -->
 <robot name="left_door_2">
-  <epc_mechanism paper_name="Left Door 2" joint="hinge" grasp_link="handle_grasp" hook="up" bar_radius="0.008" spring_stiffness="0" spring_rest="0" handle_height="0.95"/>
+  <epc_mechanism paper_name="Left Door 2" joint="hinge" grasp_link="handle_grasp" hook="left" bar_radius="0.008" spring_stiffness="0" spring_rest="0" handle_height="0.95"/>
   <link name="cabinet"/>
   <joint name="hinge" type="revolute">
     <parent link="cabinet"/><child link="door"/>
@@ -26,12 +26,12 @@
   </joint>
   <link name="handle">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.15"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
-    <visual name="bar"><origin xyz="0 0 0" rpy="1.5708 0 0"/><geometry><cylinder radius="0.008" length="0.212"/></geometry></visual>
-    <collision name="bar"><origin xyz="0 0 0" rpy="1.5708 0 0"/><geometry><cylinder radius="0.008" length="0.212"/></geometry></collision>
-    <visual name="post0"><origin xyz="0.0225 -0.1 0" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></visual>
-    <collision name="post0"><origin xyz="0.0225 -0.1 0" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></collision>
-    <visual name="post1"><origin xyz="0.0225 0.1 0" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></visual>
-    <collision name="post1"><origin xyz="0.0225 0.1 0" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></collision>
+    <visual name="bar"><origin xyz="0 0 0" rpy="0 0 0"/><geometry><cylinder radius="0.008" length="0.212"/></geometry></visual>
+    <collision name="bar"><origin xyz="0 0 0" rpy="0 0 0"/><geometry><cylinder radius="0.008" length="0.212"/></geometry></collision>
+    <visual name="post0"><origin xyz="0.0225 0 -0.1" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></visual>
+    <collision name="post0"><origin xyz="0.0225 0 -0.1" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></collision>
+    <visual name="post1"><origin xyz="0.0225 0 0.1" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></visual>
+    <collision name="post1"><origin xyz="0.0225 0 0.1" rpy="0 0 0"/><geometry><box size="0.045 0.012 0.012"/></geometry></collision>
   </link>
   <joint name="grasp_joint" type="fixed">
     <parent link="handle"/><child link="handle_grasp"/>

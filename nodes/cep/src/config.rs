@@ -49,7 +49,11 @@ pub struct CepConfig {
     /// least this many points. Default 10 (the estimator's own minimum).
     pub min_estimate_points: u32,
     /// Largest rotation of the hook about z_w away from its start orientation (rad), to stay
-    /// inside the wrist's joint limits. Default 1.047 (60 deg).
+    /// inside the wrist's joint limits. Default 0.349 (20 deg): J5 and J6 have +-45 deg, and
+    /// beyond ~20 deg of hook yaw the seeded IK walks a wrist joint into its limit as a door
+    /// swings, so the next JEP must come from another IK branch (jumps of up to 0.5 rad on J2
+    /// measured with 60 deg in `fixed_base_table`); with 20 deg the largest JEP step there is
+    /// 0.22 rad and every door pull is smooth.
     pub max_hook_yaw_rad: f64,
     /// Largest change of that rotation per tick (rad). Default 0.0873 (5 deg).
     pub max_hook_yaw_step_rad: f64,
@@ -88,7 +92,7 @@ impl Default for CepConfig {
             sensor_timeout_s: 0.5,
             tick_period_s: 0.1,
             min_estimate_points: 10,
-            max_hook_yaw_rad: 60f64.to_radians(),
+            max_hook_yaw_rad: 20f64.to_radians(),
             max_hook_yaw_step_rad: 5f64.to_radians(),
             max_jep_step_rad: 0.25,
             success_angle_rad: 60f64.to_radians(),

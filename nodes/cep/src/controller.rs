@@ -316,14 +316,16 @@ impl CepController {
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_rad) * a.hook_rot_start_w
     }
 
-    /// IK for the CEP at `cep_w` with hook yaw `yaw`: seeded with the previous JEP, then from
-    /// the seed table; a solution must stay within `max_jep_step_rad` of the previous JEP.
+    /// IK for the CEP at `cep_w` with hook yaw `yaw`: seeded with the previous JEP or (with
+    /// `table`) from the seed table; a solution must stay within `max_jep_step_rad` of the
+    /// previous JEP.
     fn solve(
         &self,
         a: &Active,
         torso_from_w: &Isometry3<f64>,
         cep_w: &Point3<f64>,
         yaw: f64,
+        table: bool,
     ) -> Option<[f64; ARM_DOF]> {
         let w_from_cep = Isometry3::from_parts(
             Translation3::from(cep_w.coords),
@@ -336,10 +338,11 @@ impl CepController {
                 .zip(&a.jep)
                 .all(|(n, p)| (n - p).abs() <= self.cfg.max_jep_step_rad)
         };
-        if let Ok(sol) = self.arm_ik.solve(&target, &a.jep, IkMode::Pose, budget) {
-            if close(&sol.q) {
-                return Some(arr7(&sol.q));
-            }
+        if !table {
+            return match self.arm_ik.solve(&target, &a.jep, IkMode::Pose, budget) {
+                Ok(sol) if close(&sol.q) => Some(arr7(&sol.q)),
+                _ => None,
+            };
         }
         let t = target.translation.vector;
         let (_, seed) = a.seed_table.nearest(t.x, t.y)?;
@@ -565,9 +568,13 @@ impl CepController {
                 candidates.push(y);
             }
         }
-        let solved = candidates
-            .iter()
-            .find_map(|&y| self.solve(a, &m.torso_from_w, &cep_new, y).map(|q| (y, q)));
+        // Continuity first: every yaw seeded with the previous JEP before any seed-table
+        // solution (a table seed is another IK branch: a jump of the compliant arm).
+        let solved = [false, true].iter().find_map(|&table| {
+            candidates
+                .iter()
+                .find_map(|&y| self.solve(a, &m.torso_from_w, &cep_new, y, table).map(|q| (y, q)))
+        });
         match solved {
             Some((yaw, q)) => {
                 a.cep_w = cep_new;

@@ -46,6 +46,13 @@
 //!   CEP moves inward and the spring pushes out less; F_rad < 5 N (losing contact) gives h along
 //!   -v_rad: the CEP moves outward, the hook presses the handle harder. F_tan = F . v_tan is
 //!   negative while the mechanism resists opening.
+//! - **Hook Left on a door hinged on the finger's side** (our extension; the paper does not
+//!   say): a Left hook holds a vertical bar from its right, the shank pressing the bar towards
+//!   the finger (left). On a door hinged on the right that press is outward, as above; on a door
+//!   hinged on the left it is inward, towards the hinge (which takes it), so v_rad = unit vector
+//!   from the centre towards p (outward) and the same F_rad = +5 N set point makes the hook press
+//!   the handle inward with 5 N. The rule: for hook Left, v_rad is the one of +-(towards the
+//!   centre) opposite to the horizontal finger direction, as without a rotary estimate.
 //! - **Prismatic estimate**: v_tan = the horizontal direction of motion, signed to continue the
 //!   previous v_tan (so it points towards the robot at start).
 //! - **No usable estimate** (none yet, UNKNOWN, too few points, stamped before this goal's
@@ -66,10 +73,12 @@
 //! The desired hook orientation in w is Rz(psi) R_start, where R_start is the measured hook
 //! orientation at start (so the first JEP needs no jump) and psi is a yaw about z_w that turns
 //! the approach axis from x_w to -v_tan (into the door surface as it swings). psi moves at most
-//! `max_hook_yaw_step_rad` (5 deg) per tick and is clamped to +-`max_hook_yaw_rad` (60 deg). If
-//! Pose IK fails, the controller tries in turn the previous psi, half of it, and 0 (each seeded
-//! with the previous JEP, then from the seed table). It never falls back to `Position` IK: a
-//! free orientation would let the hook roll about its finger and drop the handle.
+//! `max_hook_yaw_step_rad` (5 deg) per tick and is clamped to +-`max_hook_yaw_rad` (20 deg: the
+//! wrist's +-45 deg J5, J6 are the joint limits that bind; see [`CepConfig::max_hook_yaw_rad`]).
+//! If Pose IK fails, the controller tries in turn the previous psi, half of it, and 0, all
+//! seeded with the previous JEP first (continuity), then all from the seed table (another IK
+//! branch). It never falls back to `Position` IK: a free orientation would let the hook roll
+//! about its finger and drop the handle.
 //!
 //! # Stop conditions (sec. V-B), checked each tick in this order
 //! 1. Non-finite input (time, q, torso, base pose or wrench): the tick holds (the CEP does not

@@ -61,7 +61,8 @@ fn along(v: Vector3<f64>, reference: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// The task frame at the hook tip `p_w` (see the crate docs, "Task frame"):
-/// - rotary: v_rad = horizontal unit vector from the hook tip towards the centre; v_tan =
+/// - rotary: v_rad = horizontal unit vector from the hook tip towards the centre (for a Left
+///   hook whose finger points towards the centre: away from it, see the crate docs); v_tan =
 ///   axis x (p - c) normalised when the axis is vertical enough (|axis.z| >= 0.5), else the
 ///   perpendicular of v_rad that continues `prev_tan_w` (which starts as -x_w);
 /// - prismatic: v_tan = the horizontal direction of motion, signed to continue `prev_tan_w`;
@@ -80,7 +81,14 @@ pub fn task_frame(
     match geometry {
         Some(EstimateGeometryW::Rotary { center_w, axis_w }) => {
             if let Some(outward) = horizontal_unit(&(p_w - center_w), 1e-3) {
-                let v_rad = -outward;
+                // The hook keeps the handle by pressing it away from the hinge (the paper),
+                // except a Left hook whose finger points towards the hinge: its shank can only
+                // press the handle towards the finger side, i.e. towards the hinge, which the
+                // hinge takes. v_rad is the direction the handle pushes the hook (F_rad = +5 N).
+                let v_rad = match hook {
+                    HookOrientation::Left if finger_w.x * outward.x + finger_w.y * outward.y < 0.0 => outward,
+                    _ => -outward,
+                };
                 let v_tan = if axis_w.z.abs() >= 0.5 {
                     (Vector3::z() * axis_w.z.signum()).cross(&outward)
                 } else {
@@ -177,5 +185,31 @@ pub fn force_threshold_n(force_at_t_mv_n: Option<f64>, cfg: &CepConfig) -> f64 {
     match force_at_t_mv_n {
         None => cfg.max_force_n,
         Some(f) => (f + cfg.force_margin_n).min(cfg.max_force_n),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rotary(center_y: f64) -> EstimateGeometryW {
+        EstimateGeometryW::Rotary { center_w: Point3::new(0.0, center_y, 0.0), axis_w: Vector3::z() * -center_y.signum() }
+    }
+
+    #[test]
+    fn a_left_hook_presses_towards_its_finger_on_either_door() {
+        let p = Point3::origin();
+        let prev = -Vector3::x();
+        let left_finger = Vector3::y();
+        // Hinge on the right (centre at -y): the finger (left) points away from it: v_rad inward.
+        let f = task_frame(Some(&rotary(-0.4)), &p, &prev, HookOrientation::Left, &left_finger);
+        assert!((f.v_rad_w.unwrap() - (-Vector3::y())).norm() < 1e-9, "{:?}", f.v_rad_w);
+        // Hinge on the left (centre at +y): the finger points at it: v_rad outward (-y), so the
+        // F_rad = +5 N set point has the hook pressing the handle towards the hinge.
+        let f = task_frame(Some(&rotary(0.4)), &p, &prev, HookOrientation::Left, &left_finger);
+        assert!((f.v_rad_w.unwrap() - (-Vector3::y())).norm() < 1e-9, "{:?}", f.v_rad_w);
+        // Hook Up: always inward (the paper's rule).
+        let f = task_frame(Some(&rotary(0.4)), &p, &prev, HookOrientation::Up, &Vector3::z());
+        assert!((f.v_rad_w.unwrap() - Vector3::y()).norm() < 1e-9, "{:?}", f.v_rad_w);
     }
 }

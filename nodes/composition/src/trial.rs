@@ -92,6 +92,12 @@ pub struct TrialSample {
     pub force_radial_n: f64,
     /// True opening (rad or m).
     pub opening_true: f64,
+    /// The JEP sent (rad).
+    pub jep_rad: [f64; 7],
+    /// The latest estimate's radius (m; 0 unless rotary).
+    pub radius_estimated_m: f64,
+    /// True hook yaw about z from its start orientation (rad), from the simulation.
+    pub hook_yaw_true_rad: f64,
 }
 
 /// What a trial did.
@@ -279,6 +285,13 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
                 force_threshold_n: out.force_threshold_n,
                 force_radial_n: out.force_radial_n,
                 opening_true: truth.mechanism.as_ref().map_or(0.0, |m| m.opening),
+                jep_rad: out.jep,
+                radius_estimated_m: estimate.filter(|e| e.kind == Kind::Rotary).map_or(0.0, |e| e.radius_m),
+                hook_yaw_true_rad: {
+                    let x = truth.world_from_hook_tip.rotation * Vector3::x();
+                    let x0 = truth0.world_from_hook_tip.rotation * Vector3::x();
+                    (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y)
+                },
             });
             let stopped = out.stop.is_some();
             last = Some(out);
