@@ -84,7 +84,7 @@ class Harness:
                      node.create_publisher(WrenchStamped, f"{ns}/ft/wrench", 10),
                      node.create_publisher(Odometry, f"{ns}/odom", 10),
                      node.create_publisher(MechanismKinematics, f"{ns}/mechanism/kinematics", 10)]
-        node.create_service(Trigger, f"{ns}/kinematics_estimator/reset", self._reset)
+        self.reset_srv = node.create_service(Trigger, f"{ns}/kinematics_estimator/reset", self._reset)
         self.force_w = np.array([20.0, 0.0, 0.0])
         self.rotary = True
         node.create_timer(0.05, self._publish)
@@ -321,3 +321,40 @@ def test_sim_time_paces_the_loop_and_a_missing_stream_times_out(node, spawn, ns,
     res = h.result(handle)
     assert res.result.stop_reason == R.STOP_SENSOR_TIMEOUT, res.result.message
     assert "ft/wrench" in res.result.message
+
+
+def test_a_stopped_clock_ends_the_goal_instead_of_hanging(node, spawn, ns, frames):
+    spawn("cep_controller", "--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true", "-p", "clock_timeout_s:=1.5")
+    h = Harness(node, ns, frames)
+    clock = node.create_publisher(Clock, "/clock", 10)
+    t = [2000 * 10**9]
+
+    def tick_clock():
+        t[0] += 50 * 10**6
+        clock.publish(Clock(clock=Time(sec=t[0] // 10**9, nanosec=t[0] % 10**9)))
+
+    timer = node.create_timer(0.05, tick_clock)
+    h.ready()
+    handle = h.send()
+    assert handle.accepted
+    assert spin_until(node, lambda: len(h.jeps) >= 3, 20)
+    timer.cancel()  # the simulator "dies": /clock stops for good
+    t0 = time.monotonic()
+    res = h.result(handle)
+    assert res.result.stop_reason == R.STOP_SENSOR_TIMEOUT, res.result.message
+    assert "/clock" in res.result.message
+    assert 1.0 < time.monotonic() - t0 < 10.0
+
+
+def test_a_goal_without_the_estimator_reset_ends_with_a_fault(node, spawn, ns, frames):
+    spawn("cep_controller", "--ros-args", "-r", f"__ns:={ns}", "-p", "reset_timeout_s:=0.5")
+    h = Harness(node, ns, frames)
+    h.ready()
+    node.destroy_service(h.reset_srv)  # no kinematics_estimator: its track could not be cleared
+    spin_until(node, lambda: False, 0.5)
+    handle = h.send()
+    assert handle.accepted
+    res = h.result(handle)
+    assert res.result.stop_reason == R.STOP_FAULT, res.result.message
+    assert "kinematics_estimator/reset" in res.result.message
+    assert not h.jeps, "pulled without a fresh estimator track"

@@ -53,6 +53,9 @@
 //!   from the centre towards p (outward) and the same F_rad = +5 N set point makes the hook press
 //!   the handle inward with 5 N. The rule: for hook Left, v_rad is the one of +-(towards the
 //!   centre) opposite to the horizontal finger direction, as without a rotary estimate.
+//! - **Hook Up with a rotary estimate**: (6) acts along v_rad as above; on a horizontal bar that
+//!   direction runs along the bar, where only friction or a standoff post can carry the force,
+//!   so the hook slides along the bar until one does (the paper's Right Door 2 behaviour).
 //! - **Prismatic estimate**: v_tan = the horizontal direction of motion, signed to continue the
 //!   previous v_tan (so it points towards the robot at start).
 //! - **No usable estimate** (none yet, UNKNOWN, too few points, stamped before this goal's

@@ -11,7 +11,7 @@
 //! | sub | `mechanism/kinematics` | epc_msgs/MechanismKinematics | reliable | frame `odom` |
 //! | pub | `arm/jep` | epc_msgs/JointEquilibriumPoint | reliable, `rate_hz` during a goal | nothing between goals |
 //! | pub | `cep` | epc_msgs/CartesianEquilibriumPoint | reliable, `rate_hz` during a goal | frame `odom` |
-//! | client | `kinematics_estimator/reset` | std_srvs/Trigger | at goal start | unavailable within `reset_timeout_s`: warn, continue |
+//! | client | `kinematics_estimator/reset` | std_srvs/Trigger | at goal start | refused or no answer within `reset_timeout_s`: the goal ends with STOP_FAULT |
 //! | action | `open_mechanism` | epc_msgs/action/OpenMechanism | feedback every tick | one goal at a time |
 //!
 //! Goals: only `start_hooked = true` is served (otherwise the result is STOP_INVALID_GOAL: the
@@ -64,6 +64,8 @@ struct Params {
     sensor_timeout_s: f64,
     /// [s] Wait for `kinematics_estimator/reset` at goal start (wall clock). Default 1.
     reset_timeout_s: f64,
+    /// [s] Wall time without a control tick (the ROS clock stopped) that ends a goal. Default 5.
+    clock_timeout_s: f64,
 }
 
 impl NodeParams for Params {
@@ -72,7 +74,8 @@ impl NodeParams for Params {
         vec![
             ParamSpec::double("rate_hz", 10.0, "Hz", "CEP update rate on the node clock (paper: 10 Hz).").range(1.0, 100.0),
             ParamSpec::double("sensor_timeout_s", d.sensor_timeout_s, "s", "A required stream (/joint_states, ft/wrench, odom) older than this ends the goal with STOP_SENSOR_TIMEOUT.").range(0.05, 10.0),
-            ParamSpec::double("reset_timeout_s", 1.0, "s", "Wait this long for kinematics_estimator/reset at goal start; then warn and continue.").range(0.0, 10.0),
+            ParamSpec::double("reset_timeout_s", 1.0, "s", "Wait this long for kinematics_estimator/reset at goal start; no answer ends the goal with STOP_FAULT.").range(0.0, 10.0),
+            ParamSpec::double("clock_timeout_s", 5.0, "s", "Wall time without a control tick (the ROS clock stopped, e.g. /clock) that ends a goal with STOP_SENSOR_TIMEOUT.").range(0.5, 600.0),
             ParamSpec::double("step_m", d.step_m, "m", "Eq. (5): CEP step along v_tan per tick.").range(0.001, 0.05),
             ParamSpec::double("radial_force_target_n", d.radial_force_target_n, "N", "Eq. (6): radial force kept on the handle.").range(0.0, 40.0),
             ParamSpec::double("radial_gain_push_m_per_n", d.radial_gain_push_m_per_n, "m/N", "Eq. (6) gain when F_rad exceeds the target (paper 0.1 cm/N).").range(1e-5, 0.01),
@@ -124,6 +127,7 @@ impl NodeParams for Params {
             rate_hz,
             sensor_timeout_s,
             reset_timeout_s: v.f64("reset_timeout_s")?,
+            clock_timeout_s: v.f64("clock_timeout_s")?,
         })
     }
 }
@@ -302,14 +306,23 @@ async fn publish(ctx: &Ctx, out: &TickOutput) {
     }
 }
 
-async fn call_reset(ctx: &Ctx, timeout_s: f64) {
+/// Clears the estimator's track for the new goal. An estimator that keeps the previous goal's
+/// track would fit both mechanisms into one circle, so a failed reset ends the goal (Err).
+fn last_inputs_ns(inputs: &Inputs) -> i64 {
+    (inputs.time_s * 1e9) as i64
+}
+
+async fn call_reset(ctx: &Ctx, timeout_s: f64) -> Result<(), String> {
     let call = ctx.reset.async_call_service(TriggerRequest::default());
     match tokio::time::timeout(Duration::from_secs_f64(timeout_s), call).await {
-        Ok(Ok(r)) if r.success => ctx.logger.info(&format!("kinematics_estimator/reset: {}", r.message)),
-        Ok(Ok(r)) => ctx.logger.warn(&format!("kinematics_estimator/reset refused: {}; continuing", r.message)),
-        Ok(Err(e)) => ctx.logger.warn(&format!("kinematics_estimator/reset failed: {e:?}; continuing")),
-        Err(_) => ctx.logger.warn(&format!(
-            "kinematics_estimator/reset unavailable within {timeout_s} s; continuing (estimates stamped before the goal are ignored)"
+        Ok(Ok(r)) if r.success => {
+            ctx.logger.info(&format!("kinematics_estimator/reset: {}", r.message));
+            Ok(())
+        }
+        Ok(Ok(r)) => Err(format!("kinematics_estimator/reset refused: {}", r.message)),
+        Ok(Err(e)) => Err(format!("kinematics_estimator/reset failed: {e:?}")),
+        Err(_) => Err(format!(
+            "kinematics_estimator/reset did not answer within {timeout_s} s (is kinematics_estimator running?)"
         )),
     }
 }
@@ -335,7 +348,9 @@ async fn execute(
             logger,
         );
     };
-    call_reset(&ctx, params.reset_timeout_s).await;
+    if let Err(e) = call_reset(&ctx, params.reset_timeout_s).await {
+        return aborted(OpenMechanismResult::STOP_FAULT, format!("cannot start: {e}"), logger);
+    }
     lock(&ctx.latest).estimate = None;
 
     // Fresh inputs to start from (wait up to sensor_timeout_s of wall time for them).
@@ -386,12 +401,22 @@ async fn execute(
 
     let mut rate = Rate::hz(ctx.clock.clone(), params.rate_hz);
     let mut last_inputs = inputs;
+    // The ROS clock must advance: under use_sim_time a stopped /clock (the simulator died)
+    // would otherwise never tick again and the goal would hang.
+    let clock_timeout = Duration::from_secs_f64(params.clock_timeout_s);
     loop {
         let now_ns = tokio::select! {
             t = rate.tick() => t.now_ns,
             _ = gctx.cancelled(), if ctl.stop().is_none() => {
                 ctl.cancel();
                 ctx.clock.now_ns()
+            }
+            _ = tokio::time::sleep(clock_timeout) => {
+                ctl.halt(
+                    StopReason::SensorTimeout,
+                    format!("the ROS clock did not reach the next tick within {:.1} s of wall time (/clock stopped?)", params.clock_timeout_s),
+                );
+                ctx.clock.now_ns().max(last_inputs_ns(&last_inputs))
             }
         };
         if gctx.is_cancel_requested() {

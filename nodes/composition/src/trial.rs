@@ -31,11 +31,6 @@ use nalgebra::{Point3, Vector3};
 
 use crate::{ArmLoop, CompositionError, Result};
 
-/// Paper sec. IX success: a rotary mechanism opened past 60 deg.
-pub const SUCCESS_ANGLE_RAD: f64 = std::f64::consts::FRAC_PI_3;
-/// Paper sec. IX success: a prismatic mechanism opened past 0.30 m.
-pub const SUCCESS_DISTANCE_M: f64 = 0.30;
-
 /// A trial's set-up.
 #[derive(Debug, Clone)]
 pub struct TrialConfig {
@@ -98,6 +93,8 @@ pub struct TrialSample {
     pub radius_estimated_m: f64,
     /// True hook yaw about z from its start orientation (rad), from the simulation.
     pub hook_yaw_true_rad: f64,
+    /// Contact points between the hook and anything in the last step (0: the hook is free).
+    pub hook_contact_points: usize,
 }
 
 /// What a trial did.
@@ -125,8 +122,11 @@ pub struct TrialResult {
     pub radius_estimated_m: f64,
     /// True radius (m; rotary mechanisms): hinge axis to the hook tip at the start.
     pub radius_true_m: f64,
-    /// Paper's success criterion met (60 deg, 0.30 m).
+    /// The paper's success criterion met by the true opening (`CepConfig::success_angle_rad`,
+    /// `success_distance_m`: 60 deg, 0.30 m).
     pub success: bool,
+    /// The hook was touching the handle when the pull stopped.
+    pub hooked_at_stop: bool,
     /// Simulated pulling time (s).
     pub duration_s: f64,
     /// The 10 Hz record.
@@ -287,6 +287,7 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
                 opening_true: truth.mechanism.as_ref().map_or(0.0, |m| m.opening),
                 jep_rad: out.jep,
                 radius_estimated_m: estimate.filter(|e| e.kind == Kind::Rotary).map_or(0.0, |e| e.radius_m),
+                hook_contact_points: truth.hook_contact_points,
                 hook_yaw_true_rad: {
                     let x = truth.world_from_hook_tip.rotation * Vector3::x();
                     let x0 = truth0.world_from_hook_tip.rotation * Vector3::x();
@@ -305,8 +306,8 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
     let final_est = estimator.estimate();
     let stop = last.as_ref().and_then(|o| o.stop.clone());
     let success = match kind {
-        MechanismKind::Rotary => opening_true > SUCCESS_ANGLE_RAD,
-        MechanismKind::Prismatic => opening_true > SUCCESS_DISTANCE_M,
+        MechanismKind::Rotary => opening_true > cfg.cep.success_angle_rad,
+        MechanismKind::Prismatic => opening_true > cfg.cep.success_distance_m,
     };
     Ok(TrialResult {
         name,
@@ -327,6 +328,7 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         },
         radius_true_m,
         success,
+        hooked_at_stop: truth.hook_contact_points > 0,
         duration_s: arm_loop.time_s() - t0,
         samples,
         center_estimated_m: (final_est.kind == Kind::Rotary).then(|| {

@@ -21,15 +21,15 @@ fn a_right_door_opens_until_the_reach_ends_and_its_radius_is_estimated() {
     assert!(deg > 60.0 && r.success, "opened {deg:.1} deg: {}", r.message);
     assert_eq!(r.stop, Some(StopReason::LeftWorkspace), "{}", r.message);
     assert_eq!(r.estimated_kind, Kind::Rotary);
-    // Once the door has swung 30 deg the estimate never strays more than 7 cm (no wild radius);
-    // the track is the hook tip's, which rolls on the bar once the hook, turned only 20 deg,
-    // meets a door swung further (the table reports the errors).
+    // Once the door has swung 30 deg the estimate never strays more than 7 cm (no wild radius),
+    // and the final one is within 3 cm.
     let true_r = r.radius_true_m;
     for s in r.samples.iter().filter(|s| s.opening_true.to_degrees() > 30.0) {
         assert!((s.radius_estimated_m - true_r).abs() < 0.07, "radius {} vs {true_r} at {:.1} s", s.radius_estimated_m, s.t_s);
     }
     let final_r = r.radius_estimated_m;
-    assert!((final_r - true_r).abs() < 0.07, "radius {final_r} vs {true_r}");
+    assert!((final_r - true_r).abs() < 0.03, "radius {final_r} vs {true_r}");
+    assert!(r.hooked_at_stop, "the hook lost the handle before the stop");
     // The force stayed under the threshold all along.
     assert!(r.samples.iter().all(|s| s.force_n <= s.force_threshold_n));
 }

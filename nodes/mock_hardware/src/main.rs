@@ -11,6 +11,7 @@
 //! | pub | `ft/wrench` | geometry_msgs/WrenchStamped (frame `ft_sensor_link`) | `joint_states_rate_hz`, the mean of the 1 kHz samples since the last message |
 //! | pub | `ground_truth/odom` | nav_msgs/Odometry (`odom` -> `base_link`; the fixed base: odom = world) | `joint_states_rate_hz` |
 //! | pub | `ground_truth/mechanism` | sensor_msgs/JointState (the mechanism's joint: opening rad or m, rate) | `joint_states_rate_hz`, only with a mechanism |
+//! | pub | `ground_truth/mechanism_axis` | geometry_msgs/PointStamped (frame `world`): a point on the mechanism's joint axis (a door's hinge) | `joint_states_rate_hz`, only with a mechanism |
 //! | sub | `arm/command` | epc_msgs/ArmCommand | reliable |
 //! | sub | `torso/command` | std_msgs/Float64 [m] | reliable |
 //! | service | `~/reset` | epc_msgs/ResetSimulation | |
@@ -48,7 +49,7 @@ use epc_msgs::epc_msgs::srv::{
     ApplyWrench, ApplyWrenchResponse, ResetSimulation, ResetSimulationResponse,
 };
 use epc_msgs::geometry_msgs::msg::{
-    Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance,
+    Point, PointStamped, Pose, PoseStamped, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance,
     Vector3 as Vector3Msg, Wrench, WrenchStamped,
 };
 use epc_msgs::nav_msgs::msg::Odometry;
@@ -188,6 +189,7 @@ struct Outputs {
     ft: ros2_client::Publisher<WrenchStamped>,
     truth_odom: ros2_client::Publisher<Odometry>,
     truth_mechanism: ros2_client::Publisher<JointState>,
+    truth_axis: ros2_client::Publisher<PointStamped>,
 }
 
 fn to_sim_command(msg: &ArmCommandMsg) -> ArmCommand {
@@ -455,6 +457,14 @@ fn physics_thread(
                     velocity: vec![m.opening_rate],
                     effort: vec![],
                 });
+                let a = m.axis_point_world_m;
+                let _ = outputs.truth_axis.publish(PointStamped {
+                    header: Header {
+                        stamp: stamp.clone(),
+                        frame_id: "world".into(),
+                    },
+                    point: Point { x: a.x, y: a.y, z: a.z },
+                });
             }
         }
         // The command for this step.
@@ -583,6 +593,9 @@ fn reset(
         ));
     }
     if let Some(name) = req.mechanisms.first() {
+        if name.contains('/') || name.ends_with(".urdf") {
+            return Err(format!("mechanism `{name}`: a service request names a file of urdf/mechanisms, not a path"));
+        }
         if !req.name.is_empty() {
             return Err(
                 "give either joint positions or a mechanism (it sets the hooked posture)".into(),
@@ -646,6 +659,7 @@ async fn run() -> anyhow::Result<()> {
         ft: node.publisher("ft/wrench", qos::reliable())?,
         truth_odom: node.publisher("ground_truth/odom", qos::reliable())?,
         truth_mechanism: node.publisher("ground_truth/mechanism", qos::reliable())?,
+        truth_axis: node.publisher("ground_truth/mechanism_axis", qos::reliable())?,
     };
     // Each command with the wall time its sample was read (for the lock step's round trip).
     let (cmd_tx, cmd_rx) = mpsc::channel::<(ArmCommandMsg, Instant)>();

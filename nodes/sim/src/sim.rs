@@ -510,9 +510,9 @@ impl Simulation {
 
     /// Sum the contact impulses on the hook's colliders of the last step: force on the hook
     /// (world, N) and torque about the F/T sensor origin (world, Nm), and the contact count.
-    /// rapier reports per contact point the normal impulse along the manifold normal (from
-    /// collider 1 to 2, acting on collider 1 as `-impulse * normal`) and the friction impulse
-    /// (world vector, on collider 1 with the same sign convention).
+    /// rapier reports per contact point the normal impulse of the step (all solver substeps)
+    /// along the manifold normal (from collider 1 to 2, acting on collider 1 as `-impulse *
+    /// normal`) and the friction impulse (see below; on collider 1 with the same convention).
     fn hook_contact_wrench(&self) -> (Vector3<f64>, Vector3<f64>, usize) {
         let Some(hook_colliders) = self.world.link_colliders.get(frames::HOOK) else {
             return (Vector3::zeros(), Vector3::zeros(), 0);
@@ -540,8 +540,18 @@ impl Simulation {
                         if p.data.impulse == 0.0 && p.data.warmstart_tangent_world == Vector::ZERO {
                             continue;
                         }
-                        let imp = -(normal * p.data.impulse)
-                            + to_na(p.data.warmstart_tangent_world) * CONTACT_TANGENT_SIGN;
+                        // Friction: rapier keeps the step's total only in the constraint's
+                        // tangent basis (`tangent_impulse`) and the last substep's impulse as a
+                        // world vector; the total is that direction with the total's magnitude
+                        // (exact while the friction direction holds within the step).
+                        let last = to_na(p.data.warmstart_tangent_world);
+                        let last_norm = p.data.warmstart_tangent_impulse.norm();
+                        let friction = if last_norm > 0.0 {
+                            last * (p.data.tangent_impulse.norm() / last_norm)
+                        } else {
+                            Vector3::zeros()
+                        };
+                        let imp = -(normal * p.data.impulse) + friction * CONTACT_TANGENT_SIGN;
                         let force = sign * imp / dt;
                         let point = pose1 * nalgebra::Point3::from(to_na(p.local_p1));
                         f += force;
@@ -921,4 +931,4 @@ impl Simulation {
 
 /// Sign of rapier's world-frame friction impulse relative to the force on collider 1 (checked
 /// by `tests/hook_contact.rs` against a known applied load).
-const CONTACT_TANGENT_SIGN: f64 = -1.0;
+const CONTACT_TANGENT_SIGN: f64 = 1.0;

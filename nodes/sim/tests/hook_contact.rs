@@ -119,6 +119,29 @@ fn ft_sensor_reads_the_contact_force_of_a_static_pull() {
 }
 
 #[test]
+fn ft_sensor_reads_a_sideways_load_carried_by_friction() {
+    // The same stuck drawer (a horizontal bar hooked from below): pulling 20 N towards the robot
+    // and 6 N sideways, along the bar, where only friction (0.7 x 20 N) can hold the hook.
+    let text = std::fs::read_to_string(format!("{DIR}/drawer_1.urdf")).unwrap();
+    let stuck = MechanismSpec::from_urdf_str(&text.replace("friction=\"4\"", "friction=\"500\"")).unwrap();
+    let mut sim = hooked(stuck, SimConfig::default());
+    let pull = Vector3::new(-20.0, 6.0, 0.0);
+    let mut f_world_mean = Vector3::zeros();
+    let n = 500;
+    for k in 0..2000 {
+        let cmd = pull_command(&sim, pull);
+        let s = sim.step(&cmd);
+        if k >= 2000 - n {
+            let r = sim.ground_truth().world_from_ft_sensor_link.rotation;
+            f_world_mean += r * Vector3::from(s.ft_force_n) / n as f64;
+        }
+    }
+    assert!(sim.ground_truth().hook_contact_points > 0, "hook lost contact");
+    let f = f_world_mean;
+    assert!((f.x - 20.0).abs() < 2.0 && (f.y + 6.0).abs() < 1.0 && f.z.abs() < 3.0, "sensor: {f:?}");
+}
+
+#[test]
 fn pulling_the_hook_opens_a_door_and_a_drawer() {
     for name in ["right_door_1", "left_door_1", "drawer_1"] {
         let mut sim = hooked(spec(name), SimConfig::default());

@@ -52,9 +52,9 @@ fn main() -> anyhow::Result<()> {
     let mut cfg = TrialConfig::default();
     cfg.sim.seed = seed;
     let mut md = String::from(
-        "| mechanism | hook | opened | success | stop | estimate | est. radius | true radius | radius error | sim time | wall time |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| mechanism | hook | opened | success | stop | hooked at stop | estimate | est. radius | true radius | radius error | sim time | wall time |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let mut csv = String::from("name,paper_name,kind,hook,opening,opening_unit,success,stop,estimated_kind,radius_estimated_m,radius_true_m,radius_error_m,sim_time_s,wall_time_s\n");
+    let mut csv = String::from("name,paper_name,kind,hook,opening,opening_unit,success,stop,hooked_at_stop,estimated_kind,radius_estimated_m,radius_true_m,radius_error_m,sim_time_s,wall_time_s\n");
     for spec in specs {
         let name = spec.name.clone();
         let t = Instant::now();
@@ -79,16 +79,17 @@ fn main() -> anyhow::Result<()> {
         };
         println!("{name}: opened {open:.2} {unit}, {}, stop {} ({}), estimate {:?} r {est_r} (true {true_r}), {:.1} s sim in {wall:.1} s", if r.success { "success" } else { "short" }, stop_name(&r), r.message, r.estimated_kind, r.duration_s);
         md.push_str(&format!(
-            "| {} | {} | {open:.2} {unit} | {} | {} | {:?} | {est_r} | {true_r} | {err} | {:.1} s | {wall:.1} s |\n",
+            "| {} | {} | {open:.2} {unit} | {} | {} | {} | {:?} | {est_r} | {true_r} | {err} | {:.1} s | {wall:.1} s |\n",
             if r.paper_name.is_empty() { &r.name } else { &r.paper_name },
             r.hook,
             if r.success { "yes" } else { "no" },
             stop_name(&r),
+            if r.hooked_at_stop { "yes" } else { "no" },
             r.estimated_kind,
             r.duration_s
         ));
         csv.push_str(&format!(
-            "{},{},{:?},{},{:.4},{unit},{},{},{:?},{:.4},{:.4},{},{:.2},{wall:.2}\n",
+            "{},{},{:?},{},{:.4},{unit},{},{},{},{:?},{:.4},{:.4},{},{:.2},{wall:.2}\n",
             r.name,
             r.paper_name,
             r.kind,
@@ -96,6 +97,7 @@ fn main() -> anyhow::Result<()> {
             open,
             r.success,
             stop_name(&r),
+            r.hooked_at_stop,
             r.estimated_kind,
             r.radius_estimated_m,
             r.radius_true_m,
