@@ -4,12 +4,15 @@
 # kinematics_estimator and cep_controller run on its simulated clock; an rclpy client sends the
 # OpenMechanism goal and prints the feedback and the result (opening, stop reason, estimated
 # radius). Everything runs in a private loopback-only network namespace.
-#   usage: launch_scripts/demo.sh [MECHANISM] [up|left]      (default right_door_1 left)
+#   usage: launch_scripts/demo.sh [MECHANISM] [up|left]
+#   (default right_door_1; the hook orientation defaults to the one the mechanism's file names)
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$repo"
 mechanism="${1:-right_door_1}"
-hook="${2:-left}"
+file="$repo/urdf/mechanisms/$mechanism.urdf"
+[ -f "$file" ] || { echo "no mechanism $file (see urdf/mechanisms/)" >&2; exit 2; }
+hook="${2:-$(sed -n 's/.*<epc_mechanism[^>]* hook="\([a-z]*\)".*/\1/p' "$file" | head -n 1)}"
 bash launch_scripts/install_deps.sh
 bash launch_scripts/setup_python.sh "$repo/.venv"
 cargo build --locked -p epc_mock_hardware -p epc_arm_impedance -p epc_kinematics_estimator -p epc_cep_controller

@@ -235,6 +235,8 @@ def test_force_above_80n_stops_with_force_threshold(harness):
     assert "F_th = 80.0 N" in res.result.message
     # The first tick stops: no estimate of this goal has arrived yet (UNKNOWN, frame odom).
     assert res.result.final_kinematics.header.frame_id == "odom"
+    # The tick's CEP and the action result travel on different topics: wait for the CEP.
+    spin_until(harness.node, lambda: harness.ceps, 5.0)
     assert [c.mode for c in harness.ceps] == [CartesianEquilibriumPoint.MODE_HOLD], "stopped without moving"
 
 
@@ -262,8 +264,11 @@ def test_cancel_holds_the_last_jep_and_reports_canceled(harness):
     assert res.status == STATUS_CANCELED
     assert res.result.stop_reason == R.STOP_CANCELED and "cancel" in res.result.message
     # The last JEP repeats the one before it (hold), and nothing is published between goals.
+    # The held JEP and the result travel on different topics: let what is in flight land, then
+    # nothing more may come.
+    spin_until(harness.node, lambda: False, 1.0)
     n = len(harness.jeps)
-    spin_until(harness.node, lambda: len(harness.jeps) > n, 1.0)
+    spin_until(harness.node, lambda: len(harness.jeps) > n, 1.5)
     assert len(harness.jeps) == n, "published arm/jep after the goal ended"
     assert list(harness.jeps[-1].position) == list(harness.jeps[-2].position)
     assert harness.ceps[-1].mode == CartesianEquilibriumPoint.MODE_HOLD
@@ -357,4 +362,5 @@ def test_a_goal_without_the_estimator_reset_ends_with_a_fault(node, spawn, ns, f
     res = h.result(handle)
     assert res.result.stop_reason == R.STOP_FAULT, res.result.message
     assert "kinematics_estimator/reset" in res.result.message
+    spin_until(node, lambda: h.jeps, 1.0)
     assert not h.jeps, "pulled without a fresh estimator track"

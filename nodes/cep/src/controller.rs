@@ -1,7 +1,7 @@
 //! [`CepController`]: the 10 Hz CEP update of paper sec. V (eqs. (2)-(8)) as a tick API with
 //! all state explicit and time passed in (see the crate docs for frames and signs).
 
-use epc_kinematics::{frames, IkBudget, IkMode, IkSolver, RobotModel, SerialChain};
+use epc_kinematics::{frames, HookOrientation, IkBudget, IkMode, IkSolver, RobotModel, SerialChain};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::config::CepConfig;
@@ -160,6 +160,24 @@ impl CepController {
                 reason: format!(
                     "the hook's approach axis {:.2?} is within 72 deg of vertical: no horizontal x_w",
                     approach.as_slice()
+                ),
+            });
+        }
+        // The goal's hook orientation must be the one the arm holds: its finger up (Up) or
+        // sideways (Left). A wrong one would pick the wrong radial rule and press the handle
+        // out of the hook.
+        let finger = odom_from_hook.rotation * Vector3::z();
+        let finger_up = finger.z > 0.7;
+        let finger_level = finger.z.abs() < 0.7;
+        let matches = match goal.hook {
+            HookOrientation::Up => finger_up,
+            HookOrientation::Left => finger_level,
+        };
+        if !matches {
+            return Err(CepError::BadStartPose {
+                reason: format!(
+                    "the goal says hook {} but the hook's finger points ({:.2}, {:.2}, {:.2}) in odom",
+                    goal.hook, finger.x, finger.y, finger.z
                 ),
             });
         }

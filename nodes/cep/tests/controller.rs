@@ -747,6 +747,16 @@ fn start_and_config_refuse_bad_values() {
             Err(CepError::InvalidGoal { .. })
         ));
     }
+    // A goal whose hook orientation is not the one the arm holds is refused, naming both.
+    match ctl.start(goal(HookOrientation::Left), &rig.inputs(0.0, &q, Wrench::zero(), None)) {
+        Err(CepError::BadStartPose { reason }) => assert!(reason.contains("hook left"), "{reason}"),
+        other => panic!("a Left goal on an Up hook: {other:?}"),
+    }
+    let q_left = rig.start_q(HookOrientation::Left);
+    assert!(matches!(
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q_left, Wrench::zero(), None)),
+        Err(CepError::BadStartPose { .. })
+    ));
     let mut bad = q;
     bad[0] = f64::NAN;
     assert!(matches!(
