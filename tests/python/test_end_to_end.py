@@ -78,9 +78,9 @@ def test_a_hooked_mechanism_is_pulled_open_over_dds(node, ns, spawn, mechanism, 
     result = call(node, handle.get_result_async(), timeout=240.0).result
     log_text = logs()
     # The pull ends on a stop condition of the controller (never a timeout, a fault or a refused
-    # goal); which one depends on the mechanism (the arm's reach, the force, a slip at the end).
-    ends = (OpenMechanism.Result.STOP_LEFT_WORKSPACE, OpenMechanism.Result.STOP_FORCE_THRESHOLD,
-            OpenMechanism.Result.STOP_HOOK_SLIPPED)
+    # goal); which one depends on the mechanism (the arm's reach or IK branch, the force, a slip).
+    ends = (OpenMechanism.Result.STOP_LEFT_WORKSPACE, OpenMechanism.Result.STOP_IK_FAILED,
+            OpenMechanism.Result.STOP_FORCE_THRESHOLD, OpenMechanism.Result.STOP_HOOK_SLIPPED)
     assert result.stop_reason in ends, f"{result.stop_reason}: {result.message}\n{log_text}"
     assert truth, "no ground truth of the mechanism"
     opened = truth[-1].position[0]

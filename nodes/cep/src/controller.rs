@@ -16,6 +16,15 @@ use crate::types::{
     ARM_DOF,
 };
 
+/// Why an IK attempt gave no acceptable JEP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum IkMiss {
+    /// No solution for the pose (the CEP is outside the arm's reach with that hook orientation).
+    Unreachable,
+    /// A solution exists but moves a joint by more than `max_jep_step_rad` (another IK branch).
+    BranchJump,
+}
+
 /// The pulling controller (see the crate docs). One instance serves goal after goal.
 #[derive(Debug, Clone)]
 pub struct CepController {
@@ -344,7 +353,7 @@ impl CepController {
         cep_w: &Point3<f64>,
         yaw: f64,
         table: bool,
-    ) -> Option<[f64; ARM_DOF]> {
+    ) -> Result<[f64; ARM_DOF], IkMiss> {
         let w_from_cep = Isometry3::from_parts(
             Translation3::from(cep_w.coords),
             Self::hook_rotation_w(a, yaw),
@@ -356,18 +365,17 @@ impl CepController {
                 .zip(&a.jep)
                 .all(|(n, p)| (n - p).abs() <= self.cfg.max_jep_step_rad)
         };
+        let judge = |r: Result<epc_kinematics::IkSolution, epc_kinematics::IkError>| match r {
+            Ok(sol) if close(&sol.q) => Ok(arr7(&sol.q)),
+            Ok(_) => Err(IkMiss::BranchJump),
+            Err(_) => Err(IkMiss::Unreachable),
+        };
         if !table {
-            return match self.arm_ik.solve(&target, &a.jep, IkMode::Pose, budget) {
-                Ok(sol) if close(&sol.q) => Some(arr7(&sol.q)),
-                _ => None,
-            };
+            return judge(self.arm_ik.solve(&target, &a.jep, IkMode::Pose, budget));
         }
         let t = target.translation.vector;
-        let (_, seed) = a.seed_table.nearest(t.x, t.y)?;
-        match self.arm_ik.solve(&target, seed, IkMode::Pose, budget) {
-            Ok(sol) if close(&sol.q) => Some(arr7(&sol.q)),
-            _ => None,
-        }
+        let (_, seed) = a.seed_table.nearest(t.x, t.y).ok_or(IkMiss::Unreachable)?;
+        judge(self.arm_ik.solve(&target, seed, IkMode::Pose, budget))
     }
 
     /// One 10 Hz step (see the crate docs for the order of the checks). Before `start`:
@@ -588,10 +596,15 @@ impl CepController {
         }
         // Continuity first: every yaw seeded with the previous JEP before any seed-table
         // solution (a table seed is another IK branch: a jump of the compliant arm).
+        let mut jump_needed = false;
         let solved = [false, true].iter().find_map(|&table| {
-            candidates
-                .iter()
-                .find_map(|&y| self.solve(a, &m.torso_from_w, &cep_new, y, table).map(|q| (y, q)))
+            candidates.iter().find_map(|&y| match self.solve(a, &m.torso_from_w, &cep_new, y, table) {
+                Ok(q) => Some((y, q)),
+                Err(miss) => {
+                    jump_needed |= miss == IkMiss::BranchJump;
+                    None
+                }
+            })
         });
         match solved {
             Some((yaw, q)) => {
@@ -618,11 +631,22 @@ impl CepController {
             None => {
                 a.ik_failures += 1;
                 if a.ik_failures >= cfg.ik_fail_limit {
+                    let (reason, why) = if jump_needed {
+                        (
+                            StopReason::IkFailed,
+                            format!(
+                                "the arm reaches it only on another IK branch (a joint would move > {:.2} rad): stopped rather than jump the compliant arm",
+                                cfg.max_jep_step_rad
+                            ),
+                        )
+                    } else {
+                        (StopReason::LeftWorkspace, "it left the arm's workspace".to_string())
+                    };
                     Self::stop_with(
                         a,
-                        StopReason::LeftWorkspace,
+                        reason,
                         format!(
-                            "no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {} ticks: it left the arm's workspace",
+                            "no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {} ticks: {why}",
                             cep_new.x, cep_new.y, cep_new.z, a.ik_failures
                         ),
                         t,

@@ -851,3 +851,26 @@ fn hook_yaw_is_rate_limited_and_clamped() {
         assert!((yaws[i] - want).abs() < 1e-6, "yaws {yaws:?}");
     }
 }
+
+#[test]
+fn a_cep_reachable_only_on_another_ik_branch_stops_as_ik_failed() {
+    // With a JEP step limit far below what a 1 cm CEP step needs, every solution is "another
+    // branch": the stop must say IK_FAILED, not that the CEP left the workspace.
+    let rig = Rig::identity();
+    let q = rig.start_q(HookOrientation::Up);
+    let cfg = CepConfig { max_jep_step_rad: 1e-4, ..CepConfig::default() };
+    let mut ctl = rig.controller_with(cfg);
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
+    let ow = ctl.odom_from_w().unwrap();
+    let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
+    for k in 1..=10 {
+        let o = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, None)).unwrap();
+        if let Some(s) = o.stop {
+            assert_eq!(s.reason, StopReason::IkFailed, "{}", s.message);
+            assert!(s.message.contains("another IK branch"), "{}", s.message);
+            assert_eq!(o.jep, q, "holds the start JEP");
+            return;
+        }
+    }
+    panic!("never stopped");
+}

@@ -131,6 +131,10 @@ pub struct TrialResult {
     pub duration_s: f64,
     /// The 10 Hz record.
     pub samples: Vec<TrialSample>,
+    /// Wall time of each CEP tick (IK included) (us).
+    pub cep_tick_us: Vec<f64>,
+    /// Wall time of each estimate (the fit over the whole track) (us).
+    pub estimate_us: Vec<f64>,
     /// Final estimated centre (world, m; rotary).
     pub center_estimated_m: Option<Point3<f64>>,
     /// True hinge axis point (world, m; rotary).
@@ -248,6 +252,7 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         .map_err(|e| CompositionError::Component(e.to_string()))?;
     let mut samples = Vec::new();
     let mut last: Option<TickOutput> = None;
+    let (mut cep_tick_us, mut estimate_us) = (Vec::new(), Vec::new());
     let steps = arm_loop.steps_for(cfg.max_duration_s)?;
     for k in 1..=steps {
         let s = arm_loop.step();
@@ -268,13 +273,15 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
             estimator.push_world(&hook_tip_world(&arm, &lift, &arm_loop)?);
         }
         if k % 200 == 0 {
+            let started = std::time::Instant::now();
             let e = estimator.estimate();
+            estimate_us.push(started.elapsed().as_secs_f64() * 1e6);
             estimate = Some(to_mechanism_estimate(&e, estimator.mean_z_m(), now));
         }
         if k % 100 == 0 {
-            let out = cep
-                .tick(&inputs(&arm_loop, now, wrench, estimate))
-                .map_err(|e| CompositionError::Component(e.to_string()))?;
+            let started = std::time::Instant::now();
+            let out = cep.tick(&inputs(&arm_loop, now, wrench, estimate)).map_err(|e| CompositionError::Component(e.to_string()))?;
+            cep_tick_us.push(started.elapsed().as_secs_f64() * 1e6);
             arm_loop.set_jep_position(out.jep)?;
             let truth = arm_loop.ground_truth();
             samples.push(TrialSample {
@@ -331,6 +338,8 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         hooked_at_stop: truth.hook_contact_points > 0,
         duration_s: arm_loop.time_s() - t0,
         samples,
+        cep_tick_us,
+        estimate_us,
         center_estimated_m: (final_est.kind == Kind::Rotary).then(|| {
             Point3::new(
                 final_est.center_m.x,

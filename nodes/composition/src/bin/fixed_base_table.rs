@@ -21,6 +21,16 @@ fn stop_name(r: &TrialResult) -> String {
         .map_or_else(|| "time limit".to_string(), |s| format!("{s:?}"))
 }
 
+/// "median .. us, p99 .. us, max .. us (n calls)".
+fn percentiles(v: &mut [f64]) -> String {
+    if v.is_empty() {
+        return "no calls".into();
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    format!("median {:.0} us, p99 {:.0} us, max {:.0} us ({} calls)", q(0.5), q(0.99), v[v.len() - 1], v.len())
+}
+
 fn main() -> anyhow::Result<()> {
     let mut out = PathBuf::from("docs/fixed_base");
     let mut seed = 1u64;
@@ -55,6 +65,7 @@ fn main() -> anyhow::Result<()> {
         "| mechanism | hook | opened | success | stop | hooked at stop | estimate | est. radius | true radius | radius error | sim time | wall time |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut csv = String::from("name,paper_name,kind,hook,opening,opening_unit,success,stop,hooked_at_stop,estimated_kind,radius_estimated_m,radius_true_m,radius_error_m,sim_time_s,wall_time_s\n");
+    let (mut ticks, mut fits) = (Vec::new(), Vec::new());
     for spec in specs {
         let name = spec.name.clone();
         let t = Instant::now();
@@ -108,9 +119,16 @@ fn main() -> anyhow::Result<()> {
             },
             r.duration_s
         ));
+        ticks.extend_from_slice(&r.cep_tick_us);
+        fits.extend_from_slice(&r.estimate_us);
         let png = out.join(format!("{name}.png"));
         plot_trial(&r, &png).with_context(|| format!("plotting {}", png.display()))?;
     }
+    md.push_str(&format!(
+        "\nWall time per call on this machine: CEP tick (IK included) {}; estimate (fit over the whole track) {}.\n",
+        percentiles(&mut ticks),
+        percentiles(&mut fits)
+    ));
     std::fs::write(out.join("table.md"), &md)?;
     std::fs::write(out.join("table.csv"), &csv)?;
     println!(
