@@ -88,9 +88,11 @@ pub struct SimConfig {
     /// Damping of that servo (implicit joint damping, N s/m). Default 2.5e4 (about critical for
     /// the ~15 kg carriage); its lag is fed forward (set point + c/k * profile velocity).
     pub torso_servo_damping_ns_per_m: f64,
-    /// Rapier solver iterations (joint limits and the hook-handle contacts). Default 4 (1 is
-    /// enough for joint limits alone; see the benchmark in the crate docs).
+    /// Rapier solver iterations without a mechanism (only joint limits use the solver: the robot
+    /// never touches itself). Default 1 (see the benchmark in the crate docs).
     pub solver_iterations: usize,
+    /// Rapier solver iterations while a mechanism is loaded (the hook-handle contacts). Default 4.
+    pub contact_solver_iterations: usize,
     /// Create colliders from the URDF collision shapes (robot group; they never touch each
     /// other). Default true.
     pub robot_colliders: bool,
@@ -164,7 +166,8 @@ impl Default for SimConfig {
             torso_accel_limit_m_per_s2: 0.5,
             torso_servo_stiffness_n_per_m: 1e7,
             torso_servo_damping_ns_per_m: 2.5e4,
-            solver_iterations: 4,
+            solver_iterations: 1,
+            contact_solver_iterations: 4,
             robot_colliders: true,
             hook_friction: 0.9,
             ft_force_noise_std_n: 0.06,
@@ -309,11 +312,10 @@ impl SimConfig {
             "torso_servo_damping_ns_per_m",
             self.torso_servo_damping_ns_per_m,
         )?;
-        if self.solver_iterations == 0 || self.solver_iterations > 100 {
-            return Err(bad(
-                "solver_iterations",
-                format!("{} must be in 1..=100", self.solver_iterations),
-            ));
+        for (field, v) in [("solver_iterations", self.solver_iterations), ("contact_solver_iterations", self.contact_solver_iterations)] {
+            if v == 0 || v > 100 {
+                return Err(bad(field, format!("{v} must be in 1..=100")));
+            }
         }
         non_negative("position_noise_std_rad", self.position_noise_std_rad)?;
         non_negative(

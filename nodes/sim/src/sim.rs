@@ -411,7 +411,10 @@ impl Simulation {
             torso_position_m,
         )?;
         self.mech_bodies = match &self.mechanism {
-            Some((placed, q)) => Some(mechanism::build(&mut self.world.physics, placed, *q)?),
+            Some((placed, q)) => {
+                self.world.physics.integration_parameters.num_solver_iterations = self.cfg.contact_solver_iterations;
+                Some(mechanism::build(&mut self.world.physics, placed, *q)?)
+            }
             None => None,
         };
         let g = self.gravity_torques_nm(position_rad);
