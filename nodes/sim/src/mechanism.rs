@@ -41,7 +41,7 @@ use rapier3d_f64::prelude::*;
 use serde::Deserialize;
 
 use crate::error::{Result, SimError};
-use crate::world::{
+use crate::world::{sync_collider_poses, 
     to_isometry, to_pose, urdf_collision_shape, urdf_pose, ENVIRONMENT_COLLISION_GROUP,
     ROBOT_COLLISION_GROUP,
 };
@@ -474,16 +474,7 @@ pub fn build(
     mb.apply_displacements(&disp);
     mb.forward_kinematics(&physics.bodies, true);
     mb.update_rigid_bodies(&mut physics.bodies, true);
-    for &h in &handles {
-        let pose = *physics.bodies[h].position();
-        for &c in physics.bodies[h].colliders().to_vec().iter() {
-            if let Some(col) = physics.colliders.get_mut(c) {
-                if let Some(rel) = col.position_wrt_parent().copied() {
-                    col.set_position(pose * rel);
-                }
-            }
-        }
-    }
+    sync_collider_poses(physics, &handles);
     let mut link_bodies = HashMap::new();
     for (l, (m, body_from_l)) in owner.iter().enumerate() {
         link_bodies.insert(

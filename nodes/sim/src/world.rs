@@ -80,6 +80,21 @@ pub fn urdf_collision_shape(
     }
 }
 
+/// Moves the colliders of `bodies` to their bodies' current poses (after the multibody's
+/// forward kinematics placed the bodies at build time).
+pub fn sync_collider_poses(physics: &mut PhysicsWorld, bodies: &[RigidBodyHandle]) {
+    for &h in bodies {
+        let pose = *physics.bodies[h].position();
+        for &c in physics.bodies[h].colliders().to_vec().iter() {
+            if let Some(col) = physics.colliders.get_mut(c) {
+                if let Some(rel) = col.position_wrt_parent().copied() {
+                    col.set_position(pose * rel);
+                }
+            }
+        }
+    }
+}
+
 /// Pose of a URDF origin element.
 pub fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     epc_kinematics::model::pose_to_isometry(p.xyz.0, p.rpy.0)
@@ -320,17 +335,7 @@ impl RobotWorld {
             mb.forward_kinematics(&physics.bodies, true);
             mb.update_rigid_bodies(&mut physics.bodies, true);
         }
-        // Collider poses follow their bodies.
-        for &h in &bodies {
-            let pose = *physics.bodies[h].position();
-            for &c in physics.bodies[h].colliders().to_vec().iter() {
-                if let Some(col) = physics.colliders.get_mut(c) {
-                    if let Some(rel) = col.position_wrt_parent().copied() {
-                        col.set_position(pose * rel);
-                    }
-                }
-            }
-        }
+        sync_collider_poses(&mut physics, &bodies);
 
         let mut link_bodies = HashMap::new();
         for (l, (o, body_from_l)) in owner.iter().enumerate() {
