@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Benchmarks of the compliant arm (issue 3, sec. 5), printed, not asserted:
-#   (a) in process: real-time factor of sim + impedance (rtf_bench, epc_composition::ArmLoop);
+#   (a) in process: real-time factor of sim + impedance (rtf_bench, composition::ArmLoop);
 #   (b) over DDS, lock step: mock_hardware + arm_impedance for LOCKSTEP_S (20) s of wall time:
 #       steps/s (= real-time factor x 1000), command round trip p50/p99/max, missed deadlines;
 #   (c) over DDS, realtime mode for REALTIME_S (60) s: wake lateness p50/p99/max, missed
@@ -15,8 +15,8 @@ LOCKSTEP_S="${LOCKSTEP_S:-20}"
 REALTIME_S="${REALTIME_S:-60}"
 REPORT_PERIOD_S="${REPORT_PERIOD_S:-5}"
 
-cargo build --locked -p epc_composition --bin rtf_bench -p epc_mock_hardware --bin mock_hardware \
-  -p epc_arm_impedance --bin arm_impedance
+cargo build --locked -p composition --bin rtf_bench -p mock_hardware --bin mock_hardware \
+  -p arm_impedance --bin arm_impedance
 bin="$repo/target/debug"
 logs="$(mktemp -d)"
 trap 'rm -rf "$logs"' EXIT

@@ -14,9 +14,9 @@ bash launch_scripts/install_deps.sh
 step "Python venv with rclpy and epc_msgs"
 bash launch_scripts/setup_python.sh "$repo/.venv"
 step "cargo build (one dev profile for tests and binaries)"
-cargo build --locked --workspace --exclude epc_kinematics_bench --bins --tests
+cargo build --locked --workspace --exclude ik_bench --bins --tests
 step "cargo test (in a private network namespace)"
-bash launch_scripts/netns_run.sh cargo test --locked --offline --workspace --exclude epc_kinematics_bench
+bash launch_scripts/netns_run.sh cargo test --locked --offline --workspace --exclude ik_bench
 step "pytest: rclpy harness against the Rust nodes (in a private network namespace)"
 export AMENT_PREFIX_PATH="$repo/.venv" EPC_BIN_DIR="$repo/target/debug"
 bash launch_scripts/netns_run.sh "$repo/.venv/bin/python" -m pytest -q -p no:cacheprovider tests/python

@@ -26,7 +26,7 @@ from conftest import spin_until
 from urdf_gravity import Arm, axis_angle
 
 ARM_JOINTS = [f"arm_j{i}" for i in range(7)]
-# An IK solution (epc_kinematics) for the hook tip at (0.45, -0.15, -0.2) m in torso_link, hook
+# An IK solution (robot_model) for the hook tip at (0.45, -0.15, -0.2) m in torso_link, hook
 # Up, with the torso at 0.3 m; the FK below checks that independently.
 Q = np.radians([16.194896817782496, 13.15999115576344, -27.156519117225955, 92.36585326297539,
                 19.124758677001978, -10.768347426114243, 27.48941944758989])

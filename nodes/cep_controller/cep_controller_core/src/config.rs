@@ -1,0 +1,187 @@
+//! [`CepConfig`]: every constant of the pulling controller (paper sec. V, eqs. (5)-(8)), with
+//! the paper's values (and the released code's radial-gain asymmetry) as defaults.
+
+use robot_model::IkConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::error::CepError;
+
+/// Settings of [`crate::CepController`] (read once at construction; see each field for unit
+/// and default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CepConfig {
+    /// |m| of eq. (5): CEP step along v_tan per tick (m). Default 0.01 (the paper's 1 cm).
+    pub step_m: f64,
+    /// Radial force the hook should keep on the handle, eq. (6) (N). Default 5.
+    pub radial_force_target_n: f64,
+    /// Gain of eq. (6) when F_rad - target > 0, i.e. the hook pushes the handle out too hard
+    /// (m/N). Default 0.001 (the paper's 0.1 cm/N).
+    pub radial_gain_push_m_per_n: f64,
+    /// Gain of eq. (6) when F_rad - target < 0, i.e. the hook is about to lose the handle (m/N).
+    /// Default 0.002 (the released code's 0.2 cm/N).
+    pub radial_gain_slack_m_per_n: f64,
+    /// Cap on |h| of eq. (6) per tick (m). Default 0.03. Not in the paper: with the 80 N force
+    /// stop, eq. (6) alone could ask for 7.5 cm in one tick; 3 cm is above anything (6) asks
+    /// for below 35 N of radial force.
+    pub max_radial_step_m: f64,
+    /// Force threshold before t_mv and upper bound after it, eq. (7) (N). Default 80.
+    pub max_force_n: f64,
+    /// Margin over |F(t_mv)| of the threshold after t_mv, eq. (7) (N). Default 30.
+    pub force_margin_n: f64,
+    /// Hook-tip travel from its start that defines t_mv, eq. (8) (m). Default 0.10.
+    pub moved_distance_m: f64,
+    /// |F| below this counts as "no contact" for the slip stop (N). Default 1.
+    pub slip_force_n: f64,
+    /// The hook slipped when |F| < `slip_force_n` for longer than this (s, on `time_s`).
+    /// Default 1.
+    pub slip_duration_s: f64,
+    /// Consecutive ticks without a joint equilibrium point for the new CEP after which the CEP
+    /// has left the arm's workspace (STOP_LEFT_WORKSPACE). Default 3 (0.3 s at 10 Hz).
+    pub ik_fail_limit: u32,
+    /// Non-finite inputs for longer than this (s, on `time_s`) end the pull with
+    /// STOP_SENSOR_TIMEOUT. Default 0.5.
+    pub sensor_timeout_s: f64,
+    /// Nominal tick period (s), used only to age non-finite inputs when `time_s` itself is not
+    /// finite. Default 0.1 (10 Hz).
+    pub tick_period_s: f64,
+    /// A rotary or prismatic estimate is used (task frame, PULL mode) once it is fitted to at
+    /// least this many points. Default 10 (the estimator's own minimum).
+    pub min_estimate_points: u32,
+    /// Largest rotation of the hook about z_w away from its start orientation (rad), to stay
+    /// inside the wrist's joint limits. Default 0.349 (20 deg): J5 and J6 have +-45 deg, and
+    /// beyond ~20 deg of hook yaw the seeded IK walks a wrist joint into its limit as a door
+    /// swings, so the next JEP must come from another IK branch (jumps of up to 0.5 rad on J2
+    /// measured with 60 deg in `fixed_base_table`); with 20 deg the largest JEP step there is
+    /// 0.22 rad and every door pull is smooth.
+    pub max_hook_yaw_rad: f64,
+    /// Largest change of that rotation per tick (rad). Default 0.0873 (5 deg).
+    pub max_hook_yaw_step_rad: f64,
+    /// A new JEP may differ from the previous one by at most this on any joint (rad); an IK
+    /// solution beyond it is a branch jump and is refused. Default 0.25.
+    pub max_jep_step_rad: f64,
+    /// Success without a goal: a rotary mechanism opened past this (rad). Default 1.047
+    /// (60 deg, the paper's sec. IX criterion).
+    pub success_angle_rad: f64,
+    /// Success without a goal: a prismatic mechanism opened past this (m). Default 0.30.
+    pub success_distance_m: f64,
+    /// Grid step of the IK seed table (m). Default 0.05.
+    pub seed_table_step_m: f64,
+    /// x range of the seed table in `torso_link` (m). Default [0.0, 0.85].
+    pub seed_table_x_m: [f64; 2],
+    /// y range of the seed table in `torso_link` (m). Default [-0.85, 0.45].
+    pub seed_table_y_m: [f64; 2],
+    /// IK solver settings (tolerances 0.1 mm / 1 mrad by default).
+    pub ik: IkConfig,
+}
+
+impl Default for CepConfig {
+    fn default() -> Self {
+        Self {
+            step_m: 0.01,
+            radial_force_target_n: 5.0,
+            radial_gain_push_m_per_n: 0.001,
+            radial_gain_slack_m_per_n: 0.002,
+            max_radial_step_m: 0.03,
+            max_force_n: 80.0,
+            force_margin_n: 30.0,
+            moved_distance_m: 0.10,
+            slip_force_n: 1.0,
+            slip_duration_s: 1.0,
+            ik_fail_limit: 3,
+            sensor_timeout_s: 0.5,
+            tick_period_s: 0.1,
+            min_estimate_points: 10,
+            max_hook_yaw_rad: 20f64.to_radians(),
+            max_hook_yaw_step_rad: 5f64.to_radians(),
+            max_jep_step_rad: 0.25,
+            success_angle_rad: 60f64.to_radians(),
+            success_distance_m: 0.30,
+            seed_table_step_m: 0.05,
+            seed_table_x_m: [0.0, 0.85],
+            seed_table_y_m: [-0.85, 0.45],
+            ik: IkConfig::default(),
+        }
+    }
+}
+
+impl CepConfig {
+    /// Check every value; the error names the first bad field and says why.
+    pub fn validate(&self) -> Result<(), CepError> {
+        let bad = |name: &str, value: f64, reason: &str| {
+            Err(CepError::InvalidConfig {
+                name: name.to_string(),
+                value: value.to_string(),
+                reason: reason.to_string(),
+            })
+        };
+        let positive = [
+            ("step_m", self.step_m),
+            ("radial_gain_push_m_per_n", self.radial_gain_push_m_per_n),
+            ("radial_gain_slack_m_per_n", self.radial_gain_slack_m_per_n),
+            ("max_radial_step_m", self.max_radial_step_m),
+            ("max_force_n", self.max_force_n),
+            ("moved_distance_m", self.moved_distance_m),
+            ("slip_duration_s", self.slip_duration_s),
+            ("sensor_timeout_s", self.sensor_timeout_s),
+            ("tick_period_s", self.tick_period_s),
+            ("max_hook_yaw_step_rad", self.max_hook_yaw_step_rad),
+            ("max_jep_step_rad", self.max_jep_step_rad),
+            ("success_angle_rad", self.success_angle_rad),
+            ("success_distance_m", self.success_distance_m),
+            ("seed_table_step_m", self.seed_table_step_m),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, v, "must be finite and > 0");
+            }
+        }
+        let non_negative = [
+            ("radial_force_target_n", self.radial_force_target_n),
+            ("force_margin_n", self.force_margin_n),
+            ("slip_force_n", self.slip_force_n),
+            ("max_hook_yaw_rad", self.max_hook_yaw_rad),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, v, "must be finite and >= 0");
+            }
+        }
+        if self.step_m > 0.05 {
+            return bad("step_m", self.step_m, "must be <= 0.05 (5 cm per tick)");
+        }
+        if self.max_hook_yaw_rad > std::f64::consts::PI {
+            return bad("max_hook_yaw_rad", self.max_hook_yaw_rad, "must be <= pi");
+        }
+        if self.slip_force_n >= self.max_force_n {
+            return bad(
+                "slip_force_n",
+                self.slip_force_n,
+                "must be below max_force_n",
+            );
+        }
+        if self.ik_fail_limit == 0 {
+            return bad("ik_fail_limit", 0.0, "must be >= 1");
+        }
+        if self.min_estimate_points < 3 {
+            return bad(
+                "min_estimate_points",
+                self.min_estimate_points as f64,
+                "must be >= 3 (a circle needs 3 points)",
+            );
+        }
+        for (name, r) in [
+            ("seed_table_x_m", self.seed_table_x_m),
+            ("seed_table_y_m", self.seed_table_y_m),
+        ] {
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+                return bad(name, r[1], "must be finite with [0] < [1]");
+            }
+        }
+        self.ik.validate().map_err(|e| CepError::InvalidConfig {
+            name: "ik".to_string(),
+            value: String::new(),
+            reason: e.to_string(),
+        })
+    }
+}

@@ -1,0 +1,69 @@
+//! `sim_bench`: microseconds per `Simulation::step` (median, p99) over 20,000 steps with a
+//! gravity-compensating command computed in the loop (as an impedance controller would), the
+//! resulting real-time factor, and the machine. Not a timed test: run it by hand,
+//! `cargo run -p mock_hardware_core --bin sim_bench [steps] [solver_iterations] [colliders 0|1]`.
+
+use std::time::Instant;
+
+use mock_hardware_core::{ArmCommand, SimConfig, Simulation, TORQUE_DOF};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+    let mut cfg = SimConfig::default();
+    if let Some(it) = args.get(2).and_then(|s| s.parse().ok()) {
+        cfg.solver_iterations = it;
+    }
+    if let Some(c) = args.get(3) {
+        cfg.robot_colliders = c != "0";
+    }
+    let nproc = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown".into());
+    println!("machine: {nproc} CPUs, {cpu}");
+    println!(
+        "config: dt {} s, solver_iterations {}, robot_colliders {}",
+        cfg.dt_s, cfg.solver_iterations, cfg.robot_colliders
+    );
+    let mut sim = match Simulation::new(cfg.clone()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("sim_bench: {e}");
+            std::process::exit(1);
+        }
+    };
+    let q0 = sim.ground_truth().position_rad;
+    let mut s = sim.state();
+    let mut step_us = Vec::with_capacity(steps);
+    let mut loop_us = Vec::with_capacity(steps);
+    let t_all = Instant::now();
+    for _ in 0..steps {
+        let t0 = Instant::now();
+        let g = sim.gravity_torques_nm(&s.position_rad);
+        let mut e = [0.0; TORQUE_DOF];
+        for i in 0..TORQUE_DOF {
+            e[i] = -g[i] - 2.0 * s.velocity_rad_per_s[i];
+        }
+        let cmd = ArmCommand::effort(e, [q0[5], q0[6]]);
+        let t1 = Instant::now();
+        s = sim.step(&cmd);
+        let t2 = Instant::now();
+        step_us.push((t2 - t1).as_secs_f64() * 1e6);
+        loop_us.push((t2 - t0).as_secs_f64() * 1e6);
+    }
+    let wall = t_all.elapsed().as_secs_f64();
+    let stats = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.total_cmp(b));
+        (v[v.len() / 2], v[(v.len() * 99) / 100], v.iter().sum::<f64>() / v.len() as f64)
+    };
+    let (m, p99, mean) = stats(&mut step_us);
+    let (lm, lp99, lmean) = stats(&mut loop_us);
+    println!("Simulation::step: median {m:.1} us, p99 {p99:.1} us, mean {mean:.1} us");
+    println!("step + gravity-comp command: median {lm:.1} us, p99 {lp99:.1} us, mean {lmean:.1} us");
+    let sim_time = steps as f64 * cfg.dt_s;
+    println!("real-time factor: {:.1}x ({steps} steps, {sim_time:.1} s simulated in {wall:.3} s wall)", sim_time / wall);
+    let drift = q0.iter().zip(sim.ground_truth().position_rad).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    println!("max joint drift over the run: {:.4} deg", drift.to_degrees());
+}

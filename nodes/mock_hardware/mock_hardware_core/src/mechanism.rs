@@ -1,0 +1,525 @@
+//! Doors and drawers (paper sec. IX: the ten mechanisms of Table I): a mechanism is a URDF file
+//! (`urdf/mechanisms/*.urdf`) with one movable joint, read into a rapier multibody of its own
+//! (fixed root `cabinet` + one revolute or prismatic DoF) whose colliders the hook touches.
+//!
+//! # File format
+//! A plain URDF plus one `<epc_mechanism>` element (ignored by other URDF tools):
+//! ```xml
+//! <epc_mechanism paper_name="Right Door 1" joint="hinge" grasp_link="handle_grasp" hook="left"
+//!                bar_radius="0.008" spring_stiffness="0" spring_rest="0" handle_height="0.95"/>
+//! ```
+//! - the root link is the *mechanism frame*: origin at the centre of the handle bar where the hook
+//!   sits (the grasp point) with the mechanism closed, x into the mechanism (normal to its front,
+//!   away from the robot), z up;
+//! - `joint`: the one revolute (door hinge; positive = opening, so the axis sign says which way it
+//!   opens) or prismatic (drawer slide, axis towards the robot) joint; its URDF `<limit>` is the
+//!   travel (closed = 0 = lower limit) and `<dynamics damping friction>` are the viscous damping
+//!   (Nms/rad or Ns/m) and the Coulomb friction (Nm or N) of the hinge or slide;
+//! - `spring_stiffness`, `spring_rest`: an optional closing spring (Nm/rad or N/m) about the
+//!   joint, rest position in joint units (soft-close hinges, self-closing doors);
+//! - `grasp_link`: a link whose origin is the grasp point (moves with the handle);
+//! - `hook`: the hook orientation (`up` or `left`) the handle is meant for;
+//! - `bar_radius`: the radius of the handle bar at the grasp point (m);
+//! - `handle_height`: the height of the grasp point above the floor (m) where the mechanism is
+//!   placed by default.
+//!
+//! # Physics
+//! Links above the joint are merged into the fixed root, links below it into the moving body
+//! (inertials summed, as for the robot). rapier's multibody joint carries the URDF limits as
+//! joint limits, the damping as multibody DoF damping, the friction as rapier's per-DoF dry
+//! friction (a Coulomb friction constraint solved with the contacts) and the closing spring as
+//! an implicit joint spring. Colliders are in [`ENVIRONMENT_COLLISION_GROUP`] and touch only the
+//! robot; friction coefficient `MECHANISM_FRICTION` (the hook's rubber against a painted or
+//! metal handle: rapier averages the two coefficients).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use robot_model::{HookOrientation, JointKind, RobotModel};
+use nalgebra::{Isometry3, Point3, Unit, Vector3};
+use rapier3d_f64::prelude::*;
+use serde::Deserialize;
+
+use crate::error::{Result, SimError};
+use crate::world::{sync_collider_poses, 
+    to_isometry, to_pose, urdf_collision_shape, urdf_pose, ENVIRONMENT_COLLISION_GROUP,
+    ROBOT_COLLISION_GROUP,
+};
+
+/// Friction coefficient of the mechanisms' colliders (painted wood, metal handles).
+pub const MECHANISM_FRICTION: f64 = 0.5;
+
+/// Rotary (door) or prismatic (drawer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MechanismKind {
+    /// A door on a hinge: opening in rad.
+    Rotary,
+    /// A drawer on a slide: opening in m.
+    Prismatic,
+}
+
+#[derive(Debug, Deserialize)]
+struct ExtensionFile {
+    epc_mechanism: Option<Extension>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Extension {
+    #[serde(rename = "@paper_name", default)]
+    paper_name: String,
+    #[serde(rename = "@joint")]
+    joint: String,
+    #[serde(rename = "@grasp_link")]
+    grasp_link: String,
+    #[serde(rename = "@hook")]
+    hook: String,
+    #[serde(rename = "@spring_stiffness", default)]
+    spring_stiffness: f64,
+    #[serde(rename = "@spring_rest", default)]
+    spring_rest: f64,
+    #[serde(rename = "@handle_height")]
+    handle_height: f64,
+    #[serde(rename = "@bar_radius")]
+    bar_radius: f64,
+}
+
+/// A mechanism read from its file (see the module docs).
+#[derive(Debug, Clone)]
+pub struct MechanismSpec {
+    /// URDF robot name (e.g. `right_door_1`).
+    pub name: String,
+    /// Name in the paper's Table I (e.g. `Right Door 1`), or empty.
+    pub paper_name: String,
+    /// Rotary or prismatic.
+    pub kind: MechanismKind,
+    /// Name of the movable joint.
+    pub joint: String,
+    /// Joint travel: (closed, fully open) (rad or m).
+    pub limits: (f64, f64),
+    /// Coulomb friction of the joint (Nm or N).
+    pub friction: f64,
+    /// Viscous damping of the joint (Nms/rad or Ns/m).
+    pub damping: f64,
+    /// Closing spring stiffness (Nm/rad or N/m) and rest position.
+    pub spring: (f64, f64),
+    /// Hook orientation the handle is made for.
+    pub hook: HookOrientation,
+    /// Default height of the grasp point above the floor (m).
+    pub handle_height_m: f64,
+    /// Radius of the handle bar at the grasp point (m).
+    pub bar_radius_m: f64,
+    /// Link whose origin is the grasp point.
+    pub grasp_link: String,
+    /// The kinematic tree.
+    pub model: RobotModel,
+    urdf: urdf_rs::Robot,
+}
+
+impl MechanismSpec {
+    /// Read a mechanism file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::UrdfIo {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_urdf_str(&text).map_err(|e| match e {
+            SimError::InvalidMechanism { name, reason } if name.is_empty() => {
+                SimError::InvalidMechanism {
+                    name: path.display().to_string(),
+                    reason,
+                }
+            }
+            other => other,
+        })
+    }
+
+    /// Read a mechanism from URDF text.
+    pub fn from_urdf_str(text: &str) -> Result<Self> {
+        let bad = |reason: String| SimError::InvalidMechanism {
+            name: String::new(),
+            reason,
+        };
+        let model = RobotModel::from_urdf_str(text).map_err(|e| bad(e.to_string()))?;
+        let urdf = urdf_rs::read_from_string(text).map_err(|e| bad(e.to_string()))?;
+        let ext: ExtensionFile =
+            quick_xml::de::from_str(text).map_err(|e| bad(format!("<epc_mechanism>: {e}")))?;
+        let ext = ext
+            .epc_mechanism
+            .ok_or_else(|| bad("no <epc_mechanism> element".into()))?;
+        let bad = |reason: String| SimError::InvalidMechanism {
+            name: model.name.clone(),
+            reason,
+        };
+        let j = model.joint(&ext.joint).map_err(|e| bad(e.to_string()))?;
+        let kind = match j.kind {
+            JointKind::Revolute => MechanismKind::Rotary,
+            JointKind::Prismatic => MechanismKind::Prismatic,
+            other => {
+                return Err(bad(format!(
+                    "joint `{}` is {other:?}; a mechanism needs a revolute or prismatic joint",
+                    j.name
+                )))
+            }
+        };
+        let movable = model.joints.iter().filter(|j| j.kind.is_movable()).count();
+        if movable != 1 {
+            return Err(bad(format!(
+                "{movable} movable joints; a mechanism has exactly one"
+            )));
+        }
+        if !(j.lower.is_finite() && j.upper.is_finite() && j.upper > j.lower) {
+            return Err(bad(format!(
+                "joint limits [{}, {}] must be finite with upper > lower",
+                j.lower, j.upper
+            )));
+        }
+        let dynamics = urdf
+            .joints
+            .iter()
+            .find(|u| u.name == ext.joint)
+            .and_then(|u| u.dynamics.clone())
+            .unwrap_or_default();
+        let finite_nonneg = |what: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(v)
+            } else {
+                Err(bad(format!("{what} = {v} must be finite and >= 0")))
+            }
+        };
+        let friction = finite_nonneg("friction", dynamics.friction)?;
+        let damping = finite_nonneg("damping", dynamics.damping)?;
+        let spring_k = finite_nonneg("spring_stiffness", ext.spring_stiffness)?;
+        if !ext.spring_rest.is_finite() {
+            return Err(bad("spring_rest must be finite".into()));
+        }
+        if !(ext.handle_height.is_finite() && (0.0..=3.0).contains(&ext.handle_height)) {
+            return Err(bad(format!(
+                "handle_height = {} must be in [0, 3] m",
+                ext.handle_height
+            )));
+        }
+        if !(ext.bar_radius.is_finite() && ext.bar_radius > 0.0 && ext.bar_radius < 0.05) {
+            return Err(bad(format!(
+                "bar_radius = {} must be in (0, 0.05) m",
+                ext.bar_radius
+            )));
+        }
+        let hook = match ext.hook.as_str() {
+            "up" => HookOrientation::Up,
+            "left" => HookOrientation::Left,
+            other => return Err(bad(format!("hook = `{other}`: must be `up` or `left`"))),
+        };
+        model
+            .link_id(&ext.grasp_link)
+            .map_err(|e| bad(e.to_string()))?;
+        Ok(Self {
+            name: model.name.clone(),
+            paper_name: ext.paper_name,
+            kind,
+            joint: ext.joint,
+            limits: (j.lower, j.upper),
+            friction,
+            damping,
+            spring: (spring_k, ext.spring_rest),
+            hook,
+            handle_height_m: ext.handle_height,
+            bar_radius_m: ext.bar_radius,
+            grasp_link: ext.grasp_link,
+            model,
+            urdf,
+        })
+    }
+
+    /// Pose of `link` in the mechanism frame (the root) at opening `q`.
+    pub fn root_from_link(&self, link: &str, q: f64) -> Result<Isometry3<f64>> {
+        let mut cur = self
+            .model
+            .link_id(link)
+            .map_err(|e| SimError::InvalidMechanism {
+                name: self.name.clone(),
+                reason: e.to_string(),
+            })?;
+        let mut pose = Isometry3::identity();
+        while let Some(j) = self.model.links[cur].parent_joint {
+            let mj = &self.model.joints[j];
+            let motion = match mj.kind {
+                JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
+                    nalgebra::Translation3::identity(),
+                    nalgebra::UnitQuaternion::from_axis_angle(&mj.axis, q),
+                ),
+                JointKind::Prismatic => Isometry3::from_parts(
+                    (mj.axis.into_inner() * q).into(),
+                    nalgebra::UnitQuaternion::identity(),
+                ),
+                JointKind::Fixed => Isometry3::identity(),
+            };
+            pose = mj.parent_from_joint * motion * pose;
+            cur = mj.parent;
+        }
+        Ok(pose)
+    }
+
+    fn joint(&self) -> &robot_model::model::ModelJoint {
+        // Checked at construction.
+        self.model
+            .joint(&self.joint)
+            .expect("mechanism joint exists")
+    }
+
+    /// The joint axis in the mechanism frame: a point on it and its unit direction (positive
+    /// opening about / along it).
+    pub fn axis_in_root(&self) -> (Point3<f64>, Unit<Vector3<f64>>) {
+        let mj = self.joint();
+        let root_from_parent = self
+            .root_from_link(&self.model.links[mj.parent].name, 0.0)
+            .unwrap_or_else(|_| Isometry3::identity());
+        let root_from_joint = root_from_parent * mj.parent_from_joint;
+        (
+            Point3::from(root_from_joint.translation.vector),
+            Unit::new_normalize(root_from_joint.rotation * mj.axis.into_inner()),
+        )
+    }
+}
+
+/// Loads every `*.urdf` mechanism file of a directory, sorted by file name.
+pub fn load_directory(dir: impl AsRef<Path>) -> Result<Vec<MechanismSpec>> {
+    let dir = dir.as_ref();
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .map_err(|source| SimError::UrdfIo {
+            path: dir.display().to_string(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    paths.sort();
+    paths.iter().map(MechanismSpec::from_file).collect()
+}
+
+/// A mechanism placed in the world: its spec and the pose of its root frame.
+#[derive(Debug, Clone)]
+pub struct PlacedMechanism {
+    /// What it is.
+    pub spec: MechanismSpec,
+    /// Pose of the mechanism frame (root link) in the world.
+    pub world_from_root: Isometry3<f64>,
+}
+
+impl PlacedMechanism {
+    /// Place `spec` so that its grasp point (mechanism closed) is at `world_from_grasp`.
+    pub fn with_grasp_at(spec: MechanismSpec, world_from_grasp: Isometry3<f64>) -> Result<Self> {
+        let root_from_grasp =
+            spec.root_from_link(&spec.grasp_link, spec.limits.0.max(0.0).min(spec.limits.1))?;
+        Ok(Self {
+            world_from_root: world_from_grasp * root_from_grasp.inverse(),
+            spec,
+        })
+    }
+}
+
+/// The rapier side of a placed mechanism.
+#[derive(Debug, Clone)]
+pub struct MechanismBodies {
+    /// The fixed root body.
+    pub root: RigidBodyHandle,
+    /// The moving body (door panel or drawer, with the handle).
+    pub moving: RigidBodyHandle,
+    /// The mechanism's multibody.
+    pub multibody: MultibodyIndex,
+    /// Its movable link id in the multibody.
+    pub link_id: usize,
+    /// Every URDF link -> (body, pose of the link in the body frame).
+    pub link_bodies: HashMap<String, (RigidBodyHandle, Isometry3<f64>)>,
+}
+
+/// Adds a placed mechanism to `physics` at opening `q` (clamped to its travel).
+pub fn build(
+    physics: &mut PhysicsWorld,
+    placed: &PlacedMechanism,
+    q: f64,
+) -> Result<MechanismBodies> {
+    let spec = &placed.spec;
+    let model = &spec.model;
+    let bad = |reason: String| SimError::InvalidMechanism {
+        name: spec.name.clone(),
+        reason,
+    };
+    let q = q.clamp(spec.limits.0, spec.limits.1);
+    let active = model
+        .joint_id(&spec.joint)
+        .map_err(|e| bad(e.to_string()))?;
+    let child_link = model.joints[active].child;
+    // Owner of each link: the moving body if the active joint is among its ancestors.
+    let mut owner: Vec<(bool, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
+    for l in 0..model.links.len() {
+        let mut cur = l;
+        let mut body_from_l = Isometry3::identity();
+        let mut moving = false;
+        while let Some(j) = model.links[cur].parent_joint {
+            if j == active {
+                moving = true;
+                break;
+            }
+            body_from_l = model.joints[j].parent_from_joint * body_from_l;
+            cur = model.joints[j].parent;
+        }
+        owner.push((moving, body_from_l));
+    }
+    let urdf_links: HashMap<&str, &urdf_rs::Link> = spec
+        .urdf
+        .links
+        .iter()
+        .map(|l| (l.name.as_str(), l))
+        .collect();
+    let groups = InteractionGroups::new(
+        ENVIRONMENT_COLLISION_GROUP,
+        ROBOT_COLLISION_GROUP,
+        InteractionTestMode::And,
+    );
+    let mut handles = [RigidBodyHandle::invalid(); 2];
+    let world_from_child =
+        placed.world_from_root * spec.root_from_link(&model.links[child_link].name, q)?;
+    for (b, moving) in [false, true].into_iter().enumerate() {
+        let mut mprops = MassProperties::default();
+        let mut shapes = Vec::new();
+        for (l, (m, body_from_l)) in owner.iter().enumerate() {
+            if *m != moving {
+                continue;
+            }
+            let Some(ul) = urdf_links.get(model.links[l].name.as_str()) else {
+                continue;
+            };
+            let mass = ul.inertial.mass.value;
+            if mass > 0.0 {
+                let i = &ul.inertial.inertia;
+                let inertia = Matrix::from_cols_array(&[
+                    i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+                ]);
+                mprops += MassProperties::with_inertia_matrix(Vector::ZERO, mass, inertia)
+                    .transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
+            }
+            for c in &ul.collision {
+                shapes.extend(urdf_collision_shape(c, body_from_l));
+            }
+        }
+        let rb = if moving {
+            if mprops.mass() <= 0.0 {
+                return Err(bad("the moving part has no mass".into()));
+            }
+            RigidBodyBuilder::dynamic()
+                .pose(to_pose(&world_from_child))
+                .additional_mass_properties(mprops)
+        } else {
+            RigidBodyBuilder::fixed().pose(to_pose(&placed.world_from_root))
+        };
+        let h = physics.bodies.insert(rb.can_sleep(false).build());
+        for (shape, pose) in shapes {
+            let col = ColliderBuilder::new(shape)
+                .position(to_pose(&pose))
+                .density(0.0)
+                .friction(MECHANISM_FRICTION)
+                .collision_groups(groups)
+                .solver_groups(groups)
+                .build();
+            physics
+                .colliders
+                .insert_with_parent(col, h, &mut physics.bodies);
+        }
+        handles[b] = h;
+    }
+    let mj = &model.joints[active];
+    let a = mj.axis.into_inner();
+    let frame_in_child = Pose::from_rotation(Rotation::from_rotation_arc(
+        Vector::X,
+        Vector::new(a.x, a.y, a.z),
+    ));
+    let root_body_from_parent = owner[mj.parent].1;
+    let frame_in_parent = to_pose(&(root_body_from_parent * mj.parent_from_joint)) * frame_in_child;
+    let (locked, axis, dof_axis) = match spec.kind {
+        MechanismKind::Rotary => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX, 3),
+        MechanismKind::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX, 0),
+    };
+    let joint = GenericJointBuilder::new(locked)
+        .local_frame1(frame_in_parent)
+        .local_frame2(frame_in_child)
+        .limits(axis, [spec.limits.0, spec.limits.1])
+        .contacts_enabled(false)
+        .build();
+    physics
+        .multibody_joints
+        .insert(handles[0], handles[1], joint, true)
+        .ok_or_else(|| bad("cannot insert the multibody joint".into()))?;
+    let link = *physics
+        .multibody_joints
+        .rigid_body_link(handles[1])
+        .ok_or_else(|| bad("no multibody".into()))?;
+    let mb = physics
+        .multibody_joints
+        .get_multibody_mut(link.multibody)
+        .ok_or_else(|| bad("no multibody".into()))?;
+    let dof = mb.link(link.id).map(|l| l.assembly_id()).unwrap_or(0);
+    for d in mb.damping_mut().iter_mut() {
+        *d = 0.0;
+    }
+    mb.damping_mut()[dof] = spec.damping;
+    mb.frictions_mut()[dof] = spec.friction;
+    if let Some(l) = mb.link_mut(link.id) {
+        if spec.spring.0 > 0.0 {
+            l.joint.set_spring(dof_axis, spec.spring.0, spec.spring.1);
+        }
+    }
+    let mut disp = vec![0.0; mb.ndofs()];
+    disp[dof] = q;
+    mb.apply_displacements(&disp);
+    mb.forward_kinematics(&physics.bodies, true);
+    mb.update_rigid_bodies(&mut physics.bodies, true);
+    sync_collider_poses(physics, &handles);
+    let mut link_bodies = HashMap::new();
+    for (l, (m, body_from_l)) in owner.iter().enumerate() {
+        link_bodies.insert(
+            model.links[l].name.clone(),
+            (handles[usize::from(*m)], *body_from_l),
+        );
+    }
+    Ok(MechanismBodies {
+        root: handles[0],
+        moving: handles[1],
+        multibody: link.multibody,
+        link_id: link.id,
+        link_bodies,
+    })
+}
+
+/// Opening (rad or m) and its rate of a built mechanism.
+pub fn opening(
+    physics: &PhysicsWorld,
+    bodies: &MechanismBodies,
+    kind: MechanismKind,
+) -> (f64, f64) {
+    let Some(mb) = physics.multibody_joints.get_multibody(bodies.multibody) else {
+        return (0.0, 0.0);
+    };
+    match mb.link(bodies.link_id) {
+        Some(l) => {
+            let c = match kind {
+                MechanismKind::Rotary => l.joint().coords()[3],
+                MechanismKind::Prismatic => l.joint().coords()[0],
+            };
+            (c, mb.generalized_velocity()[l.assembly_id()])
+        }
+        None => (0.0, 0.0),
+    }
+}
+
+/// Pose of a mechanism link in the world.
+pub fn world_from_link(
+    physics: &PhysicsWorld,
+    bodies: &MechanismBodies,
+    link: &str,
+) -> Option<Isometry3<f64>> {
+    bodies
+        .link_bodies
+        .get(link)
+        .map(|(h, body_from_l)| to_isometry(physics.bodies[*h].position()) * body_from_l)
+}
