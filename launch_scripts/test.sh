@@ -13,8 +13,12 @@ step "system packages"
 bash launch_scripts/install_deps.sh
 step "Python venv with rclpy and epc_msgs"
 bash launch_scripts/setup_python.sh "$repo/.venv"
+step "cargo fetch (every crate the workspace graph names, before the offline namespace)"
+# `cargo metadata` (tests/architecture) resolves the whole workspace, ik_bench's `k` included,
+# inside the network namespace: everything must be in CARGO_HOME before we enter it.
+cargo fetch --locked
 step "cargo build (one dev profile for tests and binaries)"
-cargo build --locked --workspace --exclude ik_bench --bins --tests
+cargo build --locked --offline --workspace --exclude ik_bench --bins --tests
 step "cargo test (in a private network namespace)"
 bash launch_scripts/netns_run.sh cargo test --locked --offline --workspace --exclude ik_bench
 step "pytest: rclpy harness against the Rust nodes (in a private network namespace)"
