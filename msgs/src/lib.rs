@@ -15,7 +15,9 @@ include!(concat!(env!("OUT_DIR"), "/generated.rs"));
 pub use self::epc_msgs::{action, msg, srv};
 
 /// A generated message type and its ROS 2 name.
-pub trait RosMessage: ros2_client::Message + Clone + Default + PartialEq + std::fmt::Debug + Send + Sync + 'static {
+pub trait RosMessage:
+    ros2_client::Message + Clone + Default + PartialEq + std::fmt::Debug + Send + Sync + 'static
+{
     /// Interface package, e.g. `geometry_msgs`.
     const PACKAGE: &'static str;
     /// `msg`, `srv` or `action`.

@@ -61,14 +61,15 @@ where
     let stem = format!("{package}__{kind}__{rust_name}");
     let bytes = std::fs::read(fixtures_dir().join(format!("{stem}.cdr"))).map_err(|e| format!("{stem}.cdr: {e}"))?;
     let expected: Value = serde_json::from_str(
-        &std::fs::read_to_string(fixtures_dir().join(format!("{stem}.json"))).map_err(|e| format!("{stem}.json: {e}"))?,
+        &std::fs::read_to_string(fixtures_dir().join(format!("{stem}.json")))
+            .map_err(|e| format!("{stem}.json: {e}"))?,
     )
     .map_err(|e| format!("{stem}.json: {e}"))?;
     if bytes[..4] != CDR_LE_HEADER {
         return Err(format!("{stem}: unexpected encapsulation {:02x?}", &bytes[..4]));
     }
-    let (decoded, used): (T, usize) =
-        cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..]).map_err(|e| format!("{stem}: decode: {e}"))?;
+    let (decoded, used): (T, usize) = cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&bytes[4..])
+        .map_err(|e| format!("{stem}: decode: {e}"))?;
     // Fast CDR pads the payload (uninitialised), and aligns an empty trailing sequence of 8-byte
     // elements to 8 as well; nothing but such padding may be left over.
     let rest = &bytes[4 + used..];
@@ -81,7 +82,8 @@ where
     if !errors.is_empty() {
         return Err(format!("{stem}: values differ: {}", errors.join("; ")));
     }
-    let encoded = cdr_encoding::to_vec::<T, byteorder::LittleEndian>(&decoded).map_err(|e| format!("{stem}: encode: {e}"))?;
+    let encoded =
+        cdr_encoding::to_vec::<T, byteorder::LittleEndian>(&decoded).map_err(|e| format!("{stem}: encode: {e}"))?;
     // Byte for byte, except alignment padding: Fast CDR leaves padding uninitialised (whatever
     // was in memory), RustDDS writes zeros. Decoding above used the same layout, and the values
     // matched, so a differing byte can only be padding, which must be zero on our side.
@@ -117,13 +119,17 @@ fn every_message_type_decodes_rclpy_bytes_and_reencodes_them_exactly() {
         .filter_map(|e| e.ok())
         .filter_map(|e| e.path().file_stem().map(|s| s.to_string_lossy().into_owned()))
         .collect();
-    assert_eq!(on_disk, checked, "fixtures and generated types differ: regenerate with tests/golden/generate_fixtures.py");
+    assert_eq!(
+        on_disk, checked,
+        "fixtures and generated types differ: regenerate with tests/golden/generate_fixtures.py"
+    );
     assert!(checked.len() > 60, "only {} types checked", checked.len());
 }
 
 #[test]
 fn empty_messages_carry_rosidl_placeholder_byte() {
-    let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&epc_msgs::std_srvs::srv::TriggerRequest::default()).unwrap();
+    let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&epc_msgs::std_srvs::srv::TriggerRequest::default())
+        .unwrap();
     assert_eq!(bytes, vec![0u8]);
 }
 

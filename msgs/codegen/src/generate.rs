@@ -18,9 +18,18 @@ use crate::CodegenError;
 pub enum Interface {
     Message(MessageSpec),
     /// Request and response.
-    Service { name: String, request: MessageSpec, response: MessageSpec },
+    Service {
+        name: String,
+        request: MessageSpec,
+        response: MessageSpec,
+    },
     /// Goal, result, feedback.
-    Action { name: String, goal: MessageSpec, result: MessageSpec, feedback: MessageSpec },
+    Action {
+        name: String,
+        goal: MessageSpec,
+        result: MessageSpec,
+        feedback: MessageSpec,
+    },
 }
 
 /// All interfaces of one package.
@@ -32,9 +41,9 @@ pub struct Package {
 
 const RUST_KEYWORDS: &[&str] = &[
     "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in",
-    "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "self", "static", "struct", "super",
-    "trait", "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box",
-    "do", "final", "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+    "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "self", "static", "struct", "super", "trait",
+    "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do",
+    "final", "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
 ];
 
 fn field_ident(name: &str) -> String {
@@ -125,8 +134,13 @@ fn default_expr(field: &Field) -> Result<String, String> {
                     .map(str::trim)
                     .filter(|s| !s.is_empty())
                     .map(|s| {
-                        primitive_literal(p, s)
-                            .map(|lit| if p == Primitive::String { format!("::std::string::String::from({lit})") } else { lit })
+                        primitive_literal(p, s).map(|lit| {
+                            if p == Primitive::String {
+                                format!("::std::string::String::from({lit})")
+                            } else {
+                                lit
+                            }
+                        })
                     })
                     .collect();
                 let items = items?.join(", ");
@@ -152,14 +166,23 @@ fn constant_item(c: &Constant) -> Result<String, String> {
 
 /// Generate one struct. `rust_name` is the struct's Rust name, `ros_name` the ROS type name
 /// (`Foo`, `Foo_Request`, `Foo_Goal`, ...), `kind` the module (`msg`, `srv`, `action`).
-fn generate_struct(out: &mut String, spec: &MessageSpec, rust_name: &str, ros_name: &str, kind: &str) -> Result<(), CodegenError> {
+fn generate_struct(
+    out: &mut String,
+    spec: &MessageSpec,
+    rust_name: &str,
+    ros_name: &str,
+    kind: &str,
+) -> Result<(), CodegenError> {
     let err = |reason: String| CodegenError::Generate { type_name: format!("{}/{ros_name}", spec.package), reason };
     let indent = "        ";
     let mut doc = spec.doc.clone();
     if !doc.is_empty() {
         doc.push(String::new());
     }
-    doc.push(format!("ROS 2 type `{}/{kind}/{ros_name}`; generated from the interface file, do not edit.", spec.package));
+    doc.push(format!(
+        "ROS 2 type `{}/{kind}/{ros_name}`; generated from the interface file, do not edit.",
+        spec.package
+    ));
     write_doc(out, indent, &doc);
     let _ = writeln!(out, "{indent}#[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize)]");
     let _ = writeln!(out, "{indent}pub struct {rust_name} {{");
@@ -277,8 +300,20 @@ pub fn generate(packages: &[Package]) -> Result<String, CodegenError> {
                 }
                 Interface::Action { name: action, goal, result, feedback } => {
                     generate_struct(&mut actions, goal, &format!("{action}Goal"), &format!("{action}_Goal"), "action")?;
-                    generate_struct(&mut actions, result, &format!("{action}Result"), &format!("{action}_Result"), "action")?;
-                    generate_struct(&mut actions, feedback, &format!("{action}Feedback"), &format!("{action}_Feedback"), "action")?;
+                    generate_struct(
+                        &mut actions,
+                        result,
+                        &format!("{action}Result"),
+                        &format!("{action}_Result"),
+                        "action",
+                    )?;
+                    generate_struct(
+                        &mut actions,
+                        feedback,
+                        &format!("{action}Feedback"),
+                        &format!("{action}_Feedback"),
+                        "action",
+                    )?;
                     let _ = writeln!(
                         actions,
                         "        /// The `{name}/action/{action}` action type.\n        #[derive(Debug, Clone, Copy, Default)]\n        pub struct {action};\n\

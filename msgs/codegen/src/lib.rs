@@ -28,10 +28,8 @@ fn sorted_files(dir: &Path, ext: &str) -> Result<Vec<PathBuf>, CodegenError> {
         return Ok(vec![]);
     }
     let entries = std::fs::read_dir(dir).map_err(|source| CodegenError::Io { path: dir.into(), source })?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == ext))
-        .collect();
+    let mut files: Vec<PathBuf> =
+        entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == ext)).collect();
     files.sort();
     Ok(files)
 }

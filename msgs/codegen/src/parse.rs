@@ -79,7 +79,10 @@ impl Primitive {
 pub enum BaseType {
     Primitive(Primitive),
     /// A message type: package and name.
-    Nested { package: String, name: String },
+    Nested {
+        package: String,
+        name: String,
+    },
 }
 
 /// Array-ness of a field.
@@ -145,13 +148,8 @@ pub fn parse_message(package: &str, name: &str, text: &str) -> Result<MessageSpe
 pub fn parse_parts(package: &str, names: &[&str], text: &str) -> Result<Vec<MessageSpec>, CodegenError> {
     let file = format!("{package}/{}", names.first().copied().unwrap_or(""));
     let mut parts: Vec<MessageSpec> = Vec::new();
-    let mut current = MessageSpec {
-        package: package.into(),
-        name: names[0].into(),
-        fields: vec![],
-        constants: vec![],
-        doc: vec![],
-    };
+    let mut current =
+        MessageSpec { package: package.into(), name: names[0].into(), fields: vec![], constants: vec![], doc: vec![] };
     let mut pending_doc: Vec<String> = Vec::new();
     let mut seen_item = false;
     for (index, raw_line) in text.lines().enumerate() {
@@ -200,8 +198,7 @@ pub fn parse_parts(package: &str, names: &[&str], text: &str) -> Result<Vec<Mess
                 doc.push(c.to_string());
             }
         }
-        let (type_token, rest) = split_first_token(content)
-            .ok_or_else(|| syntax("expected `TYPE name`".into()))?;
+        let (type_token, rest) = split_first_token(content).ok_or_else(|| syntax("expected `TYPE name`".into()))?;
         let ty = parse_type(package, type_token).map_err(syntax)?;
         // Constant: `TYPE NAME=value` (spaces allowed around '=').
         if let Some(eq) = rest.find('=') {
@@ -214,12 +211,7 @@ pub fn parse_parts(package: &str, names: &[&str], text: &str) -> Result<Vec<Mess
                 return Err(syntax("array constants are not supported".into()));
             }
             check_identifier(name, true).map_err(syntax)?;
-            current.constants.push(Constant {
-                name: name.into(),
-                ty: p,
-                value: value.into(),
-                doc,
-            });
+            current.constants.push(Constant { name: name.into(), ty: p, value: value.into(), doc });
             continue;
         }
         let (name, default) = match split_first_token(rest) {
@@ -272,13 +264,8 @@ fn split_first_token(s: &str) -> Option<(&str, &str)> {
 }
 
 fn check_identifier(name: &str, constant: bool) -> Result<(), String> {
-    let ok_first = name.chars().next().is_some_and(|c| {
-        if constant {
-            c.is_ascii_uppercase()
-        } else {
-            c.is_ascii_lowercase()
-        }
-    });
+    let ok_first =
+        name.chars().next().is_some_and(|c| if constant { c.is_ascii_uppercase() } else { c.is_ascii_lowercase() });
     let ok_rest = name.chars().all(|c| {
         c == '_' || c.is_ascii_digit() || if constant { c.is_ascii_uppercase() } else { c.is_ascii_lowercase() }
     });

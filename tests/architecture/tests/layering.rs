@@ -77,7 +77,8 @@ fn algorithm_crates_do_not_depend_on_ros_or_dds() {
 #[test]
 fn every_workspace_crate_declares_its_role() {
     let meta = metadata();
-    let members: BTreeSet<&str> = meta["workspace_members"].as_array().expect("members").iter().filter_map(|m| m.as_str()).collect();
+    let members: BTreeSet<&str> =
+        meta["workspace_members"].as_array().expect("members").iter().filter_map(|m| m.as_str()).collect();
     let missing: Vec<&str> = meta["packages"]
         .as_array()
         .expect("packages")

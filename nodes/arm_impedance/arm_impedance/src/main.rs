@@ -36,10 +36,29 @@ impl NodeParams for Params {
     fn declare() -> Vec<ParamSpec> {
         let d = ImpedanceGains::default();
         vec![
-            ParamSpec::double_array("stiffness_nm_per_rad", &d.stiffness_nm_per_rad, "Nm/rad", "Joint stiffness Kp of J0..J4 (paper sec. IV).").range(0.0, 500.0),
-            ParamSpec::double_array("damping_nms_per_rad", &d.damping_nms_per_rad, "Nms/rad", "Joint damping Kd of J0..J4 (default: critical damping at the nominal pulling posture).").range(0.0, 50.0),
-            ParamSpec::double_array("torque_limit_nm", &d.torque_limit_nm, "Nm", "Effort saturation of J0..J4.").range(0.01, 200.0),
-            ParamSpec::double("state_timeout_s", 0.05, "s", "No arm state for this long (steady clock): stop commanding, the hardware holds.").range(0.002, 5.0),
+            ParamSpec::double_array(
+                "stiffness_nm_per_rad",
+                &d.stiffness_nm_per_rad,
+                "Nm/rad",
+                "Joint stiffness Kp of J0..J4 (paper sec. IV).",
+            )
+            .range(0.0, 500.0),
+            ParamSpec::double_array(
+                "damping_nms_per_rad",
+                &d.damping_nms_per_rad,
+                "Nms/rad",
+                "Joint damping Kd of J0..J4 (default: critical damping at the nominal pulling posture).",
+            )
+            .range(0.0, 50.0),
+            ParamSpec::double_array("torque_limit_nm", &d.torque_limit_nm, "Nm", "Effort saturation of J0..J4.")
+                .range(0.01, 200.0),
+            ParamSpec::double(
+                "state_timeout_s",
+                0.05,
+                "s",
+                "No arm state for this long (steady clock): stop commanding, the hardware holds.",
+            )
+            .range(0.002, 5.0),
         ]
     }
 
@@ -72,9 +91,14 @@ fn apply_jep(shared: &mut Shared, jep: &JointEquilibriumPoint, logger: &epc_ros:
             let text: Vec<String> = report
                 .clamped
                 .iter()
-                .map(|(i, req, got)| format!("{} {:.1} -> {:.1} deg", ARM_JOINTS[*i], req.to_degrees(), got.to_degrees()))
+                .map(|(i, req, got)| {
+                    format!("{} {:.1} -> {:.1} deg", ARM_JOINTS[*i], req.to_degrees(), got.to_degrees())
+                })
                 .collect();
-            logger.warn_throttled("jep_clamped", &format!("arm/jep outside the joint limits, clamped: {}", text.join(", ")));
+            logger.warn_throttled(
+                "jep_clamped",
+                &format!("arm/jep outside the joint limits, clamped: {}", text.join(", ")),
+            );
         }
         Ok(_) => {}
         Err(e) => logger.warn_throttled("jep_rejected", &format!("arm/jep rejected (keeping the previous JEP): {e}")),
@@ -128,7 +152,10 @@ async fn run() -> anyhow::Result<()> {
                 match last {
                     Some(t) if t.elapsed() > timeout && !stale => {
                         stale = true;
-                        logger.warn(&format!("no arm state for {:.3} s (> state_timeout_s): not commanding; the hardware holds", t.elapsed().as_secs_f64()));
+                        logger.warn(&format!(
+                            "no arm state for {:.3} s (> state_timeout_s): not commanding; the hardware holds",
+                            t.elapsed().as_secs_f64()
+                        ));
                     }
                     Some(t) if t.elapsed() <= timeout && stale => {
                         stale = false;
@@ -171,8 +198,20 @@ async fn run() -> anyhow::Result<()> {
                 None
             };
             let msg = match command {
-                Some(c) => ArmCommand { header, step: state.step, mode: ArmCommand::MODE_EFFORT, effort: c.effort_nm, position: c.position_rad },
-                None => ArmCommand { header, step: state.step, mode: ArmCommand::MODE_HOLD, effort: [0.0; 5], position: [0.0; 2] },
+                Some(c) => ArmCommand {
+                    header,
+                    step: state.step,
+                    mode: ArmCommand::MODE_EFFORT,
+                    effort: c.effort_nm,
+                    position: c.position_rad,
+                },
+                None => ArmCommand {
+                    header,
+                    step: state.step,
+                    mode: ArmCommand::MODE_HOLD,
+                    effort: [0.0; 5],
+                    position: [0.0; 2],
+                },
             };
             drop(s);
             if let Err(e) = commands.async_publish(msg).await {
@@ -180,7 +219,12 @@ async fn run() -> anyhow::Result<()> {
             }
         }
     };
-    logger.info(&format!("ready: {} (Kp {:?} Nm/rad, Kd {:?} Nms/rad)", node.fully_qualified_name(), node.params().gains.stiffness_nm_per_rad, node.params().gains.damping_nms_per_rad));
+    logger.info(&format!(
+        "ready: {} (Kp {:?} Nm/rad, Kd {:?} Nms/rad)",
+        node.fully_qualified_name(),
+        node.params().gains.stiffness_nm_per_rad,
+        node.params().gains.damping_nms_per_rad
+    ));
     let shutdown = node.shutdown();
     tokio::select! {
         _ = control => logger.error("arm/state stream ended"),

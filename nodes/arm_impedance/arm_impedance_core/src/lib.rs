@@ -103,7 +103,12 @@ impl ImpedanceGains {
 }
 
 /// Kd_i = 2 zeta sqrt(Kp_i M_ii(q)) for J0..J4 of `arm` (torso_link -> hook_tip).
-pub fn critical_damping(arm: &SerialChain, q: &[f64; 7], stiffness: &[f64; 5], zeta: f64) -> Result<[f64; 5], ImpedanceError> {
+pub fn critical_damping(
+    arm: &SerialChain,
+    q: &[f64; 7],
+    stiffness: &[f64; 5],
+    zeta: f64,
+) -> Result<[f64; 5], ImpedanceError> {
     let m = arm.mass_matrix(q)?;
     Ok(std::array::from_fn(|i| 2.0 * zeta * (stiffness[i] * m[(i, i)]).sqrt()))
 }
@@ -186,7 +191,13 @@ impl ImpedanceController {
     /// Set the JEP from named joints (any order, a subset allowed: unnamed joints keep the
     /// previous JEP, or the current position `q_now` if there is none). Rejects non-finite values,
     /// unknown joints, mismatched lengths and scales outside [0, 2]; clamps to the joint limits.
-    pub fn set_jep_named(&mut self, names: &[String], positions: &[f64], stiffness_scale: &[f64], q_now: &[f64; 7]) -> Result<JepReport, ImpedanceError> {
+    pub fn set_jep_named(
+        &mut self,
+        names: &[String],
+        positions: &[f64],
+        stiffness_scale: &[f64],
+        q_now: &[f64; 7],
+    ) -> Result<JepReport, ImpedanceError> {
         if names.len() != positions.len() {
             return Err(ImpedanceError::LengthMismatch { names: names.len(), positions: positions.len() });
         }
@@ -195,7 +206,10 @@ impl ImpedanceController {
         }
         let mut next = self.jep.unwrap_or(JointEquilibrium { position_rad: *q_now, stiffness_scale: [1.0; 5] });
         for (k, name) in names.iter().enumerate() {
-            let i = ARM_JOINTS.iter().position(|j| j == name).ok_or_else(|| ImpedanceError::UnknownJoint { name: name.clone(), expected: ARM_JOINTS })?;
+            let i = ARM_JOINTS
+                .iter()
+                .position(|j| j == name)
+                .ok_or_else(|| ImpedanceError::UnknownJoint { name: name.clone(), expected: ARM_JOINTS })?;
             if !positions[k].is_finite() {
                 return Err(ImpedanceError::NonFinite { joint: name.clone(), value: positions[k] });
             }
@@ -246,7 +260,12 @@ impl ImpedanceController {
         }
         let jep = *self.jep.get_or_insert(JointEquilibrium { position_rad: *q, stiffness_scale: [1.0; 5] });
         let g = self.arm.gravity_torques(q, &GRAVITY_Z_UP_M_PER_S2).ok()?;
-        let mut cmd = ImpedanceCommand { effort_nm: [0.0; 5], position_rad: [jep.position_rad[5], jep.position_rad[6]], saturated: [false; 5], gravity_nm: [0.0; 5] };
+        let mut cmd = ImpedanceCommand {
+            effort_nm: [0.0; 5],
+            position_rad: [jep.position_rad[5], jep.position_rad[6]],
+            saturated: [false; 5],
+            gravity_nm: [0.0; 5],
+        };
         for i in 0..IMPEDANCE_JOINTS {
             let kp = self.gains.stiffness_nm_per_rad[i] * jep.stiffness_scale[i];
             let tau = -g[i] - kp * (q[i] - jep.position_rad[i]) - self.gains.damping_nms_per_rad[i] * qd[i];

@@ -14,9 +14,15 @@ fn deg(d: [f64; 7]) -> [f64; 7] {
 #[test]
 fn default_damping_is_critical_damping_at_the_nominal_posture() {
     let c = controller();
-    let kd = critical_damping(c.arm(), &deg(NOMINAL_POSTURE_DEG), &PAPER_STIFFNESS_NM_PER_RAD, DEFAULT_DAMPING_RATIO).unwrap();
+    let kd = critical_damping(c.arm(), &deg(NOMINAL_POSTURE_DEG), &PAPER_STIFFNESS_NM_PER_RAD, DEFAULT_DAMPING_RATIO)
+        .unwrap();
     for i in 0..5 {
-        assert!((kd[i] - DEFAULT_DAMPING_NMS_PER_RAD[i]).abs() <= 0.01 * kd[i] + 1e-3, "J{i}: {} vs {}", kd[i], DEFAULT_DAMPING_NMS_PER_RAD[i]);
+        assert!(
+            (kd[i] - DEFAULT_DAMPING_NMS_PER_RAD[i]).abs() <= 0.01 * kd[i] + 1e-3,
+            "J{i}: {} vs {}",
+            kd[i],
+            DEFAULT_DAMPING_NMS_PER_RAD[i]
+        );
     }
 }
 
@@ -54,13 +60,20 @@ fn with_no_jep_the_controller_holds_the_current_position_with_gravity_compensati
 #[test]
 fn out_of_limit_jep_is_clamped_and_reported_and_non_finite_is_rejected() {
     let mut c = controller();
-    let report = c.set_jep(JointEquilibrium { position_rad: deg([200.0, 0.0, 0.0, -10.0, 0.0, 0.0, 0.0]), stiffness_scale: [1.0; 5] }).unwrap();
+    let report = c
+        .set_jep(JointEquilibrium {
+            position_rad: deg([200.0, 0.0, 0.0, -10.0, 0.0, 0.0, 0.0]),
+            stiffness_scale: [1.0; 5],
+        })
+        .unwrap();
     let joints: Vec<usize> = report.clamped.iter().map(|c| c.0).collect();
     assert_eq!(joints, vec![0, 3]);
     assert!((c.jep().unwrap().position_rad[0] - 120f64.to_radians()).abs() < 1e-9);
     assert_eq!(c.jep().unwrap().position_rad[3], 0.0);
     let before = *c.jep().unwrap();
-    let e = c.set_jep(JointEquilibrium { position_rad: [f64::NAN, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0], stiffness_scale: [1.0; 5] }).unwrap_err();
+    let e = c
+        .set_jep(JointEquilibrium { position_rad: [f64::NAN, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0], stiffness_scale: [1.0; 5] })
+        .unwrap_err();
     assert!(matches!(e, ImpedanceError::NonFinite { .. }), "{e}");
     assert_eq!(*c.jep().unwrap(), before, "a rejected JEP must not change the JEP");
 }
@@ -73,17 +86,27 @@ fn named_jep_accepts_subsets_and_rejects_bad_input_with_reasons() {
     c.set_jep_named(&names, &[1.0, 0.2], &[], &q_now).unwrap();
     let jep = c.jep().unwrap().position_rad;
     assert_eq!((jep[0], jep[1], jep[3]), (q_now[0], 0.2, 1.0));
-    assert!(matches!(c.set_jep_named(&["elbow".into()], &[1.0], &[], &q_now), Err(ImpedanceError::UnknownJoint { .. })));
+    assert!(matches!(
+        c.set_jep_named(&["elbow".into()], &[1.0], &[], &q_now),
+        Err(ImpedanceError::UnknownJoint { .. })
+    ));
     assert!(matches!(c.set_jep_named(&names, &[1.0], &[], &q_now), Err(ImpedanceError::LengthMismatch { .. })));
     assert!(matches!(c.set_jep_named(&names, &[1.0, 0.1], &[1.0], &q_now), Err(ImpedanceError::ScaleLength { .. })));
     assert!(matches!(c.set_jep_named(&names, &[1.0, 0.1], &[1.0, 3.0], &q_now), Err(ImpedanceError::BadScale { .. })));
-    assert!(matches!(c.set_jep_named(&names, &[f64::INFINITY, 0.1], &[], &q_now), Err(ImpedanceError::NonFinite { .. })));
+    assert!(matches!(
+        c.set_jep_named(&names, &[f64::INFINITY, 0.1], &[], &q_now),
+        Err(ImpedanceError::NonFinite { .. })
+    ));
 }
 
 #[test]
 fn efforts_saturate_at_the_torque_limits_and_bad_state_gives_no_command() {
     let mut c = controller();
-    c.set_jep(JointEquilibrium { position_rad: deg([100.0, 100.0, 0.0, 0.0, 100.0, 0.0, 0.0]), stiffness_scale: [1.0; 5] }).unwrap();
+    c.set_jep(JointEquilibrium {
+        position_rad: deg([100.0, 100.0, 0.0, 0.0, 100.0, 0.0, 0.0]),
+        stiffness_scale: [1.0; 5],
+    })
+    .unwrap();
     let cmd = c.command(&deg([-40.0, -15.0, 0.0, 140.0, -70.0, 0.0, 0.0]), &[0.0; 7]).unwrap();
     for i in 0..5 {
         assert!(cmd.effort_nm[i].abs() <= DEFAULT_TORQUE_LIMIT_NM[i] + 1e-12);

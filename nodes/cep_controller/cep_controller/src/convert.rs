@@ -1,15 +1,13 @@
 //! Message <-> math-type conversions of the `cep_controller` node, in one place (STYLE 5).
 
 use cep_controller_core::{MechanismEstimate, MechanismKind, Wrench};
-use robot_model::frames;
 use epc_msgs::epc_msgs::msg::MechanismKinematics;
 use epc_msgs::geometry_msgs::msg::{Point, Pose, Quaternion, Vector3 as Vector3Msg};
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::sensor_msgs::msg::JointState;
 use epc_msgs::std_msgs::msg::Header;
-use nalgebra::{
-    Isometry3, Point3, Quaternion as NaQuaternion, Translation3, UnitQuaternion, Vector3,
-};
+use nalgebra::{Isometry3, Point3, Quaternion as NaQuaternion, Translation3, UnitQuaternion, Vector3};
+use robot_model::frames;
 
 /// The frame the node expects `odom` and `mechanism/kinematics` in, and publishes `cep` in.
 pub const ODOM_FRAME: &str = "odom";
@@ -23,11 +21,7 @@ pub fn stamp_s(header: &Header) -> f64 {
 /// other joints ignored). Err names what is missing.
 pub fn arm_from_joint_state(msg: &JointState) -> Result<([f64; 7], f64), String> {
     if msg.name.len() != msg.position.len() {
-        return Err(format!(
-            "{} names but {} positions",
-            msg.name.len(),
-            msg.position.len()
-        ));
+        return Err(format!("{} names but {} positions", msg.name.len(), msg.position.len()));
     }
     let find = |name: &str| {
         msg.name
@@ -46,34 +40,20 @@ pub fn arm_from_joint_state(msg: &JointState) -> Result<([f64; 7], f64), String>
 /// Base pose o (`base_link` in `odom`) from an Odometry message.
 pub fn base_from_odometry(msg: &Odometry) -> Result<Isometry3<f64>, String> {
     if msg.header.frame_id != ODOM_FRAME {
-        return Err(format!(
-            "frame_id `{}`: expected `{ODOM_FRAME}`",
-            msg.header.frame_id
-        ));
+        return Err(format!("frame_id `{}`: expected `{ODOM_FRAME}`", msg.header.frame_id));
     }
     if !(msg.child_frame_id.is_empty() || msg.child_frame_id == frames::BASE) {
-        return Err(format!(
-            "child_frame_id `{}`: expected `{}`",
-            msg.child_frame_id,
-            frames::BASE
-        ));
+        return Err(format!("child_frame_id `{}`: expected `{}`", msg.child_frame_id, frames::BASE));
     }
     isometry_from_pose(&msg.pose.pose)
 }
 
 /// A Pose as an isometry; the quaternion must have a norm near 1 (it is then normalised).
 pub fn isometry_from_pose(p: &Pose) -> Result<Isometry3<f64>, String> {
-    let q = NaQuaternion::new(
-        p.orientation.w,
-        p.orientation.x,
-        p.orientation.y,
-        p.orientation.z,
-    );
+    let q = NaQuaternion::new(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
     let n = q.norm();
     if !(0.9..=1.1).contains(&n) {
-        return Err(format!(
-            "orientation quaternion has norm {n:.3}; expected 1"
-        ));
+        return Err(format!("orientation quaternion has norm {n:.3}; expected 1"));
     }
     Ok(Isometry3::from_parts(
         Translation3::new(p.position.x, p.position.y, p.position.z),
@@ -85,30 +65,15 @@ pub fn isometry_from_pose(p: &Pose) -> Result<Isometry3<f64>, String> {
 pub fn pose_from_isometry(t: &Isometry3<f64>) -> Pose {
     let q = t.rotation.quaternion();
     Pose {
-        position: Point {
-            x: t.translation.x,
-            y: t.translation.y,
-            z: t.translation.z,
-        },
-        orientation: Quaternion {
-            x: q.i,
-            y: q.j,
-            z: q.k,
-            w: q.w,
-        },
+        position: Point { x: t.translation.x, y: t.translation.y, z: t.translation.z },
+        orientation: Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
     }
 }
 
 /// Wrench on the hook in `ft_sensor_link`.
-pub fn wrench_from_msg(
-    frame_id: &str,
-    w: &epc_msgs::geometry_msgs::msg::Wrench,
-) -> Result<Wrench, String> {
+pub fn wrench_from_msg(frame_id: &str, w: &epc_msgs::geometry_msgs::msg::Wrench) -> Result<Wrench, String> {
     if frame_id != frames::FT_SENSOR {
-        return Err(format!(
-            "frame_id `{frame_id}`: expected `{}`",
-            frames::FT_SENSOR
-        ));
+        return Err(format!("frame_id `{frame_id}`: expected `{}`", frames::FT_SENSOR));
     }
     Ok(Wrench {
         force_n: Vector3::new(w.force.x, w.force.y, w.force.z),
@@ -119,10 +84,7 @@ pub fn wrench_from_msg(
 /// MechanismKinematics (frame `odom`) as the controller's estimate.
 pub fn estimate_from_msg(msg: &MechanismKinematics) -> Result<MechanismEstimate, String> {
     if !(msg.header.frame_id == ODOM_FRAME || msg.header.frame_id.is_empty()) {
-        return Err(format!(
-            "frame_id `{}`: expected `{ODOM_FRAME}`",
-            msg.header.frame_id
-        ));
+        return Err(format!("frame_id `{}`: expected `{ODOM_FRAME}`", msg.header.frame_id));
     }
     let kind = match msg.kind {
         MechanismKinematics::KIND_UNKNOWN => MechanismKind::Unknown,
@@ -147,10 +109,7 @@ pub fn estimate_from_msg(msg: &MechanismKinematics) -> Result<MechanismEstimate,
 /// The controller's estimate back as MechanismKinematics (frame `odom`); `None` = UNKNOWN.
 pub fn estimate_to_msg(e: Option<&MechanismEstimate>) -> MechanismKinematics {
     let mut msg = MechanismKinematics {
-        header: Header {
-            stamp: Default::default(),
-            frame_id: ODOM_FRAME.into(),
-        },
+        header: Header { stamp: Default::default(), frame_id: ODOM_FRAME.into() },
         kind: MechanismKinematics::KIND_UNKNOWN,
         rotation_center: Point::default(),
         axis: Vector3Msg::default(),
@@ -168,16 +127,8 @@ pub fn estimate_to_msg(e: Option<&MechanismEstimate>) -> MechanismKinematics {
             MechanismKind::Rotary => MechanismKinematics::KIND_ROTARY,
             MechanismKind::Prismatic => MechanismKinematics::KIND_PRISMATIC,
         };
-        msg.rotation_center = Point {
-            x: e.center_odom_m.x,
-            y: e.center_odom_m.y,
-            z: e.center_odom_m.z,
-        };
-        msg.axis = Vector3Msg {
-            x: e.axis_odom.x,
-            y: e.axis_odom.y,
-            z: e.axis_odom.z,
-        };
+        msg.rotation_center = Point { x: e.center_odom_m.x, y: e.center_odom_m.y, z: e.center_odom_m.z };
+        msg.axis = Vector3Msg { x: e.axis_odom.x, y: e.axis_odom.y, z: e.axis_odom.z };
         msg.radius = e.radius_m;
         msg.fit_residual = e.fit_residual_m;
         msg.num_points = e.num_points;

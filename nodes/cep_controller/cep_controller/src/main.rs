@@ -30,16 +30,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use cep_controller_core::{
-    CepConfig, CepController, CepError, HookOrientation, Inputs, PullGoal, StopReason, TickOutput,
-    Wrench,
+    CepConfig, CepController, CepError, HookOrientation, Inputs, PullGoal, StopReason, TickOutput, Wrench,
 };
-use robot_model::{frames, RobotModel};
-use epc_msgs::epc_msgs::action::{
-    OpenMechanism, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult,
-};
-use epc_msgs::epc_msgs::msg::{
-    CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics,
-};
+use epc_msgs::epc_msgs::action::{OpenMechanism, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult};
+use epc_msgs::epc_msgs::msg::{CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics};
 use epc_msgs::geometry_msgs::msg::WrenchStamped;
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::sensor_msgs::msg::JointState;
@@ -53,6 +47,7 @@ use epc_ros::params::ParamStore;
 use epc_ros::{qos, EpcNode, NodeParams, ParamSpec, ParamValues, Rate, RosClock};
 use futures::StreamExt;
 use nalgebra::Isometry3;
+use robot_model::{frames, RobotModel};
 
 #[derive(Debug, Clone)]
 struct Params {
@@ -154,10 +149,9 @@ impl Latest {
         let age = |rx_ns: i64| (now_ns - rx_ns) as f64 * 1e-9;
         let fresh = |name: &str, rx: Option<i64>| match rx {
             None => Err(format!("no {name} received")),
-            Some(t) if age(t) > timeout_s => Err(format!(
-                "{name}: last sample {:.2} s ago (> sensor_timeout_s = {timeout_s} s)",
-                age(t)
-            )),
+            Some(t) if age(t) > timeout_s => {
+                Err(format!("{name}: last sample {:.2} s ago (> sensor_timeout_s = {timeout_s} s)", age(t)))
+            }
             Some(_) => Ok(()),
         };
         fresh("/joint_states", self.joints.map(|r| r.rx_ns))?;
@@ -216,10 +210,8 @@ fn spawn_input<M: RosMessage>(
             let _ = guard.check(
                 &msg,
                 |m| {
-                    convert(m, &mut lock(&latest), now).map_err(|reason| InputError::Malformed {
-                        topic: name.clone(),
-                        reason,
-                    })
+                    convert(m, &mut lock(&latest), now)
+                        .map_err(|reason| InputError::Malformed { topic: name.clone(), reason })
                 },
                 |t| logger.warn(t),
             );
@@ -239,30 +231,17 @@ fn hook_of(goal: &OpenMechanismGoal) -> Option<HookOrientation> {
 /// Goal-level check: malformed goals are rejected (with the reason in the log).
 fn check_goal(goal: &OpenMechanismGoal) -> Result<(), String> {
     if hook_of(goal).is_none() {
-        return Err(format!(
-            "hook_orientation = {} is neither HOOK_UP (0) nor HOOK_LEFT (1)",
-            goal.hook_orientation
-        ));
+        return Err(format!("hook_orientation = {} is neither HOOK_UP (0) nor HOOK_LEFT (1)", goal.hook_orientation));
     }
-    for (name, v) in [
-        ("goal_angle", goal.goal_angle),
-        ("goal_distance", goal.goal_distance),
-    ] {
+    for (name, v) in [("goal_angle", goal.goal_angle), ("goal_distance", goal.goal_distance)] {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(format!(
-                "{name} = {v}: must be finite and >= 0 (0 = no goal)"
-            ));
+            return Err(format!("{name} = {v}: must be finite and >= 0 (0 = no goal)"));
         }
     }
     Ok(())
 }
 
-fn result(
-    stop_reason: u8,
-    message: String,
-    success: bool,
-    out: Option<&TickOutput>,
-) -> OpenMechanismResult {
+fn result(stop_reason: u8, message: String, success: bool, out: Option<&TickOutput>) -> OpenMechanismResult {
     OpenMechanismResult {
         success,
         stop_reason,
@@ -280,29 +259,21 @@ fn aborted(stop_reason: u8, message: String, logger: &Logger) -> GoalOutcome<Ope
 async fn publish(ctx: &Ctx, out: &TickOutput) {
     let stamp = epc_ros::clock::ns_to_time((out.time_s * 1e9) as i64);
     let jep = JointEquilibriumPoint {
-        header: Header {
-            stamp: stamp.clone(),
-            frame_id: String::new(),
-        },
+        header: Header { stamp: stamp.clone(), frame_id: String::new() },
         name: frames::ARM_JOINTS.iter().map(|s| s.to_string()).collect(),
         position: out.jep.to_vec(),
         stiffness_scale: vec![],
     };
     if let Err(e) = ctx.jep_pub.async_publish(jep).await {
-        ctx.logger
-            .warn_throttled("jep_pub", &format!("cannot publish arm/jep: {e:?}"));
+        ctx.logger.warn_throttled("jep_pub", &format!("cannot publish arm/jep: {e:?}"));
     }
     let cep = CartesianEquilibriumPoint {
-        header: Header {
-            stamp,
-            frame_id: convert::ODOM_FRAME.into(),
-        },
+        header: Header { stamp, frame_id: convert::ODOM_FRAME.into() },
         pose: convert::pose_from_isometry(&out.cep_odom),
         mode: out.mode.as_u8(),
     };
     if let Err(e) = ctx.cep_pub.async_publish(cep).await {
-        ctx.logger
-            .warn_throttled("cep_pub", &format!("cannot publish cep: {e:?}"));
+        ctx.logger.warn_throttled("cep_pub", &format!("cannot publish cep: {e:?}"));
     }
 }
 
@@ -360,35 +331,19 @@ async fn execute(
         match ready {
             Ok(i) => break i,
             Err(e) if tokio::time::Instant::now() >= wait_until => {
-                return aborted(
-                    OpenMechanismResult::STOP_SENSOR_TIMEOUT,
-                    format!("cannot start: {e}"),
-                    logger,
-                );
+                return aborted(OpenMechanismResult::STOP_SENSOR_TIMEOUT, format!("cannot start: {e}"), logger);
             }
             Err(_) => tokio::time::sleep(Duration::from_millis(20)).await,
         }
     };
     let mut ctl = match CepController::new(&ctx.model, params.cep.clone()) {
         Ok(c) => c,
-        Err(e) => {
-            return aborted(
-                OpenMechanismResult::STOP_FAULT,
-                format!("controller: {e}"),
-                logger,
-            )
-        }
+        Err(e) => return aborted(OpenMechanismResult::STOP_FAULT, format!("controller: {e}"), logger),
     };
-    let pull = PullGoal {
-        hook,
-        goal_angle_rad: goal.goal_angle,
-        goal_distance_m: goal.goal_distance,
-    };
+    let pull = PullGoal { hook, goal_angle_rad: goal.goal_angle, goal_distance_m: goal.goal_distance };
     if let Err(e) = ctl.start(pull, &inputs) {
         let reason = match e {
-            CepError::InvalidGoal { .. } | CepError::BadStartPose { .. } => {
-                OpenMechanismResult::STOP_INVALID_GOAL
-            }
+            CepError::InvalidGoal { .. } | CepError::BadStartPose { .. } => OpenMechanismResult::STOP_INVALID_GOAL,
             CepError::NonFiniteInput { .. } => OpenMechanismResult::STOP_SENSOR_TIMEOUT,
             _ => OpenMechanismResult::STOP_FAULT,
         };
@@ -427,22 +382,13 @@ async fn execute(
             Ok(i) => i,
             Err(e) => {
                 ctl.halt(StopReason::SensorTimeout, e);
-                Inputs {
-                    time_s: now_ns as f64 * 1e-9,
-                    ..last_inputs
-                }
+                Inputs { time_s: now_ns as f64 * 1e-9, ..last_inputs }
             }
         };
         last_inputs = inputs;
         let out = match ctl.tick(&inputs) {
             Ok(o) => o,
-            Err(e) => {
-                return aborted(
-                    OpenMechanismResult::STOP_FAULT,
-                    format!("controller: {e}"),
-                    logger,
-                )
-            }
+            Err(e) => return aborted(OpenMechanismResult::STOP_FAULT, format!("controller: {e}"), logger),
         };
         publish(&ctx, &out).await;
         gctx.feedback(OpenMechanismFeedback {
@@ -454,12 +400,7 @@ async fn execute(
         });
         if let Some(stop) = out.stop.clone() {
             let success = ctl.opened_enough();
-            let r = result(
-                stop.reason.as_u8(),
-                stop.message.clone(),
-                success,
-                Some(&out),
-            );
+            let r = result(stop.reason.as_u8(), stop.message.clone(), success, Some(&out));
             logger.info(&format!(
                 "open_mechanism: stopped ({:?}): {}; opening {:.3}, success {success}",
                 stop.reason, stop.message, out.opening
@@ -496,15 +437,10 @@ async fn run() -> anyhow::Result<()> {
         l.odom = Some(Received { value, rx_ns: now });
         Ok(())
     })?;
-    spawn_input::<MechanismKinematics>(
-        &mut node,
-        "mechanism/kinematics",
-        latest.clone(),
-        |m, l, _| {
-            l.estimate = Some(convert::estimate_from_msg(m)?);
-            Ok(())
-        },
-    )?;
+    spawn_input::<MechanismKinematics>(&mut node, "mechanism/kinematics", latest.clone(), |m, l, _| {
+        l.estimate = Some(convert::estimate_from_msg(m)?);
+        Ok(())
+    })?;
 
     let ctx = Arc::new(Ctx {
         latest,

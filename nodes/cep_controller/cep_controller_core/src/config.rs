@@ -154,11 +154,7 @@ impl CepConfig {
             return bad("max_hook_yaw_rad", self.max_hook_yaw_rad, "must be <= pi");
         }
         if self.slip_force_n >= self.max_force_n {
-            return bad(
-                "slip_force_n",
-                self.slip_force_n,
-                "must be below max_force_n",
-            );
+            return bad("slip_force_n", self.slip_force_n, "must be below max_force_n");
         }
         if self.ik_fail_limit == 0 {
             return bad("ik_fail_limit", 0.0, "must be >= 1");
@@ -170,10 +166,7 @@ impl CepConfig {
                 "must be >= 3 (a circle needs 3 points)",
             );
         }
-        for (name, r) in [
-            ("seed_table_x_m", self.seed_table_x_m),
-            ("seed_table_y_m", self.seed_table_y_m),
-        ] {
+        for (name, r) in [("seed_table_x_m", self.seed_table_x_m), ("seed_table_y_m", self.seed_table_y_m)] {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
                 return bad(name, r[1], "must be finite with [0] < [1]");
             }

@@ -1,19 +1,18 @@
 //! [`CepController`]: the 10 Hz CEP update of paper sec. V (eqs. (2)-(8)) as a tick API with
 //! all state explicit and time passed in (see the crate docs for frames and signs).
 
-use robot_model::{frames, HookOrientation, IkBudget, IkMode, IkSolver, RobotModel, SerialChain};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use robot_model::{frames, HookOrientation, IkBudget, IkMode, IkSolver, RobotModel, SerialChain};
 
 use crate::config::CepConfig;
 use crate::error::CepError;
 use crate::seed_table::{SeedGrid, SeedTable};
 use crate::task::{
-    approach_yaw_rad, force_threshold_n, radial_step, tangential_step, task_frame, wrap_angle,
-    EstimateGeometryW, TaskFrame, TaskFrameSource,
+    approach_yaw_rad, force_threshold_n, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW,
+    TaskFrame, TaskFrameSource,
 };
 use crate::types::{
-    CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput,
-    ARM_DOF,
+    CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput, ARM_DOF,
 };
 
 /// Why an IK attempt gave no acceptable JEP.
@@ -86,19 +85,11 @@ impl CepController {
         let torso_chain = model.chain(frames::BASE, frames::TORSO)?;
         if torso_chain.dof() != 1 {
             return Err(CepError::BadStartPose {
-                reason: format!(
-                    "base_link -> torso_link has {} joints, expected 1",
-                    torso_chain.dof()
-                ),
+                reason: format!("base_link -> torso_link has {} joints, expected 1", torso_chain.dof()),
             });
         }
         let arm_ik = IkSolver::new(arm, cfg.ik)?;
-        Ok(Self {
-            cfg,
-            arm_ik,
-            torso_chain,
-            active: None,
-        })
+        Ok(Self { cfg, arm_ik, torso_chain, active: None })
     }
 
     /// The configuration.
@@ -141,10 +132,7 @@ impl CepController {
     /// the first JEP, build the IK seed table. Refuses non-finite or negative goal values
     /// ([`CepError::InvalidGoal`]) and non-finite inputs.
     pub fn start(&mut self, goal: PullGoal, inputs: &Inputs) -> Result<(), CepError> {
-        for (name, v) in [
-            ("goal_angle_rad", goal.goal_angle_rad),
-            ("goal_distance_m", goal.goal_distance_m),
-        ] {
+        for (name, v) in [("goal_angle_rad", goal.goal_angle_rad), ("goal_distance_m", goal.goal_distance_m)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(CepError::InvalidGoal {
                     reason: format!("{name} = {v}: must be finite and >= 0 (0 = none)"),
@@ -152,9 +140,7 @@ impl CepController {
             }
         }
         if let Some(what) = inputs.first_non_finite() {
-            return Err(CepError::NonFiniteInput {
-                what: what.to_string(),
-            });
+            return Err(CepError::NonFiniteInput { what: what.to_string() });
         }
         let mut q0 = inputs.q_arm;
         self.arm_ik.chain().clamp_to_limits(&mut q0);
@@ -191,12 +177,8 @@ impl CepController {
             });
         }
         let x_w = x_h.normalize();
-        let rot_odom_w =
-            UnitQuaternion::from_basis_unchecked(&[x_w, Vector3::z().cross(&x_w), Vector3::z()]);
-        let odom_from_w = Isometry3::from_parts(
-            Translation3::from(odom_from_hook.translation.vector),
-            rot_odom_w,
-        );
+        let rot_odom_w = UnitQuaternion::from_basis_unchecked(&[x_w, Vector3::z().cross(&x_w), Vector3::z()]);
+        let odom_from_w = Isometry3::from_parts(Translation3::from(odom_from_hook.translation.vector), rot_odom_w);
         let w_from_hook = odom_from_w.inverse() * odom_from_hook;
         let grid = SeedGrid {
             step_m: self.cfg.seed_table_step_m,
@@ -270,11 +252,7 @@ impl CepController {
     pub fn halt(&mut self, reason: StopReason, message: impl Into<String>) {
         if let Some(a) = self.active.as_mut() {
             if a.stop.is_none() {
-                a.stop = Some(Stop {
-                    reason,
-                    message: message.into(),
-                    time_s: a.last.time_s,
-                });
+                a.stop = Some(Stop { reason, message: message.into(), time_s: a.last.time_s });
             }
         }
     }
@@ -291,19 +269,11 @@ impl CepController {
         };
         match e.kind {
             MechanismKind::Rotary => {
-                let g = if a.goal.goal_angle_rad > 0.0 {
-                    a.goal.goal_angle_rad
-                } else {
-                    self.cfg.success_angle_rad
-                };
+                let g = if a.goal.goal_angle_rad > 0.0 { a.goal.goal_angle_rad } else { self.cfg.success_angle_rad };
                 e.opening >= g
             }
             MechanismKind::Prismatic => {
-                let g = if a.goal.goal_distance_m > 0.0 {
-                    a.goal.goal_distance_m
-                } else {
-                    self.cfg.success_distance_m
-                };
+                let g = if a.goal.goal_distance_m > 0.0 { a.goal.goal_distance_m } else { self.cfg.success_distance_m };
                 e.opening >= g
             }
             MechanismKind::Unknown => false,
@@ -330,12 +300,7 @@ impl CepController {
         let torso_from_ft = chain.fk_link(&inputs.q_arm, frames::FT_SENSOR)?;
         let hook_tip_w = w_from_torso * Point3::from(torso_from_hook.translation.vector);
         let force_w = w_from_torso.rotation * (torso_from_ft.rotation * inputs.wrench_ft.force_n);
-        Ok(Measured {
-            hook_tip_w,
-            hook_tip_odom: a.odom_from_w * hook_tip_w,
-            force_w,
-            torso_from_w,
-        })
+        Ok(Measured { hook_tip_w, hook_tip_odom: a.odom_from_w * hook_tip_w, force_w, torso_from_w })
     }
 
     /// Desired hook orientation in w for a yaw about z_w.
@@ -354,17 +319,10 @@ impl CepController {
         yaw: f64,
         table: bool,
     ) -> Result<[f64; ARM_DOF], IkMiss> {
-        let w_from_cep = Isometry3::from_parts(
-            Translation3::from(cep_w.coords),
-            Self::hook_rotation_w(a, yaw),
-        );
+        let w_from_cep = Isometry3::from_parts(Translation3::from(cep_w.coords), Self::hook_rotation_w(a, yaw));
         let target = torso_from_w * w_from_cep;
         let budget = IkBudget::deterministic(0);
-        let close = |q: &[f64]| {
-            q.iter()
-                .zip(&a.jep)
-                .all(|(n, p)| (n - p).abs() <= self.cfg.max_jep_step_rad)
-        };
+        let close = |q: &[f64]| q.iter().zip(&a.jep).all(|(n, p)| (n - p).abs() <= self.cfg.max_jep_step_rad);
         let judge = |r: Result<robot_model::IkSolution, robot_model::IkError>| match r {
             Ok(sol) if close(&sol.q) => Ok(arr7(&sol.q)),
             Ok(_) => Err(IkMiss::BranchJump),
@@ -399,11 +357,7 @@ impl CepController {
 
     fn stop_with(a: &mut Active, reason: StopReason, message: String, time_s: f64) {
         if a.stop.is_none() {
-            a.stop = Some(Stop {
-                reason,
-                message,
-                time_s,
-            });
+            a.stop = Some(Stop { reason, message, time_s });
         }
     }
 
@@ -424,18 +378,11 @@ impl CepController {
                     a.non_finite_ticks as f64 * cfg.tick_period_s
                 };
                 if elapsed > cfg.sensor_timeout_s {
-                    let t = if inputs.time_s.is_finite() {
-                        inputs.time_s
-                    } else {
-                        a.last.time_s
-                    };
+                    let t = if inputs.time_s.is_finite() { inputs.time_s } else { a.last.time_s };
                     Self::stop_with(
                         a,
                         StopReason::SensorTimeout,
-                        format!(
-                            "input `{what}` not finite for {elapsed:.2} s (> {:.2} s)",
-                            cfg.sensor_timeout_s
-                        ),
+                        format!("input `{what}` not finite for {elapsed:.2} s (> {:.2} s)", cfg.sensor_timeout_s),
                         t,
                     );
                 }
@@ -462,40 +409,24 @@ impl CepController {
                 center_w: w_from_odom * e.center_odom_m,
                 axis_w: w_from_odom.rotation * e.axis_odom,
             },
-            _ => EstimateGeometryW::Prismatic {
-                direction_w: w_from_odom.rotation * e.axis_odom,
-            },
+            _ => EstimateGeometryW::Prismatic { direction_w: w_from_odom.rotation * e.axis_odom },
         });
         let finger_w = Self::hook_rotation_w(a, a.yaw_rad) * Vector3::z();
-        let frame: TaskFrame = task_frame(
-            geometry.as_ref(),
-            &m.hook_tip_w,
-            &a.prev_tan_w,
-            a.goal.hook,
-            &finger_w,
-        );
+        let frame: TaskFrame = task_frame(geometry.as_ref(), &m.hook_tip_w, &a.prev_tan_w, a.goal.hook, &finger_w);
         let f_mag = m.force_w.norm();
         let f_rad = frame.v_rad_w.map_or(0.0, |v| m.force_w.dot(&v));
         let f_tan = m.force_w.dot(&frame.v_tan_w);
 
         // 3. Force threshold (7)(8): latch |F| at t_mv.
-        if a.force_at_t_mv_n.is_none()
-            && (m.hook_tip_w - a.hook_tip_start_w).norm() >= cfg.moved_distance_m
-        {
+        if a.force_at_t_mv_n.is_none() && (m.hook_tip_w - a.hook_tip_start_w).norm() >= cfg.moved_distance_m {
             a.force_at_t_mv_n = Some(f_mag);
         }
         let f_th = force_threshold_n(a.force_at_t_mv_n, cfg);
-        let (kind, opening) = a
-            .estimate
-            .as_ref()
-            .map_or((MechanismKind::Unknown, 0.0), |e| (e.kind, e.opening));
+        let (kind, opening) = a.estimate.as_ref().map_or((MechanismKind::Unknown, 0.0), |e| (e.kind, e.opening));
         let mut out = TickOutput {
             time_s: t,
             mode: CepMode::Hold,
-            cep_w: Isometry3::from_parts(
-                Translation3::from(a.cep_w.coords),
-                Self::hook_rotation_w(a, a.yaw_rad),
-            ),
+            cep_w: Isometry3::from_parts(Translation3::from(a.cep_w.coords), Self::hook_rotation_w(a, a.yaw_rad)),
             cep_odom: Isometry3::identity(),
             jep: a.jep,
             force_w_n: m.force_w,
@@ -540,11 +471,7 @@ impl CepController {
                 Self::stop_with(
                     a,
                     StopReason::HookSlipped,
-                    format!(
-                        "|F| < {:.1} N for {:.2} s: the hook slipped off",
-                        cfg.slip_force_n,
-                        t - since
-                    ),
+                    format!("|F| < {:.1} N for {:.2} s: the hook slipped off", cfg.slip_force_n, t - since),
                     t,
                 );
                 return Self::hold(a, out);
@@ -554,12 +481,8 @@ impl CepController {
         }
         if let Some(e) = a.estimate.as_ref() {
             let reached = match e.kind {
-                MechanismKind::Rotary => {
-                    a.goal.goal_angle_rad > 0.0 && e.opening >= a.goal.goal_angle_rad
-                }
-                MechanismKind::Prismatic => {
-                    a.goal.goal_distance_m > 0.0 && e.opening >= a.goal.goal_distance_m
-                }
+                MechanismKind::Rotary => a.goal.goal_angle_rad > 0.0 && e.opening >= a.goal.goal_angle_rad,
+                MechanismKind::Prismatic => a.goal.goal_distance_m > 0.0 && e.opening >= a.goal.goal_distance_m,
                 MechanismKind::Unknown => false,
             };
             if reached {
@@ -583,8 +506,7 @@ impl CepController {
         cep_new.z = 0.0;
         let yaw_goal = approach_yaw_rad(&frame);
         let yaw_cmd = (a.yaw_rad
-            + wrap_angle(yaw_goal - a.yaw_rad)
-                .clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad))
+            + wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad))
         .clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad);
         // Eqs. (3)(4): into the torso frame, IK in Pose mode; if the rotated hook is not
         // reachable, keep the previous rotation, then halve it, then none.
@@ -613,15 +535,9 @@ impl CepController {
                 a.jep = q;
                 a.ik_failures = 0;
                 a.prev_tan_w = frame.v_tan_w;
-                out.mode = if frame.source == TaskFrameSource::Straight {
-                    CepMode::StraightPull
-                } else {
-                    CepMode::Pull
-                };
-                out.cep_w = Isometry3::from_parts(
-                    Translation3::from(cep_new.coords),
-                    Self::hook_rotation_w(a, yaw),
-                );
+                out.mode =
+                    if frame.source == TaskFrameSource::Straight { CepMode::StraightPull } else { CepMode::Pull };
+                out.cep_w = Isometry3::from_parts(Translation3::from(cep_new.coords), Self::hook_rotation_w(a, yaw));
                 out.cep_odom = a.odom_from_w * out.cep_w;
                 out.jep = q;
                 out.hook_yaw_rad = yaw;

@@ -111,11 +111,10 @@ pub mod types;
 
 pub use config::CepConfig;
 pub use controller::CepController;
-pub use robot_model::HookOrientation;
 pub use error::CepError;
+pub use robot_model::HookOrientation;
 pub use seed_table::{SeedGrid, SeedTable};
 pub use task::{TaskFrame, TaskFrameSource};
 pub use types::{
-    CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput,
-    Wrench, ARM_DOF,
+    CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput, Wrench, ARM_DOF,
 };

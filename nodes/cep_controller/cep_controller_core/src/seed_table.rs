@@ -10,8 +10,8 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use robot_model::{IkBudget, IkMode, IkSolver};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use robot_model::{IkBudget, IkMode, IkSolver};
 
 /// Grid of the table, in the IK chain's root frame (`torso_link`), metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,20 +44,11 @@ impl SeedTable {
         start_q: &[f64],
     ) -> Self {
         let s = grid.step_m;
-        let lo = [
-            (grid.x_m[0] / s).ceil() as i32,
-            (grid.y_m[0] / s).ceil() as i32,
-        ];
-        let hi = [
-            (grid.x_m[1] / s).floor() as i32,
-            (grid.y_m[1] / s).floor() as i32,
-        ];
+        let lo = [(grid.x_m[0] / s).ceil() as i32, (grid.y_m[0] / s).ceil() as i32];
+        let hi = [(grid.x_m[1] / s).floor() as i32, (grid.y_m[1] / s).floor() as i32];
         let inside = |c: [i32; 2]| c[0] >= lo[0] && c[0] <= hi[0] && c[1] >= lo[1] && c[1] <= hi[1];
         let target = |c: [i32; 2]| {
-            Isometry3::from_parts(
-                Translation3::new(c[0] as f64 * s, c[1] as f64 * s, grid.z_m),
-                *rotation,
-            )
+            Isometry3::from_parts(Translation3::new(c[0] as f64 * s, c[1] as f64 * s, grid.z_m), *rotation)
         };
         let budget = IkBudget::deterministic(0);
         let start = [
@@ -77,12 +68,7 @@ impl SeedTable {
             }
             *t += 1;
             if let Ok(sol) = solver.solve(&target(c), &seed, IkMode::Pose, budget) {
-                for n in [
-                    [c[0] + 1, c[1]],
-                    [c[0] - 1, c[1]],
-                    [c[0], c[1] + 1],
-                    [c[0], c[1] - 1],
-                ] {
+                for n in [[c[0] + 1, c[1]], [c[0] - 1, c[1]], [c[0], c[1] + 1], [c[0], c[1] - 1]] {
                     if !cells.contains_key(&n) {
                         queue.push_back((n, sol.q.clone()));
                     }
@@ -121,9 +107,7 @@ impl SeedTable {
             .min_by(|a, b| {
                 let da = (a.0[0] - x_m).powi(2) + (a.0[1] - y_m).powi(2);
                 let db = (b.0[0] - x_m).powi(2) + (b.0[1] - y_m).powi(2);
-                da.total_cmp(&db)
-                    .then(a.0[0].total_cmp(&b.0[0]))
-                    .then(a.0[1].total_cmp(&b.0[1]))
+                da.total_cmp(&db).then(a.0[0].total_cmp(&b.0[0])).then(a.0[1].total_cmp(&b.0[1]))
             })
             .map(|(c, q)| (c, q.as_slice()))
     }

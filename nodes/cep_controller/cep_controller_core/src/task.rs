@@ -1,8 +1,8 @@
 //! The task frame (v_tan, v_rad) of eqs. (5), (6) and the two CEP increments m and h, as free
 //! functions in frame w (see the crate docs for the sign rules).
 
-use robot_model::HookOrientation;
 use nalgebra::{Point3, Vector3};
+use robot_model::HookOrientation;
 
 use crate::config::CepConfig;
 
@@ -94,11 +94,7 @@ pub fn task_frame(
                 } else {
                     along(Vector3::z().cross(&outward), prev_tan_w)
                 };
-                return TaskFrame {
-                    v_tan_w: v_tan,
-                    v_rad_w: Some(v_rad),
-                    source: TaskFrameSource::Rotary,
-                };
+                return TaskFrame { v_tan_w: v_tan, v_rad_w: Some(v_rad), source: TaskFrameSource::Rotary };
             }
         }
         Some(EstimateGeometryW::Prismatic { direction_w }) => {
@@ -123,11 +119,7 @@ pub fn task_frame(
 /// v_rad without a rotary estimate: hook Left: -(horizontal finger direction), made
 /// perpendicular to `v_tan` (the hook presses the handle towards its finger side, so the handle
 /// pushes the hook along v_rad); hook Up: none.
-fn finger_radial(
-    hook: HookOrientation,
-    finger_w: &Vector3<f64>,
-    v_tan: &Vector3<f64>,
-) -> Option<Vector3<f64>> {
+fn finger_radial(hook: HookOrientation, finger_w: &Vector3<f64>, v_tan: &Vector3<f64>) -> Option<Vector3<f64>> {
     match hook {
         HookOrientation::Up => None,
         HookOrientation::Left => {
@@ -149,11 +141,7 @@ pub fn tangential_step(frame: &TaskFrame, cfg: &CepConfig) -> Vector3<f64> {
 /// negative, capped at `max_radial_step_m`.
 pub fn radial_step_length_m(f_rad_n: f64, cfg: &CepConfig) -> f64 {
     let e = f_rad_n - cfg.radial_force_target_n;
-    let k = if e > 0.0 {
-        cfg.radial_gain_push_m_per_n
-    } else {
-        cfg.radial_gain_slack_m_per_n
-    };
+    let k = if e > 0.0 { cfg.radial_gain_push_m_per_n } else { cfg.radial_gain_slack_m_per_n };
     (k * e).clamp(-cfg.max_radial_step_m, cfg.max_radial_step_m)
 }
 
@@ -193,7 +181,10 @@ mod tests {
     use super::*;
 
     fn rotary(center_y: f64) -> EstimateGeometryW {
-        EstimateGeometryW::Rotary { center_w: Point3::new(0.0, center_y, 0.0), axis_w: Vector3::z() * -center_y.signum() }
+        EstimateGeometryW::Rotary {
+            center_w: Point3::new(0.0, center_y, 0.0),
+            axis_w: Vector3::z() * -center_y.signum(),
+        }
     }
 
     #[test]

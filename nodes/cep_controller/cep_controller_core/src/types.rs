@@ -2,8 +2,8 @@
 //! to and from them in one place).
 
 pub use kinematics_estimator_core::Kind as MechanismKind;
-use robot_model::HookOrientation;
 use nalgebra::{Isometry3, Point3, Vector3};
+use robot_model::HookOrientation;
 
 /// Number of arm joints (J0..J6).
 pub const ARM_DOF: usize = 7;
@@ -32,10 +32,7 @@ pub struct Wrench {
 impl Wrench {
     /// No load.
     pub fn zero() -> Self {
-        Self {
-            force_n: Vector3::zeros(),
-            torque_nm: Vector3::zeros(),
-        }
+        Self { force_n: Vector3::zeros(), torque_nm: Vector3::zeros() }
     }
 }
 
@@ -119,21 +116,10 @@ impl Inputs {
             return Some("torso_m");
         }
         let o = &self.odom_from_base;
-        if o.translation
-            .vector
-            .iter()
-            .chain(o.rotation.coords.iter())
-            .any(|v| !v.is_finite())
-        {
+        if o.translation.vector.iter().chain(o.rotation.coords.iter()).any(|v| !v.is_finite()) {
             return Some("odom_from_base");
         }
-        if self
-            .wrench_ft
-            .force_n
-            .iter()
-            .chain(self.wrench_ft.torque_nm.iter())
-            .any(|v| !v.is_finite())
-        {
+        if self.wrench_ft.force_n.iter().chain(self.wrench_ft.torque_nm.iter()).any(|v| !v.is_finite()) {
             return Some("wrench_ft");
         }
         None

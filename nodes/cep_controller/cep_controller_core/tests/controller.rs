@@ -3,9 +3,9 @@
 
 mod common;
 
-use common::*;
 use cep_controller_core::task::{force_threshold_n, radial_step_length_m};
 use cep_controller_core::*;
+use common::*;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// Hinge 0.5 m to the robot's right of the handle (a door opening to the right, towards the
@@ -22,17 +22,11 @@ fn one_tick_with_radial_force(f_rad: f64) -> (Vector3<f64>, TickOutput) {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let odom_from_w = ctl.odom_from_w().unwrap();
     let est = rotary_estimate(&odom_from_w, hinge(), Vector3::z(), 0.0, 0.05);
     let force_w = Vector3::new(20.0, -f_rad, 0.0);
-    let out = ctl
-        .tick(&rig.inputs(0.1, &q, rig.wrench(&q, &odom_from_w, force_w), Some(est)))
-        .unwrap();
+    let out = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &odom_from_w, force_w), Some(est))).unwrap();
     (out.cep_w.translation.vector, out)
 }
 
@@ -41,19 +35,12 @@ fn frame_w_is_the_contracts_frame_at_the_start_hook_tip() {
     for rig in [Rig::identity(), Rig::moved_base()] {
         let q = rig.start_q(HookOrientation::Up);
         let mut ctl = rig.controller();
-        ctl.start(
-            goal(HookOrientation::Up),
-            &rig.inputs(0.0, &q, Wrench::zero(), None),
-        )
-        .unwrap();
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
         let got = ctl.odom_from_w().unwrap();
         let want = rig.contract_odom_from_w(&q);
         assert!((got.translation.vector - want.translation.vector).norm() < 1e-9);
         assert!(got.rotation.angle_to(&want.rotation) < 1e-9);
-        assert!(
-            (got.rotation * Vector3::z() - Vector3::z()).norm() < 1e-12,
-            "z_w must be odom z"
-        );
+        assert!((got.rotation * Vector3::z() - Vector3::z()).norm() < 1e-12, "z_w must be odom z");
     }
 }
 
@@ -66,26 +53,15 @@ fn radial_force_above_5n_moves_the_cep_inward_by_eq6() {
         (v_rad - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-9,
         "v_rad must point from the handle to the hinge: {v_rad:?}"
     );
-    assert!(
-        (out10.force_radial_n - 10.0).abs() < 1e-6,
-        "F_rad = {}",
-        out10.force_radial_n
-    );
+    assert!((out10.force_radial_n - 10.0).abs() < 1e-6, "F_rad = {}", out10.force_radial_n);
     assert_eq!(out10.mode, CepMode::Pull);
     // F_rad = 5 N: pure m (1 cm along v_tan = -x_w, no radial part).
-    assert!(
-        (d5 - Vector3::new(-0.01, 0.0, 0.0)).norm() < 1e-9,
-        "pure m: {d5:?}"
-    );
+    assert!((d5 - Vector3::new(-0.01, 0.0, 0.0)).norm() < 1e-9, "pure m: {d5:?}");
     assert!((out5.force_radial_n - 5.0).abs() < 1e-6);
     // F_rad = 10 N: h = 0.001 m/N * 5 N = 5 mm towards the hinge (inward).
     let h = d10 - d5;
     assert!(h.dot(&v_rad) > 0.0, "the CEP must move inward: {h:?}");
-    assert!(
-        (h.dot(&v_rad) - 0.005).abs() < 1e-9,
-        "|h| = {} m, eq. (6) says 0.005",
-        h.dot(&v_rad)
-    );
+    assert!((h.dot(&v_rad) - 0.005).abs() < 1e-9, "|h| = {} m, eq. (6) says 0.005", h.dot(&v_rad));
     assert!(h.dot(&out10.v_tan_w).abs() < 1e-9);
 }
 
@@ -102,14 +78,7 @@ fn zero_radial_force_moves_the_cep_outward_by_the_slack_gain() {
 #[test]
 fn radial_gain_is_asymmetric_as_in_the_released_code() {
     let cfg = CepConfig::default();
-    for (f_rad, want) in [
-        (5.0, 0.0),
-        (7.0, 0.002),
-        (15.0, 0.010),
-        (3.0, -0.004),
-        (0.0, -0.010),
-        (-2.0, -0.014),
-    ] {
+    for (f_rad, want) in [(5.0, 0.0), (7.0, 0.002), (15.0, 0.010), (3.0, -0.004), (0.0, -0.010), (-2.0, -0.014)] {
         let got = radial_step_length_m(f_rad, &cfg);
         assert!((got - want).abs() < 1e-12, "F_rad {f_rad}: {got} != {want}");
     }
@@ -118,11 +87,7 @@ fn radial_gain_is_asymmetric_as_in_the_released_code() {
     for f_rad in [7.0, 3.0] {
         let (d, _) = one_tick_with_radial_force(f_rad);
         let want = radial_step_length_m(f_rad, &cfg);
-        assert!(
-            (d.y - (-want)).abs() < 1e-9,
-            "F_rad {f_rad}: CEP y {} (v_rad = -y)",
-            d.y
-        );
+        assert!((d.y - (-want)).abs() < 1e-9, "F_rad {f_rad}: CEP y {} (v_rad = -y)", d.y);
     }
 }
 
@@ -136,21 +101,11 @@ fn pulls_straight_towards_the_robot_until_the_estimate_is_usable() {
         let stale = rotary_estimate(ow, hinge(), Vector3::z(), 0.0, -1.0);
         let mut nan = rotary_estimate(ow, hinge(), Vector3::z(), 0.0, 0.05);
         nan.radius_m = f64::NAN;
-        vec![
-            None,
-            Some(MechanismEstimate::unknown(0.05)),
-            Some(few),
-            Some(stale),
-            Some(nan),
-        ]
+        vec![None, Some(MechanismEstimate::unknown(0.05)), Some(few), Some(stale), Some(nan)]
     };
     for i in 0..5 {
         let mut ctl = rig.controller();
-        ctl.start(
-            goal(HookOrientation::Up),
-            &rig.inputs(0.0, &q, Wrench::zero(), None),
-        )
-        .unwrap();
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
         let ow = ctl.odom_from_w().unwrap();
         let est = unusable(&ow)[i];
         // Radial force present: with hook Up and no usable estimate there is no radial term.
@@ -160,10 +115,7 @@ fn pulls_straight_towards_the_robot_until_the_estimate_is_usable() {
             let out = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, est)).unwrap();
             assert_eq!(out.mode, CepMode::StraightPull, "case {i}");
             let d = out.cep_w.translation.vector - prev;
-            assert!(
-                (d - Vector3::new(-0.01, 0.0, 0.0)).norm() < 1e-9,
-                "case {i} tick {k}: {d:?}"
-            );
+            assert!((d - Vector3::new(-0.01, 0.0, 0.0)).norm() < 1e-9, "case {i} tick {k}: {d:?}");
             prev = out.cep_w.translation.vector;
             assert_eq!(out.kind, MechanismKind::Unknown);
         }
@@ -176,26 +128,11 @@ fn tangent_sign_follows_the_estimated_axis() {
     let q = rig.start_q(HookOrientation::Up);
     // (hinge y in w, axis z, expected v_tan): right hinge, counter-clockwise from above -> the
     // handle comes towards the robot; flipping the axis flips v_tan; a left hinge needs -z.
-    for (hy, az, want_x) in [
-        (-0.5, 1.0, -1.0),
-        (-0.5, -1.0, 1.0),
-        (0.5, -1.0, -1.0),
-        (0.5, 1.0, 1.0),
-    ] {
+    for (hy, az, want_x) in [(-0.5, 1.0, -1.0), (-0.5, -1.0, 1.0), (0.5, -1.0, -1.0), (0.5, 1.0, 1.0)] {
         let mut ctl = rig.controller();
-        ctl.start(
-            goal(HookOrientation::Up),
-            &rig.inputs(0.0, &q, Wrench::zero(), None),
-        )
-        .unwrap();
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
         let ow = ctl.odom_from_w().unwrap();
-        let est = rotary_estimate(
-            &ow,
-            Point3::new(0.0, hy, 0.0),
-            Vector3::new(0.0, 0.0, az),
-            0.0,
-            0.05,
-        );
+        let est = rotary_estimate(&ow, Point3::new(0.0, hy, 0.0), Vector3::new(0.0, 0.0, az), 0.0, 0.05);
         let w = rig.wrench(&q, &ow, Vector3::new(0.0, 5.0 * hy.signum(), 0.0)); // F_rad = 5 N
         let out = ctl.tick(&rig.inputs(0.1, &q, w, Some(est))).unwrap();
         assert!(
@@ -207,21 +144,11 @@ fn tangent_sign_follows_the_estimated_axis() {
     }
     // Axis unusable (horizontal): the sign continues the straight pull (-x_w).
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     let est = rotary_estimate(&ow, Point3::new(0.0, 0.5, 0.0), Vector3::x(), 0.0, 0.05);
-    let out = ctl
-        .tick(&rig.inputs(0.1, &q, Wrench::zero(), Some(est)))
-        .unwrap();
-    assert!(
-        (out.v_tan_w - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-9,
-        "{:?}",
-        out.v_tan_w
-    );
+    let out = ctl.tick(&rig.inputs(0.1, &q, Wrench::zero(), Some(est))).unwrap();
+    assert!((out.v_tan_w - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-9, "{:?}", out.v_tan_w);
 }
 
 #[test]
@@ -229,24 +156,15 @@ fn prismatic_estimate_pulls_along_its_direction_towards_the_robot() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     // Direction given pointing away from the robot: the sign is taken towards the robot.
     let dir = Vector3::new(1.0, 0.2, 0.0).normalize();
     let est = prismatic_estimate(&ow, dir, 0.05, 0.05);
-    let out = ctl
-        .tick(&rig.inputs(0.1, &q, Wrench::zero(), Some(est)))
-        .unwrap();
+    let out = ctl.tick(&rig.inputs(0.1, &q, Wrench::zero(), Some(est))).unwrap();
     assert_eq!(out.mode, CepMode::Pull);
     assert!((out.v_tan_w + dir).norm() < 1e-9, "{:?}", out.v_tan_w);
-    assert!(
-        (out.cep_w.translation.vector + 0.01 * dir).norm() < 1e-9,
-        "hook Up: no radial term"
-    );
+    assert!((out.cep_w.translation.vector + 0.01 * dir).norm() < 1e-9, "hook Up: no radial term");
 }
 
 #[test]
@@ -254,33 +172,15 @@ fn hook_left_presses_towards_its_finger_without_a_rotary_estimate() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Left);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Left),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Left), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     // Finger +y_w, so v_rad = -y_w; no force: F_rad = 0 < 5 N, the CEP moves 1 cm towards the
     // finger side (+y_w) while pulling 1 cm along -x_w.
-    let out = ctl
-        .tick(&rig.inputs(
-            0.1,
-            &q,
-            rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0)),
-            None,
-        ))
-        .unwrap();
+    let out = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0)), None)).unwrap();
     assert_eq!(out.mode, CepMode::StraightPull, "{out:?}");
-    assert!(
-        (out.v_rad_w - Vector3::new(0.0, -1.0, 0.0)).norm() < 0.02,
-        "v_rad {:?}",
-        out.v_rad_w
-    );
+    assert!((out.v_rad_w - Vector3::new(0.0, -1.0, 0.0)).norm() < 0.02, "v_rad {:?}", out.v_rad_w);
     let d = out.cep_w.translation.vector;
-    assert!(
-        (d.x + 0.01).abs() < 1e-9 && (d.y - 0.01).abs() < 2e-4,
-        "{d:?}"
-    );
+    assert!((d.x + 0.01).abs() < 1e-9 && (d.y - 0.01).abs() < 2e-4, "{d:?}");
 }
 
 #[test]
@@ -288,11 +188,7 @@ fn force_threshold_latches_at_t_mv() {
     let rig = Rig::identity();
     let q0 = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q0, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     // A stiff arm: the measured posture is the previous JEP, so the hook follows the CEP.
     // |F| = 20 N, except 55 N at tick 3 (below 80 N: no stop before t_mv) and 55 N on the tick
@@ -301,30 +197,17 @@ fn force_threshold_latches_at_t_mv() {
     let mut t_mv = None;
     for k in 1..=30 {
         let f = if k == 3 || t_mv.is_some() { 55.0 } else { 20.0 };
-        let out = ctl
-            .tick(&rig.inputs(
-                0.1 * k as f64,
-                &q,
-                rig.wrench(&q, &ow, Vector3::new(f, 0.0, 0.0)),
-                None,
-            ))
-            .unwrap();
+        let out =
+            ctl.tick(&rig.inputs(0.1 * k as f64, &q, rig.wrench(&q, &ow, Vector3::new(f, 0.0, 0.0)), None)).unwrap();
         let moved = (out.hook_tip_w - Point3::origin()).norm();
         if let Some(stop) = out.stop {
             assert_eq!(stop.reason, StopReason::ForceThreshold, "{}", stop.message);
-            assert_eq!(
-                t_mv.map(|m| m + 1),
-                Some(k),
-                "must stop on the tick after t_mv, stopped at {k}"
-            );
+            assert_eq!(t_mv.map(|m| m + 1), Some(k), "must stop on the tick after t_mv, stopped at {k}");
             assert!((out.force_threshold_n - 50.0).abs() < 1e-6);
             return;
         }
         if moved >= 0.10 {
-            assert!(
-                t_mv.is_none(),
-                "tick {k}: t_mv {t_mv:?} but no stop at 55 N"
-            );
+            assert!(t_mv.is_none(), "tick {k}: t_mv {t_mv:?} but no stop at 55 N");
             t_mv = Some(k);
             assert!(
                 (out.force_threshold_n - 50.0).abs() < 1e-6,
@@ -346,39 +229,16 @@ fn force_above_80n_stops_before_t_mv_and_holds() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
-    let a = ctl
-        .tick(&rig.inputs(
-            0.1,
-            &q,
-            rig.wrench(&q, &ow, Vector3::new(79.0, 0.0, 0.0)),
-            None,
-        ))
-        .unwrap();
+    let a = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &ow, Vector3::new(79.0, 0.0, 0.0)), None)).unwrap();
     assert!(a.stop.is_none());
-    let b = ctl
-        .tick(&rig.inputs(
-            0.2,
-            &q,
-            rig.wrench(&q, &ow, Vector3::new(81.0, 0.0, 0.0)),
-            None,
-        ))
-        .unwrap();
-    assert_eq!(
-        b.stop.as_ref().map(|s| s.reason),
-        Some(StopReason::ForceThreshold)
-    );
+    let b = ctl.tick(&rig.inputs(0.2, &q, rig.wrench(&q, &ow, Vector3::new(81.0, 0.0, 0.0)), None)).unwrap();
+    assert_eq!(b.stop.as_ref().map(|s| s.reason), Some(StopReason::ForceThreshold));
     assert_eq!(b.mode, CepMode::Hold);
     assert_eq!(b.jep, a.jep);
     assert_eq!(b.cep_w.translation, a.cep_w.translation);
-    let c = ctl
-        .tick(&rig.inputs(0.3, &q, Wrench::zero(), None))
-        .unwrap();
+    let c = ctl.tick(&rig.inputs(0.3, &q, Wrench::zero(), None)).unwrap();
     assert_eq!(c.jep, a.jep, "a stopped controller keeps holding");
     assert_eq!(c.stop.map(|s| s.reason), Some(StopReason::ForceThreshold));
 }
@@ -388,27 +248,15 @@ fn hook_slipped_after_more_than_1s_below_1n() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     let low = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, 0.0));
     let firm = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     // 0.8 s low, one firm tick (resets the timer), then low again from t = 1.0 s.
     for k in 1..=8 {
-        assert!(ctl
-            .tick(&rig.inputs(0.1 * k as f64, &q, low, None))
-            .unwrap()
-            .stop
-            .is_none());
+        assert!(ctl.tick(&rig.inputs(0.1 * k as f64, &q, low, None)).unwrap().stop.is_none());
     }
-    assert!(ctl
-        .tick(&rig.inputs(0.9, &q, firm, None))
-        .unwrap()
-        .stop
-        .is_none());
+    assert!(ctl.tick(&rig.inputs(0.9, &q, firm, None)).unwrap().stop.is_none());
     let mut stopped_at = None;
     for k in 10..=25 {
         let t = 0.1 * k as f64;
@@ -419,10 +267,7 @@ fn hook_slipped_after_more_than_1s_below_1n() {
         }
     }
     let t = stopped_at.expect("no slip stop");
-    assert!(
-        t > 2.0 + 1e-9 && t < 2.15,
-        "low from 1.0 s; must stop just after 2.0 s, stopped at {t}"
-    );
+    assert!(t > 2.0 + 1e-9 && t < 2.15, "low from 1.0 s; must stop just after 2.0 s, stopped at {t}");
 }
 
 #[test]
@@ -430,11 +275,7 @@ fn non_finite_input_holds_the_cep_then_times_out() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     let a = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
@@ -442,19 +283,10 @@ fn non_finite_input_holds_the_cep_then_times_out() {
     bad_q[3] = f64::NAN;
     let mut bad_w = w;
     bad_w.force_n.y = f64::INFINITY;
-    for (k, inp) in [
-        rig.inputs(0.2, &bad_q, w, None),
-        rig.inputs(0.3, &q, bad_w, None),
-    ]
-    .iter()
-    .enumerate()
-    {
+    for (k, inp) in [rig.inputs(0.2, &bad_q, w, None), rig.inputs(0.3, &q, bad_w, None)].iter().enumerate() {
         let b = ctl.tick(inp).unwrap();
         assert_eq!(b.mode, CepMode::Hold);
-        assert_eq!(
-            b.cep_w.translation, a.cep_w.translation,
-            "a NaN tick must not move the CEP"
-        );
+        assert_eq!(b.cep_w.translation, a.cep_w.translation, "a NaN tick must not move the CEP");
         assert_eq!(b.jep, a.jep);
         assert_eq!(b.non_finite_ticks, k as u32 + 1);
         assert!(b.stop.is_none());
@@ -466,9 +298,7 @@ fn non_finite_input_holds_the_cep_then_times_out() {
     // NaN for more than sensor_timeout_s (0.5 s) -> SensorTimeout.
     let mut stop = None;
     for k in 5..=12 {
-        let out = ctl
-            .tick(&rig.inputs(0.1 * k as f64, &q, bad_w, None))
-            .unwrap();
+        let out = ctl.tick(&rig.inputs(0.1 * k as f64, &q, bad_w, None)).unwrap();
         assert_eq!(out.cep_w.translation, c.cep_w.translation);
         if out.stop.is_some() {
             stop = out.stop.map(|s| (s.reason, 0.1 * k as f64));
@@ -487,43 +317,23 @@ fn goal_opening_stops_the_pull_and_no_goal_continues() {
     let ow0 = rig.contract_odom_from_w(&q);
     let cases = [
         (
-            PullGoal {
-                hook: HookOrientation::Up,
-                goal_angle_rad: 0.4,
-                goal_distance_m: 0.0,
-            },
+            PullGoal { hook: HookOrientation::Up, goal_angle_rad: 0.4, goal_distance_m: 0.0 },
             rotary_estimate(&ow0, hinge(), Vector3::z(), 0.41, 0.05),
             true,
         ),
         (
-            PullGoal {
-                hook: HookOrientation::Up,
-                goal_angle_rad: 0.4,
-                goal_distance_m: 0.0,
-            },
+            PullGoal { hook: HookOrientation::Up, goal_angle_rad: 0.4, goal_distance_m: 0.0 },
             rotary_estimate(&ow0, hinge(), Vector3::z(), 0.39, 0.05),
             false,
         ),
+        (goal(HookOrientation::Up), rotary_estimate(&ow0, hinge(), Vector3::z(), 2.0, 0.05), false),
         (
-            goal(HookOrientation::Up),
-            rotary_estimate(&ow0, hinge(), Vector3::z(), 2.0, 0.05),
-            false,
-        ),
-        (
-            PullGoal {
-                hook: HookOrientation::Up,
-                goal_angle_rad: 0.0,
-                goal_distance_m: 0.2,
-            },
+            PullGoal { hook: HookOrientation::Up, goal_angle_rad: 0.0, goal_distance_m: 0.2 },
             prismatic_estimate(&ow0, -Vector3::x(), 0.25, 0.05),
             true,
         ),
         (
-            PullGoal {
-                hook: HookOrientation::Up,
-                goal_angle_rad: 0.3,
-                goal_distance_m: 0.0,
-            },
+            PullGoal { hook: HookOrientation::Up, goal_angle_rad: 0.3, goal_distance_m: 0.0 },
             prismatic_estimate(&ow0, -Vector3::x(), 0.35, 0.05),
             false,
         ),
@@ -531,14 +341,9 @@ fn goal_opening_stops_the_pull_and_no_goal_continues() {
     let w = rig.wrench(&q, &ow0, Vector3::new(10.0, 0.0, 0.0));
     for (i, (g, est, stops)) in cases.into_iter().enumerate() {
         let mut ctl = rig.controller();
-        ctl.start(g, &rig.inputs(0.0, &q, Wrench::zero(), None))
-            .unwrap();
+        ctl.start(g, &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
         let out = ctl.tick(&rig.inputs(0.1, &q, w, Some(est))).unwrap();
-        assert_eq!(
-            out.stop.as_ref().map(|s| s.reason),
-            stops.then_some(StopReason::GoalReached),
-            "case {i}"
-        );
+        assert_eq!(out.stop.as_ref().map(|s| s.reason), stops.then_some(StopReason::GoalReached), "case {i}");
         assert_eq!(out.opening, est.opening);
         if stops {
             assert!(ctl.opened_enough());
@@ -546,26 +351,10 @@ fn goal_opening_stops_the_pull_and_no_goal_continues() {
     }
     // Without a goal, success means past 60 deg / 0.30 m.
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
-    ctl.tick(&rig.inputs(
-        0.1,
-        &q,
-        w,
-        Some(rotary_estimate(&ow0, hinge(), Vector3::z(), 1.0, 0.05)),
-    ))
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
+    ctl.tick(&rig.inputs(0.1, &q, w, Some(rotary_estimate(&ow0, hinge(), Vector3::z(), 1.0, 0.05)))).unwrap();
     assert!(!ctl.opened_enough());
-    ctl.tick(&rig.inputs(
-        0.2,
-        &q,
-        w,
-        Some(rotary_estimate(&ow0, hinge(), Vector3::z(), 1.06, 0.15)),
-    ))
-    .unwrap();
+    ctl.tick(&rig.inputs(0.2, &q, w, Some(rotary_estimate(&ow0, hinge(), Vector3::z(), 1.06, 0.15)))).unwrap();
     assert!(ctl.opened_enough());
 }
 
@@ -574,11 +363,7 @@ fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
     for rig in [Rig::identity(), Rig::moved_base()] {
         let q0 = rig.start_q(HookOrientation::Up);
         let mut ctl = rig.controller();
-        ctl.start(
-            goal(HookOrientation::Up),
-            &rig.inputs(0.0, &q0, Wrench::zero(), None),
-        )
-        .unwrap();
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
         let ow = ctl.odom_from_w().unwrap();
         let est = rotary_estimate(&ow, hinge(), Vector3::z(), 0.0, 0.05);
         // Stiff arm (q = previous JEP) with F_rad held at 5 N and 15 N resisting the opening:
@@ -592,9 +377,7 @@ fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
             let v_rad = -Vector3::new(outward.x, outward.y, 0.0);
             let v_tan = Vector3::z().cross(&-v_rad);
             let w = rig.wrench(&q, &ow, 5.0 * v_rad - 15.0 * v_tan);
-            let o = ctl
-                .tick(&rig.inputs(0.1 * k as f64, &q, w, Some(est)))
-                .unwrap();
+            let o = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, Some(est))).unwrap();
             assert!(o.stop.is_none(), "tick {k}: {:?}", o.stop);
             assert_eq!(
                 o.mode,
@@ -603,17 +386,12 @@ fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
                 o.hook_yaw_rad.to_degrees(),
                 o.ik_failures
             );
-            assert!(
-                (o.force_radial_n - 5.0).abs() < 1e-6 && (o.force_tangential_n + 15.0).abs() < 1e-6
-            );
+            assert!((o.force_radial_n - 5.0).abs() < 1e-6 && (o.force_tangential_n + 15.0).abs() < 1e-6);
             assert!((o.v_tan_w - v_tan).norm() < 1e-9);
             let fk = rig.odom_from_hook(&o.jep);
             let dp = (fk.translation.vector - o.cep_odom.translation.vector).norm();
             let dr = fk.rotation.angle_to(&o.cep_odom.rotation);
-            assert!(
-                dp < 1e-4 && dr < 1e-3,
-                "tick {k}: |FK(JEP) - CEP| = {dp} m, {dr} rad"
-            );
+            assert!(dp < 1e-4 && dr < 1e-3, "tick {k}: |FK(JEP) - CEP| = {dp} m, {dr} rad");
             assert!((o.cep_w.translation.z).abs() < 1e-12);
             q = o.jep;
             out = Some(o);
@@ -623,16 +401,8 @@ fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
         let o = out.unwrap();
         let approach = o.cep_w.rotation * Vector3::x();
         let turn = (-o.v_tan_w).angle(&Vector3::new(approach.x, approach.y, 0.0));
-        assert!(
-            o.hook_yaw_rad > 15f64.to_radians(),
-            "yaw {}",
-            o.hook_yaw_rad.to_degrees()
-        );
-        assert!(
-            turn < 3f64.to_radians(),
-            "approach vs -v_tan: {} deg",
-            turn.to_degrees()
-        );
+        assert!(o.hook_yaw_rad > 15f64.to_radians(), "yaw {}", o.hook_yaw_rad.to_degrees());
+        assert!(turn < 3f64.to_radians(), "approach vs -v_tan: {} deg", turn.to_degrees());
         let r = (o.cep_w.translation.vector - hinge().coords).xy().norm();
         assert!((r - 0.5).abs() < 0.005, "radius {r}");
     }
@@ -643,11 +413,7 @@ fn cancel_holds_the_last_jep() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     let a = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
@@ -665,11 +431,7 @@ fn leaving_the_workspace_stops_after_ik_fail_limit_ticks() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     // Straight pull towards the robot: the CEP reaches the torso after ~45 ticks.
@@ -687,10 +449,7 @@ fn leaving_the_workspace_stops_after_ik_fail_limit_ticks() {
             let lm = last_move.unwrap();
             assert_eq!(o.jep, lm.jep, "holds the last reachable JEP");
             assert_eq!(o.cep_w.translation, lm.cep_w.translation);
-            println!(
-                "left the workspace at tick {k}, CEP x_w = {:.2} m",
-                lm.cep_w.translation.x
-            );
+            println!("left the workspace at tick {k}, CEP x_w = {:.2} m", lm.cep_w.translation.x);
             return;
         }
     }
@@ -702,20 +461,13 @@ fn seed_table_entries_reach_their_cells() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let table = ctl.seed_table().unwrap();
     println!("seed table: {} cells", table.len());
     assert!(table.len() > 40, "{} cells", table.len());
     for (x, y) in [(0.45, -0.15), (0.3, -0.3), (0.5, 0.0), (0.26, -0.41)] {
         let (c, seed) = table.nearest(x, y).unwrap();
-        assert!(
-            (c[0] - x).abs() <= 0.05 && (c[1] - y).abs() <= 0.05,
-            "({x}, {y}) -> {c:?}"
-        );
+        assert!((c[0] - x).abs() <= 0.05 && (c[1] - y).abs() <= 0.05, "({x}, {y}) -> {c:?}");
         let fk = rig.arm.fk(seed).unwrap();
         assert!((fk.translation.x - c[0]).abs() < 1e-3 && (fk.translation.y - c[1]).abs() < 1e-3);
         assert!((fk.translation.z - START_TIP_TORSO_M[2]).abs() < 1e-3);
@@ -727,25 +479,10 @@ fn start_and_config_refuse_bad_values() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let mut ctl = rig.controller();
-    assert!(matches!(
-        ctl.tick(&rig.inputs(0.0, &q, Wrench::zero(), None)),
-        Err(CepError::NotStarted)
-    ));
-    for (a, d) in [
-        (-0.1, 0.0),
-        (f64::NAN, 0.0),
-        (0.0, f64::INFINITY),
-        (0.0, -1.0),
-    ] {
-        let g = PullGoal {
-            hook: HookOrientation::Up,
-            goal_angle_rad: a,
-            goal_distance_m: d,
-        };
-        assert!(matches!(
-            ctl.start(g, &rig.inputs(0.0, &q, Wrench::zero(), None)),
-            Err(CepError::InvalidGoal { .. })
-        ));
+    assert!(matches!(ctl.tick(&rig.inputs(0.0, &q, Wrench::zero(), None)), Err(CepError::NotStarted)));
+    for (a, d) in [(-0.1, 0.0), (f64::NAN, 0.0), (0.0, f64::INFINITY), (0.0, -1.0)] {
+        let g = PullGoal { hook: HookOrientation::Up, goal_angle_rad: a, goal_distance_m: d };
+        assert!(matches!(ctl.start(g, &rig.inputs(0.0, &q, Wrench::zero(), None)), Err(CepError::InvalidGoal { .. })));
     }
     // A goal whose hook orientation is not the one the arm holds is refused, naming both.
     match ctl.start(goal(HookOrientation::Left), &rig.inputs(0.0, &q, Wrench::zero(), None)) {
@@ -760,50 +497,17 @@ fn start_and_config_refuse_bad_values() {
     let mut bad = q;
     bad[0] = f64::NAN;
     assert!(matches!(
-        ctl.start(
-            goal(HookOrientation::Up),
-            &rig.inputs(0.0, &bad, Wrench::zero(), None)
-        ),
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &bad, Wrench::zero(), None)),
         Err(CepError::NonFiniteInput { .. })
     ));
     assert!(!ctl.is_active());
     assert!(CepConfig::default().validate().is_ok());
     let cases: Vec<(CepConfig, &str)> = vec![
-        (
-            CepConfig {
-                step_m: 0.0,
-                ..Default::default()
-            },
-            "step_m",
-        ),
-        (
-            CepConfig {
-                radial_gain_slack_m_per_n: f64::NAN,
-                ..Default::default()
-            },
-            "radial_gain_slack_m_per_n",
-        ),
-        (
-            CepConfig {
-                ik_fail_limit: 0,
-                ..Default::default()
-            },
-            "ik_fail_limit",
-        ),
-        (
-            CepConfig {
-                slip_force_n: 90.0,
-                ..Default::default()
-            },
-            "slip_force_n",
-        ),
-        (
-            CepConfig {
-                seed_table_x_m: [0.5, 0.1],
-                ..Default::default()
-            },
-            "seed_table_x_m",
-        ),
+        (CepConfig { step_m: 0.0, ..Default::default() }, "step_m"),
+        (CepConfig { radial_gain_slack_m_per_n: f64::NAN, ..Default::default() }, "radial_gain_slack_m_per_n"),
+        (CepConfig { ik_fail_limit: 0, ..Default::default() }, "ik_fail_limit"),
+        (CepConfig { slip_force_n: 90.0, ..Default::default() }, "slip_force_n"),
+        (CepConfig { seed_table_x_m: [0.5, 0.1], ..Default::default() }, "seed_table_x_m"),
     ];
     for (cfg, name) in cases {
         match cfg.validate() {
@@ -818,16 +522,9 @@ fn start_and_config_refuse_bad_values() {
 fn hook_yaw_is_rate_limited_and_clamped() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let cfg = CepConfig {
-        max_hook_yaw_rad: 10f64.to_radians(),
-        ..Default::default()
-    };
+    let cfg = CepConfig { max_hook_yaw_rad: 10f64.to_radians(), ..Default::default() };
     let mut ctl = rig.controller_with(cfg.clone());
-    ctl.start(
-        goal(HookOrientation::Up),
-        &rig.inputs(0.0, &q, Wrench::zero(), None),
-    )
-    .unwrap();
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     // Hinge at (0.3, 0.3) in w, axis +z: at the handle v_tan = z x (p - c)/|p - c| =
     // (0.707, -0.707), so -v_tan asks for a yaw of +135 deg; the hook turns 5 deg per tick up
@@ -837,12 +534,7 @@ fn hook_yaw_is_rate_limited_and_clamped() {
     let mut yaws = vec![];
     for k in 1..=4 {
         let o = ctl
-            .tick(&rig.inputs(
-                0.1 * k as f64,
-                &q,
-                rig.wrench(&q, &ow, Vector3::new(5.0, 5.0, 0.0)),
-                Some(est),
-            ))
+            .tick(&rig.inputs(0.1 * k as f64, &q, rig.wrench(&q, &ow, Vector3::new(5.0, 5.0, 0.0)), Some(est)))
             .unwrap();
         assert!(o.stop.is_none());
         yaws.push(o.hook_yaw_rad.to_degrees());

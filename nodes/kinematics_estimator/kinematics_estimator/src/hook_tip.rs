@@ -9,8 +9,8 @@
 //! paper's estimator (sec. V-B): forward kinematics plus the base pose. Pure: no ROS.
 
 use anyhow::Context as _;
-use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain};
 use nalgebra::{Isometry3, Point3, Vector3};
+use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain};
 
 /// The two chains the hook tip needs, and their joint names.
 #[derive(Debug, Clone)]
@@ -24,9 +24,7 @@ pub struct HookTipModel {
 impl HookTipModel {
     /// Cuts both chains from `model`; fails if the torso chain does not have exactly one joint.
     pub fn new(model: &RobotModel) -> anyhow::Result<Self> {
-        let torso = model
-            .chain(frames::BASE, frames::TORSO)
-            .context("chain base_link -> torso_link")?;
+        let torso = model.chain(frames::BASE, frames::TORSO).context("chain base_link -> torso_link")?;
         anyhow::ensure!(
             torso.dof() == 1,
             "chain base_link -> torso_link has {} movable joints; expected 1 (the torso lift)",
@@ -47,11 +45,7 @@ impl HookTipModel {
     }
 
     /// `base_from_hook_tip` for torso lift `torso_m` [m] and arm angles `q_rad` (chain order).
-    pub fn base_from_hook_tip(
-        &self,
-        torso_m: f64,
-        q_rad: &[f64],
-    ) -> anyhow::Result<Isometry3<f64>> {
+    pub fn base_from_hook_tip(&self, torso_m: f64, q_rad: &[f64]) -> anyhow::Result<Isometry3<f64>> {
         let base_from_torso = self.torso.fk(&[torso_m]).context("torso lift FK")?;
         let torso_from_tip = self.arm.fk(q_rad).context("arm FK")?;
         Ok(base_from_torso * torso_from_tip)
@@ -92,10 +86,8 @@ mod tests {
         // The kinematics crate's own single chain base_link -> hook_tip: torso lift, then J0..J6.
         let full = m.chain(frames::BASE, frames::HOOK_TIP).unwrap();
         assert_eq!(full.joint_names()[0], "torso_lift_joint");
-        let odom_from_base = Isometry3::from_parts(
-            Translation3::new(1.2, -0.4, 0.0),
-            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7),
-        );
+        let odom_from_base =
+            Isometry3::from_parts(Translation3::new(1.2, -0.4, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7));
         for (torso, q) in [
             (0.0, [0.0; 7]),
             (0.4, [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0]),
@@ -105,10 +97,7 @@ mod tests {
             all.extend_from_slice(&q);
             let expected = odom_from_base * full.fk(&all).unwrap() * Point3::origin();
             let got = h.hook_tip_in_odom(&odom_from_base, torso, &q).unwrap();
-            assert!(
-                (got - expected.coords).norm() < 1e-12,
-                "torso {torso} q {q:?}: {got:?} vs {expected:?}"
-            );
+            assert!((got - expected.coords).norm() < 1e-12, "torso {torso} q {q:?}: {got:?} vs {expected:?}");
         }
     }
 
@@ -117,20 +106,14 @@ mod tests {
         let h = HookTipModel::new(&model()).unwrap();
         let q = [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0];
         let a = h.hook_tip_in_odom(&Isometry3::identity(), 0.1, &q).unwrap();
-        let b = h
-            .hook_tip_in_odom(&Isometry3::identity(), 0.35, &q)
-            .unwrap();
+        let b = h.hook_tip_in_odom(&Isometry3::identity(), 0.35, &q).unwrap();
         assert!((b - a - Vector3::new(0.0, 0.0, 0.25)).norm() < 1e-12);
     }
 
     #[test]
     fn wrong_joint_count_or_non_finite_values_are_errors_not_panics() {
         let h = HookTipModel::new(&model()).unwrap();
-        assert!(h
-            .hook_tip_in_odom(&Isometry3::identity(), 0.1, &[0.0; 6])
-            .is_err());
-        assert!(h
-            .hook_tip_in_odom(&Isometry3::identity(), f64::NAN, &[0.0; 7])
-            .is_err());
+        assert!(h.hook_tip_in_odom(&Isometry3::identity(), 0.1, &[0.0; 6]).is_err());
+        assert!(h.hook_tip_in_odom(&Isometry3::identity(), f64::NAN, &[0.0; 7]).is_err());
     }
 }

@@ -88,8 +88,6 @@ mod track;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use kinematics_estimator_core::{estimate, EstimatorConfig, Kind};
-use robot_model::{frames, RobotModel};
 use epc_msgs::epc_msgs::msg::MechanismKinematics;
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::sensor_msgs::msg::JointState;
@@ -97,7 +95,9 @@ use epc_msgs::std_srvs::srv::{Trigger, TriggerResponse};
 use epc_ros::log::Logger;
 use epc_ros::{qos, EpcNode, NodeParams, ParamSpec, ParamValues, Rate};
 use futures::StreamExt;
+use kinematics_estimator_core::{estimate, EstimatorConfig, Kind};
 use nalgebra::Isometry3;
+use robot_model::{frames, RobotModel};
 
 use hook_tip::HookTipModel;
 use track::{Pushed, Tracker};
@@ -254,18 +254,13 @@ fn on_joint_state(
         s.odom
     };
     // Without a current base pose there is no hook tip in odom (the output loop says so).
-    let Some((odom_from_base, _)) =
-        odom.filter(|(_, t)| now.saturating_duration_since(*t) <= timeout)
-    else {
+    let Some((odom_from_base, _)) = odom.filter(|(_, t)| now.saturating_duration_since(*t) <= timeout) else {
         return;
     };
     let p = match model.hook_tip_in_odom(&odom_from_base, sample.torso_m, &sample.arm_rad) {
         Ok(p) => p,
         Err(e) => {
-            logger.warn_throttled(
-                "hook_tip",
-                &format!("{topic}: cannot compute the hook tip: {e:#}"),
-            );
+            logger.warn_throttled("hook_tip", &format!("{topic}: cannot compute the hook tip: {e:#}"));
             return;
         }
     };
@@ -296,8 +291,7 @@ async fn run() -> anyhow::Result<()> {
         last_joint_state: None,
     }));
 
-    let joint_states =
-        node.subscription::<JointState>("/joint_states", qos::reliable_depth(100))?;
+    let joint_states = node.subscription::<JointState>("/joint_states", qos::reliable_depth(100))?;
     let odom = node.subscription::<Odometry>("odom", qos::reliable())?;
     let output = node.publisher::<MechanismKinematics>("mechanism/kinematics", qos::reliable())?;
     let joint_topic = node.resolve("/joint_states")?.to_string();
@@ -317,31 +311,17 @@ async fn run() -> anyhow::Result<()> {
             let mut stream = Box::pin(joint_states.async_stream());
             while let Some(sample) = stream.next().await {
                 let Ok((msg, _)) = sample else {
-                    logger
-                        .warn_throttled("joint_states_rx", &format!("{topic}: cannot read sample"));
+                    logger.warn_throttled("joint_states_rx", &format!("{topic}: cannot read sample"));
                     continue;
                 };
                 let timeout = Duration::from_secs_f64(store.snapshot().input_timeout_s);
-                on_joint_state(
-                    &msg,
-                    &topic,
-                    &model,
-                    &arm_joints,
-                    &shared,
-                    timeout,
-                    clock.now_ns(),
-                    &logger,
-                );
+                on_joint_state(&msg, &topic, &model, &arm_joints, &shared, timeout, clock.now_ns(), &logger);
             }
         });
     }
     {
-        let (shared, logger, topic, frame) = (
-            Arc::clone(&shared),
-            logger.clone(),
-            odom_topic.clone(),
-            params.odom_frame.clone(),
-        );
+        let (shared, logger, topic, frame) =
+            (Arc::clone(&shared), logger.clone(), odom_topic.clone(), params.odom_frame.clone());
         tokio::spawn(async move {
             let mut stream = Box::pin(odom.async_stream());
             while let Some(sample) = stream.next().await {
@@ -351,9 +331,7 @@ async fn run() -> anyhow::Result<()> {
                 };
                 match convert::odom_from_base(&topic, &msg, &frame, frames::BASE) {
                     Ok(pose) => lock(&shared).odom = Some((pose, Instant::now())),
-                    Err(e) => {
-                        logger.warn_throttled("odom_rejected", &format!("rejected input: {e}"))
-                    }
+                    Err(e) => logger.warn_throttled("odom_rejected", &format!("rejected input: {e}")),
                 }
             }
         });
@@ -362,20 +340,12 @@ async fn run() -> anyhow::Result<()> {
     let reset = node.service_server::<Trigger>("~/reset")?;
     {
         let (shared, logger, store) = (Arc::clone(&shared), logger.clone(), node.param_store());
-        tokio::spawn(epc_ros::service::serve::<Trigger, _, _>(
-            reset,
-            logger.clone(),
-            "~/reset".into(),
-            move |_| {
-                let dropped = lock(&shared).tracker.reset(&store.snapshot().estimator);
-                let message = format!("track cleared ({dropped} points dropped)");
-                logger.info(&format!("~/reset: {message}"));
-                std::future::ready(TriggerResponse {
-                    success: true,
-                    message,
-                })
-            },
-        ));
+        tokio::spawn(epc_ros::service::serve::<Trigger, _, _>(reset, logger.clone(), "~/reset".into(), move |_| {
+            let dropped = lock(&shared).tracker.reset(&store.snapshot().estimator);
+            let message = format!("track cleared ({dropped} points dropped)");
+            logger.info(&format!("~/reset: {message}"));
+            std::future::ready(TriggerResponse { success: true, message })
+        }));
     }
 
     // The output loop, on the ROS clock; follows a changed rate_hz.
@@ -460,12 +430,7 @@ mod tests {
     use nalgebra::{Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 
     fn defaults() -> ParamValues {
-        ParamValues(
-            Params::declare()
-                .into_iter()
-                .map(|s| (s.name, s.default))
-                .collect(),
-        )
+        ParamValues(Params::declare().into_iter().map(|s| (s.name, s.default)).collect())
     }
 
     #[test]
@@ -473,43 +438,24 @@ mod tests {
         let p = Params::from_values(&defaults()).unwrap();
         assert_eq!(p.estimator, EstimatorConfig::default());
         assert_eq!(
-            (
-                p.rate_hz,
-                p.input_timeout_s,
-                p.min_publish_travel_m,
-                p.odom_frame.as_str()
-            ),
+            (p.rate_hz, p.input_timeout_s, p.min_publish_travel_m, p.odom_frame.as_str()),
             (5.0, 0.5, 0.0, "odom")
         );
         let mut v = defaults();
         v.0.insert("max_radius_m".into(), ParamValue::Double(0.05));
-        assert!(Params::from_values(&v)
-            .unwrap_err()
-            .contains("max_radius_m"));
+        assert!(Params::from_values(&v).unwrap_err().contains("max_radius_m"));
         let mut v = defaults();
         v.0.insert("max_points".into(), ParamValue::Integer(12));
         assert!(Params::from_values(&v).unwrap_err().contains("max_points"));
     }
 
-    const NAMES: [&str; 8] = [
-        "torso_lift_joint",
-        "arm_j6",
-        "arm_j5",
-        "arm_j4",
-        "arm_j3",
-        "arm_j2",
-        "arm_j1",
-        "arm_j0",
-    ];
+    const NAMES: [&str; 8] = ["torso_lift_joint", "arm_j6", "arm_j5", "arm_j4", "arm_j3", "arm_j2", "arm_j1", "arm_j0"];
 
     fn joint_state(torso: f64, q: &[f64; 7], stamp_ns: i64) -> JointState {
         let mut position = vec![torso];
         position.extend(q.iter().rev());
         JointState {
-            header: Header {
-                stamp: epc_ros::clock::ns_to_time(stamp_ns),
-                frame_id: String::new(),
-            },
+            header: Header { stamp: epc_ros::clock::ns_to_time(stamp_ns), frame_id: String::new() },
             name: NAMES.iter().map(|s| s.to_string()).collect(),
             position,
             ..Default::default()
@@ -532,9 +478,7 @@ mod tests {
         let model = HookTipModel::new(&robot).unwrap();
         let arm = model.arm_joints();
         let (torso, q) = (0.4, [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0]);
-        let tip0 = model
-            .hook_tip_in_odom(&Isometry3::identity(), torso, &q)
-            .unwrap();
+        let tip0 = model.hook_tip_in_odom(&Isometry3::identity(), torso, &q).unwrap();
         let hinge = tip0 + Vector3::new(0.0, 0.5, 0.0);
         let s = shared();
         let logger = Logger::stderr("test");
@@ -550,12 +494,7 @@ mod tests {
             &logger,
         );
         assert_eq!(lock(&s).tracker.snapshot().samples, 0);
-        assert_eq!(
-            input_problem(&lock(&s), Instant::now(), Duration::from_secs(1), "j", "o")
-                .unwrap()
-                .0,
-            "no_odom"
-        );
+        assert_eq!(input_problem(&lock(&s), Instant::now(), Duration::from_secs(1), "j", "o").unwrap().0, "no_odom");
         let n = 600;
         for i in 0..n {
             let angle = -60f64.to_radians() * i as f64 / (n - 1) as f64;
@@ -573,33 +512,20 @@ mod tests {
                 &logger,
             );
         }
-        assert!(
-            input_problem(&lock(&s), Instant::now(), Duration::from_secs(1), "j", "o").is_none()
-        );
+        assert!(input_problem(&lock(&s), Instant::now(), Duration::from_secs(1), "j", "o").is_none());
         let track = lock(&s).tracker.snapshot();
         let fit = estimate(&track.points_xy_m, &EstimatorConfig::default());
         let m = convert::kinematics_msg(&track, Some(&fit), "odom", 0);
         assert_eq!(m.kind, MechanismKinematics::KIND_ROTARY, "{fit:?}");
         assert!((m.radius - 0.5).abs() < 1e-6, "{}", m.radius);
-        let c = Point3::new(
-            m.rotation_center.x,
-            m.rotation_center.y,
-            m.rotation_center.z,
-        );
+        let c = Point3::new(m.rotation_center.x, m.rotation_center.y, m.rotation_center.z);
         assert!((c.coords - hinge).norm() < 1e-6, "{c:?} vs {hinge:?}");
         assert_eq!(m.axis.z, -1.0);
         // The first and last fitted points are bin means (2 mm bins): within 2 mm / 0.5 m of 60 deg.
-        assert!(
-            (m.opening - 60f64.to_radians()).abs() < 0.005,
-            "{}",
-            m.opening.to_degrees()
-        );
+        assert!((m.opening - 60f64.to_radians()).abs() < 0.005, "{}", m.opening.to_degrees());
         assert_eq!(time_ns(&m), 1_000 + n - 1);
         // Stale odom: samples are dropped and the output is forced to UNKNOWN.
-        lock(&s).odom = Some((
-            Isometry3::identity(),
-            Instant::now() - Duration::from_secs(2),
-        ));
+        lock(&s).odom = Some((Isometry3::identity(), Instant::now() - Duration::from_secs(2)));
         on_joint_state(
             &joint_state(torso, &q, 5_000),
             "/joint_states",
@@ -611,12 +537,7 @@ mod tests {
             &logger,
         );
         assert_eq!(lock(&s).tracker.snapshot().samples, track.samples);
-        assert_eq!(
-            input_problem(&lock(&s), Instant::now(), Duration::from_secs(1), "j", "o")
-                .unwrap()
-                .0,
-            "stale_odom"
-        );
+        assert_eq!(input_problem(&lock(&s), Instant::now(), Duration::from_secs(1), "j", "o").unwrap().0, "stale_odom");
         // A teleported base: the track restarts at the new sample.
         lock(&s).odom = Some((Isometry3::translation(5.0, 0.0, 0.0), Instant::now()));
         on_joint_state(
@@ -647,33 +568,12 @@ mod tests {
         lock(&s).odom = Some((Isometry3::identity(), Instant::now()));
         let mut bad = joint_state(0.4, &[0.1; 7], 1);
         bad.position[4] = f64::NAN;
-        on_joint_state(
-            &bad,
-            "/joint_states",
-            &model,
-            &arm,
-            &s,
-            Duration::from_secs(1),
-            0,
-            &Logger::stderr("test"),
-        );
+        on_joint_state(&bad, "/joint_states", &model, &arm, &s, Duration::from_secs(1), 0, &Logger::stderr("test"));
         let mut short = joint_state(0.4, &[0.1; 7], 2);
         short.name.pop();
-        on_joint_state(
-            &short,
-            "/joint_states",
-            &model,
-            &arm,
-            &s,
-            Duration::from_secs(1),
-            0,
-            &Logger::stderr("test"),
-        );
+        on_joint_state(&short, "/joint_states", &model, &arm, &s, Duration::from_secs(1), 0, &Logger::stderr("test"));
         let st = lock(&s);
         assert_eq!(st.tracker.snapshot().samples, 0);
-        assert!(
-            st.last_joint_state.is_none(),
-            "a rejected sample does not count as a live stream"
-        );
+        assert!(st.last_joint_state.is_none(), "a rejected sample does not count as a live stream");
     }
 }

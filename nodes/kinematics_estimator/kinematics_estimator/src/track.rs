@@ -94,10 +94,7 @@ impl Tracker {
             if jump_m > JUMP_RESET_M {
                 let cfg = self.estimator.config().clone();
                 let dropped_points = self.reset(&cfg);
-                outcome = Pushed::Restarted {
-                    jump_m,
-                    dropped_points,
-                };
+                outcome = Pushed::Restarted { jump_m, dropped_points };
             }
         }
         if !self.estimator.push_world(&p_m) {
@@ -136,10 +133,7 @@ mod tests {
     fn samples_accumulate_with_first_point_travel_and_newest_stamp() {
         let mut t = tracker();
         for i in 0..100 {
-            assert_eq!(
-                t.push(Vector3::new(-0.003 * i as f64, 0.0, 0.9), 1000 + i),
-                Pushed::Added
-            );
+            assert_eq!(t.push(Vector3::new(-0.003 * i as f64, 0.0, 0.9), 1000 + i), Pushed::Added);
         }
         let s = t.snapshot();
         assert_eq!(s.first_m, Some(Vector3::new(0.0, 0.0, 0.9)));
@@ -158,17 +152,11 @@ mod tests {
         }
         // Just under the threshold: still the same track.
         let before = t.snapshot().points_xy_m.len();
-        assert_eq!(
-            t.push(Vector3::new(0.196 + 0.499, 0.0, 1.0), 50),
-            Pushed::Added
-        );
+        assert_eq!(t.push(Vector3::new(0.196 + 0.499, 0.0, 1.0), 50), Pushed::Added);
         assert_eq!(t.snapshot().points_xy_m.len(), before + 1);
         let far = Vector3::new(3.0, 2.0, 1.1);
         match t.push(far, 51) {
-            Pushed::Restarted {
-                jump_m,
-                dropped_points,
-            } => {
+            Pushed::Restarted { jump_m, dropped_points } => {
                 assert!(jump_m > JUMP_RESET_M);
                 assert_eq!(dropped_points, before + 1);
             }
@@ -176,10 +164,7 @@ mod tests {
         }
         let s = t.snapshot();
         assert_eq!(s.points_xy_m, vec![far.xy()]);
-        assert_eq!(
-            (s.first_m, s.travel_m, s.samples, s.newest_stamp_ns),
-            (Some(far), 0.0, 1, Some(51))
-        );
+        assert_eq!((s.first_m, s.travel_m, s.samples, s.newest_stamp_ns), (Some(far), 0.0, 1, Some(51)));
         assert!((s.mean_z_m - 1.1).abs() < 1e-12);
     }
 
@@ -188,14 +173,8 @@ mod tests {
         let mut t = tracker();
         t.push(Vector3::new(0.1, 0.2, 0.9), 1);
         let before = t.snapshot();
-        assert_eq!(
-            t.push(Vector3::new(f64::NAN, 0.2, 0.9), 2),
-            Pushed::Rejected
-        );
-        assert_eq!(
-            t.push(Vector3::new(0.1, 0.2, f64::INFINITY), 3),
-            Pushed::Rejected
-        );
+        assert_eq!(t.push(Vector3::new(f64::NAN, 0.2, 0.9), 2), Pushed::Rejected);
+        assert_eq!(t.push(Vector3::new(0.1, 0.2, f64::INFINITY), 3), Pushed::Rejected);
         assert_eq!(t.snapshot(), before);
     }
 
@@ -205,10 +184,7 @@ mod tests {
         for i in 0..20 {
             t.push(Vector3::new(0.01 * i as f64, 0.0, 0.9), i);
         }
-        let cfg = EstimatorConfig {
-            min_spacing_m: 0.05,
-            ..EstimatorConfig::default()
-        };
+        let cfg = EstimatorConfig { min_spacing_m: 0.05, ..EstimatorConfig::default() };
         assert_eq!(t.reset(&cfg), 20);
         let s = t.snapshot();
         assert!(

@@ -389,8 +389,11 @@ pub fn refine_circle(points: &[Vector2<f64>], c0: Vector2<f64>, r0: f64) -> Opti
             }
         }
     }
-    (r > 0.0 && r < DIVERGED_RADIUS_M && c.iter().all(|v| v.is_finite()))
-        .then_some(CircleFit { center_m: c, radius_m: r, rss_m2: cost })
+    (r > 0.0 && r < DIVERGED_RADIUS_M && c.iter().all(|v| v.is_finite())).then_some(CircleFit {
+        center_m: c,
+        radius_m: r,
+        rss_m2: cost,
+    })
 }
 
 /// Geometric circle fit: refined from Taubin's algebraic fit and from the released code's two
@@ -404,25 +407,20 @@ pub fn fit_circle(points: &[Vector2<f64>]) -> Option<CircleFit> {
     let mut starts: Vec<(Vector2<f64>, f64)> = fit_circle_algebraic(points).into_iter().collect();
     let (first, last) = (points[0], points[n - 1]);
     let chord = last - first;
-    let chord_dir = if chord.norm() > 1e-9 {
-        Some(chord / chord.norm())
-    } else {
-        fit_line(points).map(|l| l.direction)
-    };
+    let chord_dir =
+        if chord.norm() > 1e-9 { Some(chord / chord.norm()) } else { fit_line(points).map(|l| l.direction) };
     if let Some(dir) = chord_dir {
         let mid = 0.5 * (first + last);
         let normal = Vector2::new(-dir.y, dir.x);
         let half = 0.5 * chord.norm();
-        let offset = (TWO_SIDED_START_RADIUS_M.powi(2) - half * half).max(0.0).sqrt().max(0.1 * TWO_SIDED_START_RADIUS_M);
+        let offset =
+            (TWO_SIDED_START_RADIUS_M.powi(2) - half * half).max(0.0).sqrt().max(0.1 * TWO_SIDED_START_RADIUS_M);
         for side in [1.0, -1.0] {
             let c = mid + side * offset * normal;
             starts.push((c, (first - c).norm()));
         }
     }
-    starts
-        .into_iter()
-        .filter_map(|(c, r)| refine_circle(points, c, r))
-        .min_by(|a, b| a.rss_m2.total_cmp(&b.rss_m2))
+    starts.into_iter().filter_map(|(c, r)| refine_circle(points, c, r)).min_by(|a, b| a.rss_m2.total_cmp(&b.rss_m2))
 }
 
 /// -2 log-likelihood of residuals with sum of squares `rss` over `n` 2-D points' orthogonal
@@ -613,7 +611,11 @@ impl Estimator {
 
     /// [m] Mean Z of the samples given to [`Estimator::push_world`] (0 if none).
     pub fn mean_z_m(&self) -> f64 {
-        if self.z_count == 0 { 0.0 } else { self.z_sum_m / self.z_count as f64 }
+        if self.z_count == 0 {
+            0.0
+        } else {
+            self.z_sum_m / self.z_count as f64
+        }
     }
 
     /// The fitted points so far (closed bins, then the open bin's mean).

@@ -33,8 +33,14 @@ fn hinge_radius_within_1cm_after_30deg_of_arc_for_both_senses() {
                 let e = estimate(&pts, &cfg());
                 assert_eq!(e.kind, Kind::Rotary, "r {radius} side {} seed {seed}: {e:?}", door.side);
                 let err = (e.radius_m - radius).abs();
-                println!("r {radius} side {:+} seed {seed}: radius {:.4} m, error {:.1} mm, rms {:.2} mm, opening {:.2} deg",
-                    door.side, e.radius_m, err * 1e3, e.rms_residual_m * 1e3, e.opening.to_degrees());
+                println!(
+                    "r {radius} side {:+} seed {seed}: radius {:.4} m, error {:.1} mm, rms {:.2} mm, opening {:.2} deg",
+                    door.side,
+                    e.radius_m,
+                    err * 1e3,
+                    e.rms_residual_m * 1e3,
+                    e.opening.to_degrees()
+                );
                 assert!(err < 0.01, "r {radius} side {} seed {seed}: radius {}", door.side, e.radius_m);
                 assert_eq!(e.axis.z, door.axis_z(), "axis right-handed with the opening");
                 assert!((e.opening - deg(30.0)).abs() < deg(1.0), "opening {}", e.opening.to_degrees());
@@ -69,8 +75,12 @@ fn hinge_centre_within_1cm_after_60deg_of_arc() {
             let e = estimate(&pts, &cfg());
             assert_eq!(e.kind, Kind::Rotary);
             let err = (e.center_m - door.center()).norm();
-            println!("r {radius} side {:+}: centre error {:.1} mm, radius error {:.1} mm",
-                door.side, err * 1e3, (e.radius_m - radius).abs() * 1e3);
+            println!(
+                "r {radius} side {:+}: centre error {:.1} mm, radius error {:.1} mm",
+                door.side,
+                err * 1e3,
+                (e.radius_m - radius).abs() * 1e3
+            );
             assert!(err < 0.01, "centre {:?} vs {:?}", e.center_m, door.center());
         }
     }
@@ -84,7 +94,12 @@ fn tangent_at_the_last_point_points_along_the_motion_and_radial_points_out() {
         assert_eq!(e.kind, Kind::Rotary);
         let motion = (door.handle(theta + 1e-4) - door.handle(theta)).normalize();
         let radial = (door.handle(theta) - door.center()).normalize();
-        println!("side {:+}: tangent . motion = {:.5}, radial . true = {:.5}", door.side, e.tangent_xy.dot(&motion), e.radial_xy.dot(&radial));
+        println!(
+            "side {:+}: tangent . motion = {:.5}, radial . true = {:.5}",
+            door.side,
+            e.tangent_xy.dot(&motion),
+            e.radial_xy.dot(&radial)
+        );
         assert!(e.tangent_xy.dot(&motion) > 0.999);
         assert!(e.radial_xy.dot(&radial) > 0.999);
         assert!((e.tangent_xy.norm() - 1.0).abs() < 1e-12 && e.tangent_xy.dot(&e.radial_xy).abs() < 1e-12);
@@ -96,8 +111,16 @@ fn straight_30cm_pull_is_prismatic_along_the_motion() {
     for (seed, dir) in [(1, Vector2::new(-1.0, 0.0)), (2, Vector2::new(-0.8, 0.6)), (3, Vector2::new(0.0, 1.0))] {
         let dir: Vector2<f64> = dir.normalize();
         let e = estimate(&line(Vector2::zeros(), dir, 0.30, 150, SIGMA_M, &mut Rng::new(seed)), &cfg());
-        println!("dir {:?}: {:?}, axis error {:.3} deg, opening {:.4} m, rms {:.2} mm, BIC line {:.1} circle {:.1}",
-            dir.as_slice(), e.kind, e.axis.xy().dot(&dir).clamp(-1.0, 1.0).acos().to_degrees(), e.opening, e.rms_residual_m * 1e3, e.bic_prismatic, e.bic_rotary);
+        println!(
+            "dir {:?}: {:?}, axis error {:.3} deg, opening {:.4} m, rms {:.2} mm, BIC line {:.1} circle {:.1}",
+            dir.as_slice(),
+            e.kind,
+            e.axis.xy().dot(&dir).clamp(-1.0, 1.0).acos().to_degrees(),
+            e.opening,
+            e.rms_residual_m * 1e3,
+            e.bic_prismatic,
+            e.bic_rotary
+        );
         assert_eq!(e.kind, Kind::Prismatic, "{e:?}");
         assert!(e.axis.xy().dot(&dir) > 0.9999 && e.axis.z == 0.0);
         assert!(e.tangent_xy.dot(&dir) > 0.9999);
@@ -109,7 +132,14 @@ fn straight_30cm_pull_is_prismatic_along_the_motion() {
 #[test]
 fn straight_lines_are_prismatic_for_many_seeds() {
     let prismatic = (0..40)
-        .filter(|&s| estimate(&line(Vector2::zeros(), Vector2::new(-1.0, 0.1), 0.30, 150, SIGMA_M, &mut Rng::new(500 + s)), &cfg()).kind == Kind::Prismatic)
+        .filter(|&s| {
+            estimate(
+                &line(Vector2::zeros(), Vector2::new(-1.0, 0.1), 0.30, 150, SIGMA_M, &mut Rng::new(500 + s)),
+                &cfg(),
+            )
+            .kind
+                == Kind::Prismatic
+        })
         .count();
     println!("prismatic in {prismatic}/40");
     assert_eq!(prismatic, 40);
@@ -170,7 +200,10 @@ fn degenerate_inputs_never_panic_and_give_unknown() {
         assert!(e.num_points <= pts.len() && e.center_m.iter().all(|v| v.is_finite()), "{name}");
     }
     // Finite points spanning many orders of magnitude, collinear, etc. never panic.
-    let _ = estimate(&[Vector2::new(1e-300, 0.0), Vector2::new(1e300, 0.0), Vector2::new(0.0, 1e-300), Vector2::zeros()].repeat(5), &cfg());
+    let _ = estimate(
+        &[Vector2::new(1e-300, 0.0), Vector2::new(1e300, 0.0), Vector2::new(0.0, 1e-300), Vector2::zeros()].repeat(5),
+        &cfg(),
+    );
 }
 
 #[test]

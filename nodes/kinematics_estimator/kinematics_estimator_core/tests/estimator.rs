@@ -35,8 +35,13 @@ fn streamed_door_gives_radius_within_1cm_after_30deg() {
             est.push(door.handle(theta * i as f64 / (n - 1) as f64) + rng.noise(0.001));
         }
         let e = est.estimate();
-        println!("r {radius}: {n} samples -> {} points, radius {:.4} m (error {:.1} mm), rms {:.2} mm",
-            e.num_points, e.radius_m, (e.radius_m - radius).abs() * 1e3, e.rms_residual_m * 1e3);
+        println!(
+            "r {radius}: {n} samples -> {} points, radius {:.4} m (error {:.1} mm), rms {:.2} mm",
+            e.num_points,
+            e.radius_m,
+            (e.radius_m - radius).abs() * 1e3,
+            e.rms_residual_m * 1e3
+        );
         assert_eq!(e.kind, Kind::Rotary);
         assert!((e.radius_m - radius).abs() < 0.01);
         assert_eq!(e.axis, Vector3::new(0.0, 0.0, door.axis_z()));

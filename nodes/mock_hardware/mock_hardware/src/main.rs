@@ -45,9 +45,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use epc_msgs::epc_msgs::msg::{ArmCommand as ArmCommandMsg, ArmState as ArmStateMsg};
-use epc_msgs::epc_msgs::srv::{
-    ApplyWrench, ApplyWrenchResponse, ResetSimulation, ResetSimulationResponse,
-};
+use epc_msgs::epc_msgs::srv::{ApplyWrench, ApplyWrenchResponse, ResetSimulation, ResetSimulationResponse};
 use epc_msgs::geometry_msgs::msg::{
     Point, PointStamped, Pose, PoseStamped, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance,
     Vector3 as Vector3Msg, Wrench, WrenchStamped,
@@ -61,9 +59,9 @@ use epc_ros::clock::ns_to_time;
 use epc_ros::guard::first_non_finite;
 use epc_ros::log::Logger;
 use epc_ros::{qos, EpcNode, NodeParams, ParamSpec, ParamValues};
+use futures::StreamExt;
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::{hooked_start, ArmCommand, SimConfig, Simulation, TargetPosition};
-use futures::StreamExt;
 use nalgebra::Vector3;
 use tokio::sync::oneshot;
 
@@ -110,11 +108,9 @@ fn build_sim(cfg: &SimConfig, mechanism: &str) -> Result<Simulation, String> {
     let spec = load_mechanism(mechanism)?;
     let model = robot_model::RobotModel::epc_robot().map_err(|e| e.to_string())?;
     let hook = spec.hook;
-    let start = hooked_start(&model, cfg, spec, hook, &TargetPosition::TARGET_2)
-        .map_err(|e| e.to_string())?;
+    let start = hooked_start(&model, cfg, spec, hook, &TargetPosition::TARGET_2).map_err(|e| e.to_string())?;
     let mut sim = Simulation::new(start.sim_config(cfg)).map_err(|e| e.to_string())?;
-    sim.set_mechanism(Some(start.placed), 0.0)
-        .map_err(|e| e.to_string())?;
+    sim.set_mechanism(Some(start.placed), 0.0).map_err(|e| e.to_string())?;
     Ok(sim)
 }
 
@@ -144,8 +140,7 @@ impl NodeParams for Params {
         let mut sim: SimConfig = if file.is_empty() {
             SimConfig::default()
         } else {
-            let text = std::fs::read_to_string(&file)
-                .map_err(|e| format!("sim_config_file {file}: {e}"))?;
+            let text = std::fs::read_to_string(&file).map_err(|e| format!("sim_config_file {file}: {e}"))?;
             serde_yaml::from_str(&text).map_err(|e| format!("sim_config_file {file}: {e}"))?
         };
         sim.seed = v.i64("seed")? as u64;
@@ -166,18 +161,10 @@ impl NodeParams for Params {
 
 /// Requests from services and subscriptions, served by the physics thread between steps.
 enum Request {
-    Reset {
-        req: epc_msgs::epc_msgs::srv::ResetSimulationRequest,
-        reply: oneshot::Sender<Result<String, String>>,
-    },
-    Wrench {
-        req: epc_msgs::epc_msgs::srv::ApplyWrenchRequest,
-        reply: oneshot::Sender<Result<String, String>>,
-    },
+    Reset { req: epc_msgs::epc_msgs::srv::ResetSimulationRequest, reply: oneshot::Sender<Result<String, String>> },
+    Wrench { req: epc_msgs::epc_msgs::srv::ApplyWrenchRequest, reply: oneshot::Sender<Result<String, String>> },
     Torso(f64),
-    Tare {
-        reply: oneshot::Sender<Result<String, String>>,
-    },
+    Tare { reply: oneshot::Sender<Result<String, String>> },
 }
 
 struct Outputs {
@@ -218,12 +205,7 @@ fn distribution(what: &str, samples: &mut Vec<f64>) -> String {
     }
     v.sort_by(f64::total_cmp);
     let q = |p: f64| v[((v.len() - 1) as f64 * p) as usize];
-    format!(
-        ", {what} p50 {:.0} us p99 {:.0} us max {:.0} us",
-        q(0.5),
-        q(0.99),
-        v[v.len() - 1]
-    )
+    format!(", {what} p50 {:.0} us p99 {:.0} us max {:.0} us", q(0.5), q(0.99), v[v.len() - 1])
 }
 
 impl Timing {
@@ -248,10 +230,7 @@ fn joint_state(
     tau: &[f64; 7],
     torso: f64,
 ) -> JointState {
-    let mut name: Vec<String> = Simulation::arm_joint_names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut name: Vec<String> = Simulation::arm_joint_names().iter().map(|s| s.to_string()).collect();
     name.push("torso_lift_joint".into());
     let mut position = q.to_vec();
     position.push(torso);
@@ -259,16 +238,7 @@ fn joint_state(
     velocity.push(0.0);
     let mut effort = tau.to_vec();
     effort.push(0.0);
-    JointState {
-        header: Header {
-            stamp: stamp.clone(),
-            frame_id: String::new(),
-        },
-        name,
-        position,
-        velocity,
-        effort,
-    }
+    JointState { header: Header { stamp: stamp.clone(), frame_id: String::new() }, name, position, velocity, effort }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -286,9 +256,7 @@ fn physics_thread(
     let mut base_ns: i64 = 0;
     let mut base_step: u64 = 0;
     let mut last_cmd = ArmCommand::hold();
-    let publish_every = ((1.0 / params.joint_states_rate_hz) / params.sim.dt_s)
-        .round()
-        .max(1.0) as u64;
+    let publish_every = ((1.0 / params.joint_states_rate_hz) / params.sim.dt_s).round().max(1.0) as u64;
     let mut timing = Timing::default();
     let mut report_at = Instant::now() + Duration::from_secs_f64(params.report_period_s);
     let report_start = Instant::now();
@@ -335,13 +303,8 @@ fn physics_thread(
         let step = base_step + s.step;
         let now_ns = base_ns + (s.time_s * 1e9).round() as i64;
         let stamp = ns_to_time(now_ns);
-        let header = Header {
-            stamp: stamp.clone(),
-            frame_id: String::new(),
-        };
-        let _ = outputs.clock.publish(Clock {
-            clock: stamp.clone(),
-        });
+        let header = Header { stamp: stamp.clone(), frame_id: String::new() };
+        let _ = outputs.clock.publish(Clock { clock: stamp.clone() });
         let msg = ArmStateMsg {
             header,
             step,
@@ -362,21 +325,10 @@ fn physics_thread(
         if s.step % publish_every == 0 {
             let m = |i: usize| ft_sum[i] / ft_n as f64;
             let _ = outputs.ft.publish(WrenchStamped {
-                header: Header {
-                    stamp: stamp.clone(),
-                    frame_id: "ft_sensor_link".into(),
-                },
+                header: Header { stamp: stamp.clone(), frame_id: "ft_sensor_link".into() },
                 wrench: Wrench {
-                    force: Vector3Msg {
-                        x: m(0),
-                        y: m(1),
-                        z: m(2),
-                    },
-                    torque: Vector3Msg {
-                        x: m(3),
-                        y: m(4),
-                        z: m(5),
-                    },
+                    force: Vector3Msg { x: m(0), y: m(1), z: m(2) },
+                    torque: Vector3Msg { x: m(3), y: m(4), z: m(5) },
                 },
             });
             ft_sum = [0.0; 6];
@@ -399,59 +351,29 @@ fn physics_thread(
             let p = t.world_from_hook_tip;
             let (tr, r) = (p.translation.vector, p.rotation);
             let _ = outputs.truth_hook.publish(PoseStamped {
-                header: Header {
-                    stamp: stamp.clone(),
-                    frame_id: "world".into(),
-                },
+                header: Header { stamp: stamp.clone(), frame_id: "world".into() },
                 pose: Pose {
-                    position: Point {
-                        x: tr.x,
-                        y: tr.y,
-                        z: tr.z,
-                    },
-                    orientation: Quaternion {
-                        x: r.i,
-                        y: r.j,
-                        z: r.k,
-                        w: r.w,
-                    },
+                    position: Point { x: tr.x, y: tr.y, z: tr.z },
+                    orientation: Quaternion { x: r.i, y: r.j, z: r.k, w: r.w },
                 },
             });
             let b = t.world_from_base_link;
             let (bt, br) = (b.translation.vector, b.rotation);
             let _ = outputs.truth_odom.publish(Odometry {
-                header: Header {
-                    stamp: stamp.clone(),
-                    frame_id: "odom".into(),
-                },
+                header: Header { stamp: stamp.clone(), frame_id: "odom".into() },
                 child_frame_id: "base_link".into(),
                 pose: PoseWithCovariance {
                     pose: Pose {
-                        position: Point {
-                            x: bt.x,
-                            y: bt.y,
-                            z: bt.z,
-                        },
-                        orientation: Quaternion {
-                            x: br.i,
-                            y: br.j,
-                            z: br.k,
-                            w: br.w,
-                        },
+                        position: Point { x: bt.x, y: bt.y, z: bt.z },
+                        orientation: Quaternion { x: br.i, y: br.j, z: br.k, w: br.w },
                     },
                     covariance: [0.0; 36],
                 },
-                twist: TwistWithCovariance {
-                    twist: Twist::default(),
-                    covariance: [0.0; 36],
-                },
+                twist: TwistWithCovariance { twist: Twist::default(), covariance: [0.0; 36] },
             });
             if let Some(m) = &t.mechanism {
                 let _ = outputs.truth_mechanism.publish(JointState {
-                    header: Header {
-                        stamp: stamp.clone(),
-                        frame_id: String::new(),
-                    },
+                    header: Header { stamp: stamp.clone(), frame_id: String::new() },
                     name: vec![m.joint.clone()],
                     position: vec![m.opening],
                     velocity: vec![m.opening_rate],
@@ -459,10 +381,7 @@ fn physics_thread(
                 });
                 let a = m.axis_point_world_m;
                 let _ = outputs.truth_axis.publish(PointStamped {
-                    header: Header {
-                        stamp: stamp.clone(),
-                        frame_id: "world".into(),
-                    },
+                    header: Header { stamp: stamp.clone(), frame_id: "world".into() },
                     point: Point { x: a.x, y: a.y, z: a.z },
                 });
             }
@@ -478,9 +397,9 @@ fn physics_thread(
                         Ok((c, received)) if c.step == step => {
                             last_cmd = to_sim_command(&c);
                             answered = true;
-                            timing.round_trip_us.push(
-                                received.saturating_duration_since(published).as_secs_f64() * 1e6,
-                            );
+                            timing
+                                .round_trip_us
+                                .push(received.saturating_duration_since(published).as_secs_f64() * 1e6);
                             break;
                         }
                         Ok((c, _)) if c.step > step => {
@@ -519,34 +438,20 @@ fn physics_thread(
         timing.steps += 1;
         if Instant::now() >= report_at {
             let now = Instant::now();
-            timing.report(
-                &logger,
-                &params.mode,
-                now.duration_since(last_report).as_secs_f64(),
-            );
+            timing.report(&logger, &params.mode, now.duration_since(last_report).as_secs_f64());
             last_report = now;
             report_at = now + Duration::from_secs_f64(params.report_period_s);
         }
     }
-    timing.report(
-        &logger,
-        &params.mode,
-        Instant::now().duration_since(last_report).as_secs_f64(),
-    );
+    timing.report(&logger, &params.mode, Instant::now().duration_since(last_report).as_secs_f64());
 }
 
-fn apply_wrench(
-    sim: &mut Simulation,
-    req: &epc_msgs::epc_msgs::srv::ApplyWrenchRequest,
-) -> Result<String, String> {
+fn apply_wrench(sim: &mut Simulation, req: &epc_msgs::epc_msgs::srv::ApplyWrenchRequest) -> Result<String, String> {
     if let Some((field, value)) = first_non_finite(req) {
         return Err(format!("field `{field}` is {value}"));
     }
     if !(req.frame_id.is_empty() || req.frame_id == "world") {
-        return Err(format!(
-            "frame_id `{}`: only `world` is supported",
-            req.frame_id
-        ));
+        return Err(format!("frame_id `{}`: only `world` is supported", req.frame_id));
     }
     let d = req.duration.sec as f64 + req.duration.nanosec as f64 * 1e-9;
     if d < 0.0 {
@@ -566,11 +471,7 @@ fn apply_wrench(
         w.force.y,
         w.force.z,
         req.link_name,
-        if d == 0.0 {
-            "until reset".to_string()
-        } else {
-            format!("{d} s")
-        }
+        if d == 0.0 { "until reset".to_string() } else { format!("{d} s") }
     ))
 }
 
@@ -580,36 +481,24 @@ fn reset(
     req: &epc_msgs::epc_msgs::srv::ResetSimulationRequest,
 ) -> Result<String, String> {
     if req.name.len() != req.position.len() {
-        return Err(format!(
-            "{} names but {} positions",
-            req.name.len(),
-            req.position.len()
-        ));
+        return Err(format!("{} names but {} positions", req.name.len(), req.position.len()));
     }
     if req.mechanisms.len() > 1 {
-        return Err(format!(
-            "{} mechanisms: one at a time is simulated",
-            req.mechanisms.len()
-        ));
+        return Err(format!("{} mechanisms: one at a time is simulated", req.mechanisms.len()));
     }
     if let Some(name) = req.mechanisms.first() {
         if name.contains('/') || name.ends_with(".urdf") {
             return Err(format!("mechanism `{name}`: a service request names a file of urdf/mechanisms, not a path"));
         }
         if !req.name.is_empty() {
-            return Err(
-                "give either joint positions or a mechanism (it sets the hooked posture)".into(),
-            );
+            return Err("give either joint positions or a mechanism (it sets the hooked posture)".into());
         }
         let mut cfg = sim.config().clone();
         if req.seed != 0 {
             cfg.seed = req.seed;
         }
         *sim = build_sim(&cfg, name)?;
-        return Ok(format!(
-            "hooked on `{name}` at target position 2, seed {}",
-            sim.config().seed
-        ));
+        return Ok(format!("hooked on `{name}` at target position 2, seed {}", sim.config().seed));
     }
     let mut q = params.sim.initial_position_rad;
     let mut torso = params.sim.initial_torso_position_m;
@@ -632,8 +521,7 @@ fn reset(
         let mechanism = sim.mechanism().cloned();
         *sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
         if mechanism.is_some() {
-            sim.set_mechanism(mechanism, 0.0)
-                .map_err(|e| e.to_string())?;
+            sim.set_mechanism(mechanism, 0.0).map_err(|e| e.to_string())?;
         }
     }
     sim.reset(&q, torso).map_err(|e| e.to_string())?;
@@ -677,18 +565,14 @@ async fn run() -> anyhow::Result<()> {
                     Ok((mut c, _)) => {
                         // A non-finite command still answers its step (the lock step must not
                         // stall), as Hold: the safe state. The simulation would hold too.
-                        if guard
-                            .check(&c, |_| Ok(()), |t| logger.warn(&format!("{t}; holding")))
-                            .is_err()
-                        {
+                        if guard.check(&c, |_| Ok(()), |t| logger.warn(&format!("{t}; holding"))).is_err() {
                             c.mode = ArmCommandMsg::MODE_HOLD;
                         }
                         if cmd_tx.send((c, Instant::now())).is_err() {
                             return;
                         }
                     }
-                    Err(e) => logger
-                        .warn_throttled("cmd_rx", &format!("{topic}: cannot read sample: {e:?}")),
+                    Err(e) => logger.warn_throttled("cmd_rx", &format!("{topic}: cannot read sample: {e:?}")),
                 }
             }
         });
@@ -703,10 +587,9 @@ async fn run() -> anyhow::Result<()> {
                     Ok((m, _)) if m.data.is_finite() => {
                         let _ = tx.send(Request::Torso(m.data));
                     }
-                    Ok((m, _)) => logger.warn_throttled(
-                        "torso",
-                        &format!("torso/command: {} is not finite; ignored", m.data),
-                    ),
+                    Ok((m, _)) => {
+                        logger.warn_throttled("torso", &format!("torso/command: {} is not finite; ignored", m.data))
+                    }
                     Err(e) => logger.warn_throttled("torso_rx", &format!("torso/command: {e:?}")),
                 }
             }
@@ -716,40 +599,27 @@ async fn run() -> anyhow::Result<()> {
         ($srv:ty, $name:expr, $variant:ident, $resp:ident) => {{
             let server = node.service_server::<$srv>($name)?;
             let (tx, log) = (req_tx.clone(), logger.clone());
-            tokio::spawn(epc_ros::service::serve::<$srv, _, _>(
-                server,
-                logger.clone(),
-                $name.into(),
-                move |req| {
-                    let (tx, log) = (tx.clone(), log.clone());
-                    async move {
-                        let (reply, answer) = oneshot::channel();
-                        let result = if tx.send(Request::$variant { req, reply }).is_ok() {
-                            answer
-                                .await
-                                .unwrap_or_else(|_| Err("the simulation stopped".into()))
-                        } else {
-                            Err("the simulation stopped".into())
-                        };
-                        match result {
-                            Ok(message) => {
-                                log.info(&format!("{}: {message}", $name));
-                                $resp {
-                                    success: true,
-                                    message,
-                                }
-                            }
-                            Err(message) => {
-                                log.warn(&format!("{}: refused: {message}", $name));
-                                $resp {
-                                    success: false,
-                                    message,
-                                }
-                            }
+            tokio::spawn(epc_ros::service::serve::<$srv, _, _>(server, logger.clone(), $name.into(), move |req| {
+                let (tx, log) = (tx.clone(), log.clone());
+                async move {
+                    let (reply, answer) = oneshot::channel();
+                    let result = if tx.send(Request::$variant { req, reply }).is_ok() {
+                        answer.await.unwrap_or_else(|_| Err("the simulation stopped".into()))
+                    } else {
+                        Err("the simulation stopped".into())
+                    };
+                    match result {
+                        Ok(message) => {
+                            log.info(&format!("{}: {message}", $name));
+                            $resp { success: true, message }
+                        }
+                        Err(message) => {
+                            log.warn(&format!("{}: refused: {message}", $name));
+                            $resp { success: false, message }
                         }
                     }
-                },
-            ));
+                }
+            }));
         }};
     }
     service!(ResetSimulation, "~/reset", Reset, ResetSimulationResponse);
@@ -766,21 +636,13 @@ async fn run() -> anyhow::Result<()> {
                 async move {
                     let (reply, answer) = oneshot::channel();
                     let result = if tx.send(Request::Tare { reply }).is_ok() {
-                        answer
-                            .await
-                            .unwrap_or_else(|_| Err("the simulation stopped".into()))
+                        answer.await.unwrap_or_else(|_| Err("the simulation stopped".into()))
                     } else {
                         Err("the simulation stopped".into())
                     };
                     match result {
-                        Ok(message) => TriggerResponse {
-                            success: true,
-                            message,
-                        },
-                        Err(message) => TriggerResponse {
-                            success: false,
-                            message,
-                        },
+                        Ok(message) => TriggerResponse { success: true, message },
+                        Err(message) => TriggerResponse { success: false, message },
                     }
                 }
             },

@@ -32,8 +32,7 @@ pub struct SeaParams {
 impl SeaParams {
     /// Natural frequency of the motor on its spring with the joint held and no control (Hz).
     pub fn passive_natural_frequency_hz(&self) -> f64 {
-        (self.spring_stiffness_nm_per_rad / self.motor_inertia_kg_m2).sqrt()
-            / (2.0 * std::f64::consts::PI)
+        (self.spring_stiffness_nm_per_rad / self.motor_inertia_kg_m2).sqrt() / (2.0 * std::f64::consts::PI)
     }
 }
 
@@ -186,10 +185,7 @@ impl Default for SimConfig {
 }
 
 fn bad(field: impl Into<String>, reason: impl Into<String>) -> SimError {
-    SimError::InvalidConfig {
-        field: field.into(),
-        reason: reason.into(),
-    }
+    SimError::InvalidConfig { field: field.into(), reason: reason.into() }
 }
 
 fn positive(field: &str, v: f64) -> Result<()> {
@@ -213,36 +209,21 @@ impl SimConfig {
     pub fn validate(&self) -> Result<()> {
         positive("dt_s", self.dt_s)?;
         if self.dt_s > 0.01 {
-            return Err(bad(
-                "dt_s",
-                format!(
-                    "{} s is too coarse for the SEA springs (max 0.01)",
-                    self.dt_s
-                ),
-            ));
+            return Err(bad("dt_s", format!("{} s is too coarse for the SEA springs (max 0.01)", self.dt_s)));
         }
         if self.urdf_path.is_some() && self.urdf_text.is_some() {
-            return Err(bad(
-                "urdf_text",
-                "give at most one of urdf_path and urdf_text",
-            ));
+            return Err(bad("urdf_text", "give at most one of urdf_path and urdf_text"));
         }
         for (i, v) in self.base_pose_world.iter().enumerate() {
             if !v.is_finite() {
-                return Err(bad(
-                    format!("base_pose_world[{i}]"),
-                    format!("{v} must be finite"),
-                ));
+                return Err(bad(format!("base_pose_world[{i}]"), format!("{v} must be finite")));
             }
         }
         // A discrete 1 kHz loop is well behaved while omega * dt stays small.
         let max_bw_hz = 0.5 / (2.0 * std::f64::consts::PI * self.dt_s);
         for (i, p) in self.sea.iter().enumerate() {
             let f = |name: &str| format!("sea[{i}].{name}");
-            positive(
-                &f("spring_stiffness_nm_per_rad"),
-                p.spring_stiffness_nm_per_rad,
-            )?;
+            positive(&f("spring_stiffness_nm_per_rad"), p.spring_stiffness_nm_per_rad)?;
             positive(&f("motor_inertia_kg_m2"), p.motor_inertia_kg_m2)?;
             non_negative(&f("motor_damping_nms_per_rad"), p.motor_damping_nms_per_rad)?;
             positive(&f("motor_torque_limit_nm"), p.motor_torque_limit_nm)?;
@@ -272,10 +253,7 @@ impl SimConfig {
             }
         }
         positive("torque_loop_damping_ratio", self.torque_loop_damping_ratio)?;
-        positive(
-            "position_servo_bandwidth_hz",
-            self.position_servo_bandwidth_hz,
-        )?;
+        positive("position_servo_bandwidth_hz", self.position_servo_bandwidth_hz)?;
         if self.position_servo_bandwidth_hz > max_bw_hz {
             return Err(bad(
                 "position_servo_bandwidth_hz",
@@ -285,43 +263,25 @@ impl SimConfig {
                 ),
             ));
         }
-        positive(
-            "position_servo_damping_ratio",
-            self.position_servo_damping_ratio,
-        )?;
+        positive("position_servo_damping_ratio", self.position_servo_damping_ratio)?;
         for i in 0..ARM_DOF {
-            non_negative(
-                &format!("joint_damping_nms_per_rad[{i}]"),
-                self.joint_damping_nms_per_rad[i],
-            )?;
-            non_negative(
-                &format!("joint_armature_kg_m2[{i}]"),
-                self.joint_armature_kg_m2[i],
-            )?;
+            non_negative(&format!("joint_damping_nms_per_rad[{i}]"), self.joint_damping_nms_per_rad[i])?;
+            non_negative(&format!("joint_armature_kg_m2[{i}]"), self.joint_armature_kg_m2[i])?;
         }
         positive("torso_speed_limit_m_per_s", self.torso_speed_limit_m_per_s)?;
-        positive(
-            "torso_accel_limit_m_per_s2",
-            self.torso_accel_limit_m_per_s2,
-        )?;
-        positive(
-            "torso_servo_stiffness_n_per_m",
-            self.torso_servo_stiffness_n_per_m,
-        )?;
-        non_negative(
-            "torso_servo_damping_ns_per_m",
-            self.torso_servo_damping_ns_per_m,
-        )?;
-        for (field, v) in [("solver_iterations", self.solver_iterations), ("contact_solver_iterations", self.contact_solver_iterations)] {
+        positive("torso_accel_limit_m_per_s2", self.torso_accel_limit_m_per_s2)?;
+        positive("torso_servo_stiffness_n_per_m", self.torso_servo_stiffness_n_per_m)?;
+        non_negative("torso_servo_damping_ns_per_m", self.torso_servo_damping_ns_per_m)?;
+        for (field, v) in [
+            ("solver_iterations", self.solver_iterations),
+            ("contact_solver_iterations", self.contact_solver_iterations),
+        ] {
             if v == 0 || v > 100 {
                 return Err(bad(field, format!("{v} must be in 1..=100")));
             }
         }
         non_negative("position_noise_std_rad", self.position_noise_std_rad)?;
-        non_negative(
-            "velocity_noise_std_rad_per_s",
-            self.velocity_noise_std_rad_per_s,
-        )?;
+        non_negative("velocity_noise_std_rad_per_s", self.velocity_noise_std_rad_per_s)?;
         non_negative("effort_noise_std_nm", self.effort_noise_std_nm)?;
         non_negative("torso_noise_std_m", self.torso_noise_std_m)?;
         non_negative("hook_friction", self.hook_friction)?;
@@ -331,10 +291,7 @@ impl SimConfig {
         non_negative("ft_torque_bias_std_nm", self.ft_torque_bias_std_nm)?;
         for (i, v) in self.initial_position_rad.iter().enumerate() {
             if !v.is_finite() {
-                return Err(bad(
-                    format!("initial_position_rad[{i}]"),
-                    format!("{v} must be finite"),
-                ));
+                return Err(bad(format!("initial_position_rad[{i}]"), format!("{v} must be finite")));
             }
         }
         if !self.initial_torso_position_m.is_finite() {

@@ -35,14 +35,14 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use robot_model::{HookOrientation, JointKind, RobotModel};
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 use rapier3d_f64::prelude::*;
+use robot_model::{HookOrientation, JointKind, RobotModel};
 use serde::Deserialize;
 
 use crate::error::{Result, SimError};
-use crate::world::{sync_collider_poses, 
-    to_isometry, to_pose, urdf_collision_shape, urdf_pose, ENVIRONMENT_COLLISION_GROUP,
+use crate::world::{
+    sync_collider_poses, to_isometry, to_pose, urdf_collision_shape, urdf_pose, ENVIRONMENT_COLLISION_GROUP,
     ROBOT_COLLISION_GROUP,
 };
 
@@ -119,16 +119,11 @@ impl MechanismSpec {
     /// Read a mechanism file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::UrdfIo {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SimError::UrdfIo { path: path.display().to_string(), source })?;
         Self::from_urdf_str(&text).map_err(|e| match e {
             SimError::InvalidMechanism { name, reason } if name.is_empty() => {
-                SimError::InvalidMechanism {
-                    name: path.display().to_string(),
-                    reason,
-                }
+                SimError::InvalidMechanism { name: path.display().to_string(), reason }
             }
             other => other,
         })
@@ -136,21 +131,12 @@ impl MechanismSpec {
 
     /// Read a mechanism from URDF text.
     pub fn from_urdf_str(text: &str) -> Result<Self> {
-        let bad = |reason: String| SimError::InvalidMechanism {
-            name: String::new(),
-            reason,
-        };
+        let bad = |reason: String| SimError::InvalidMechanism { name: String::new(), reason };
         let model = RobotModel::from_urdf_str(text).map_err(|e| bad(e.to_string()))?;
         let urdf = urdf_rs::read_from_string(text).map_err(|e| bad(e.to_string()))?;
-        let ext: ExtensionFile =
-            quick_xml::de::from_str(text).map_err(|e| bad(format!("<epc_mechanism>: {e}")))?;
-        let ext = ext
-            .epc_mechanism
-            .ok_or_else(|| bad("no <epc_mechanism> element".into()))?;
-        let bad = |reason: String| SimError::InvalidMechanism {
-            name: model.name.clone(),
-            reason,
-        };
+        let ext: ExtensionFile = quick_xml::de::from_str(text).map_err(|e| bad(format!("<epc_mechanism>: {e}")))?;
+        let ext = ext.epc_mechanism.ok_or_else(|| bad("no <epc_mechanism> element".into()))?;
+        let bad = |reason: String| SimError::InvalidMechanism { name: model.name.clone(), reason };
         let j = model.joint(&ext.joint).map_err(|e| bad(e.to_string()))?;
         let kind = match j.kind {
             JointKind::Revolute => MechanismKind::Rotary,
@@ -164,22 +150,13 @@ impl MechanismSpec {
         };
         let movable = model.joints.iter().filter(|j| j.kind.is_movable()).count();
         if movable != 1 {
-            return Err(bad(format!(
-                "{movable} movable joints; a mechanism has exactly one"
-            )));
+            return Err(bad(format!("{movable} movable joints; a mechanism has exactly one")));
         }
         if !(j.lower.is_finite() && j.upper.is_finite() && j.upper > j.lower) {
-            return Err(bad(format!(
-                "joint limits [{}, {}] must be finite with upper > lower",
-                j.lower, j.upper
-            )));
+            return Err(bad(format!("joint limits [{}, {}] must be finite with upper > lower", j.lower, j.upper)));
         }
-        let dynamics = urdf
-            .joints
-            .iter()
-            .find(|u| u.name == ext.joint)
-            .and_then(|u| u.dynamics.clone())
-            .unwrap_or_default();
+        let dynamics =
+            urdf.joints.iter().find(|u| u.name == ext.joint).and_then(|u| u.dynamics.clone()).unwrap_or_default();
         let finite_nonneg = |what: &str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(v)
@@ -194,25 +171,17 @@ impl MechanismSpec {
             return Err(bad("spring_rest must be finite".into()));
         }
         if !(ext.handle_height.is_finite() && (0.0..=3.0).contains(&ext.handle_height)) {
-            return Err(bad(format!(
-                "handle_height = {} must be in [0, 3] m",
-                ext.handle_height
-            )));
+            return Err(bad(format!("handle_height = {} must be in [0, 3] m", ext.handle_height)));
         }
         if !(ext.bar_radius.is_finite() && ext.bar_radius > 0.0 && ext.bar_radius < 0.05) {
-            return Err(bad(format!(
-                "bar_radius = {} must be in (0, 0.05) m",
-                ext.bar_radius
-            )));
+            return Err(bad(format!("bar_radius = {} must be in (0, 0.05) m", ext.bar_radius)));
         }
         let hook = match ext.hook.as_str() {
             "up" => HookOrientation::Up,
             "left" => HookOrientation::Left,
             other => return Err(bad(format!("hook = `{other}`: must be `up` or `left`"))),
         };
-        model
-            .link_id(&ext.grasp_link)
-            .map_err(|e| bad(e.to_string()))?;
+        model.link_id(&ext.grasp_link).map_err(|e| bad(e.to_string()))?;
         Ok(Self {
             name: model.name.clone(),
             paper_name: ext.paper_name,
@@ -236,10 +205,7 @@ impl MechanismSpec {
         let mut cur = self
             .model
             .link_id(link)
-            .map_err(|e| SimError::InvalidMechanism {
-                name: self.name.clone(),
-                reason: e.to_string(),
-            })?;
+            .map_err(|e| SimError::InvalidMechanism { name: self.name.clone(), reason: e.to_string() })?;
         let mut pose = Isometry3::identity();
         while let Some(j) = self.model.links[cur].parent_joint {
             let mj = &self.model.joints[j];
@@ -248,10 +214,9 @@ impl MechanismSpec {
                     nalgebra::Translation3::identity(),
                     nalgebra::UnitQuaternion::from_axis_angle(&mj.axis, q),
                 ),
-                JointKind::Prismatic => Isometry3::from_parts(
-                    (mj.axis.into_inner() * q).into(),
-                    nalgebra::UnitQuaternion::identity(),
-                ),
+                JointKind::Prismatic => {
+                    Isometry3::from_parts((mj.axis.into_inner() * q).into(), nalgebra::UnitQuaternion::identity())
+                }
                 JointKind::Fixed => Isometry3::identity(),
             };
             pose = mj.parent_from_joint * motion * pose;
@@ -262,18 +227,15 @@ impl MechanismSpec {
 
     fn joint(&self) -> &robot_model::model::ModelJoint {
         // Checked at construction.
-        self.model
-            .joint(&self.joint)
-            .expect("mechanism joint exists")
+        self.model.joint(&self.joint).expect("mechanism joint exists")
     }
 
     /// The joint axis in the mechanism frame: a point on it and its unit direction (positive
     /// opening about / along it).
     pub fn axis_in_root(&self) -> (Point3<f64>, Unit<Vector3<f64>>) {
         let mj = self.joint();
-        let root_from_parent = self
-            .root_from_link(&self.model.links[mj.parent].name, 0.0)
-            .unwrap_or_else(|_| Isometry3::identity());
+        let root_from_parent =
+            self.root_from_link(&self.model.links[mj.parent].name, 0.0).unwrap_or_else(|_| Isometry3::identity());
         let root_from_joint = root_from_parent * mj.parent_from_joint;
         (
             Point3::from(root_from_joint.translation.vector),
@@ -286,10 +248,7 @@ impl MechanismSpec {
 pub fn load_directory(dir: impl AsRef<Path>) -> Result<Vec<MechanismSpec>> {
     let dir = dir.as_ref();
     let mut paths: Vec<_> = std::fs::read_dir(dir)
-        .map_err(|source| SimError::UrdfIo {
-            path: dir.display().to_string(),
-            source,
-        })?
+        .map_err(|source| SimError::UrdfIo { path: dir.display().to_string(), source })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
         .collect();
@@ -309,12 +268,8 @@ pub struct PlacedMechanism {
 impl PlacedMechanism {
     /// Place `spec` so that its grasp point (mechanism closed) is at `world_from_grasp`.
     pub fn with_grasp_at(spec: MechanismSpec, world_from_grasp: Isometry3<f64>) -> Result<Self> {
-        let root_from_grasp =
-            spec.root_from_link(&spec.grasp_link, spec.limits.0.max(0.0).min(spec.limits.1))?;
-        Ok(Self {
-            world_from_root: world_from_grasp * root_from_grasp.inverse(),
-            spec,
-        })
+        let root_from_grasp = spec.root_from_link(&spec.grasp_link, spec.limits.0.max(0.0).min(spec.limits.1))?;
+        Ok(Self { world_from_root: world_from_grasp * root_from_grasp.inverse(), spec })
     }
 }
 
@@ -334,21 +289,12 @@ pub struct MechanismBodies {
 }
 
 /// Adds a placed mechanism to `physics` at opening `q` (clamped to its travel).
-pub fn build(
-    physics: &mut PhysicsWorld,
-    placed: &PlacedMechanism,
-    q: f64,
-) -> Result<MechanismBodies> {
+pub fn build(physics: &mut PhysicsWorld, placed: &PlacedMechanism, q: f64) -> Result<MechanismBodies> {
     let spec = &placed.spec;
     let model = &spec.model;
-    let bad = |reason: String| SimError::InvalidMechanism {
-        name: spec.name.clone(),
-        reason,
-    };
+    let bad = |reason: String| SimError::InvalidMechanism { name: spec.name.clone(), reason };
     let q = q.clamp(spec.limits.0, spec.limits.1);
-    let active = model
-        .joint_id(&spec.joint)
-        .map_err(|e| bad(e.to_string()))?;
+    let active = model.joint_id(&spec.joint).map_err(|e| bad(e.to_string()))?;
     let child_link = model.joints[active].child;
     // Owner of each link: the moving body if the active joint is among its ancestors.
     let mut owner: Vec<(bool, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
@@ -366,20 +312,10 @@ pub fn build(
         }
         owner.push((moving, body_from_l));
     }
-    let urdf_links: HashMap<&str, &urdf_rs::Link> = spec
-        .urdf
-        .links
-        .iter()
-        .map(|l| (l.name.as_str(), l))
-        .collect();
-    let groups = InteractionGroups::new(
-        ENVIRONMENT_COLLISION_GROUP,
-        ROBOT_COLLISION_GROUP,
-        InteractionTestMode::And,
-    );
+    let urdf_links: HashMap<&str, &urdf_rs::Link> = spec.urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let groups = InteractionGroups::new(ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP, InteractionTestMode::And);
     let mut handles = [RigidBodyHandle::invalid(); 2];
-    let world_from_child =
-        placed.world_from_root * spec.root_from_link(&model.links[child_link].name, q)?;
+    let world_from_child = placed.world_from_root * spec.root_from_link(&model.links[child_link].name, q)?;
     for (b, moving) in [false, true].into_iter().enumerate() {
         let mut mprops = MassProperties::default();
         let mut shapes = Vec::new();
@@ -393,9 +329,7 @@ pub fn build(
             let mass = ul.inertial.mass.value;
             if mass > 0.0 {
                 let i = &ul.inertial.inertia;
-                let inertia = Matrix::from_cols_array(&[
-                    i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-                ]);
+                let inertia = Matrix::from_cols_array(&[i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz]);
                 mprops += MassProperties::with_inertia_matrix(Vector::ZERO, mass, inertia)
                     .transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
             }
@@ -407,9 +341,7 @@ pub fn build(
             if mprops.mass() <= 0.0 {
                 return Err(bad("the moving part has no mass".into()));
             }
-            RigidBodyBuilder::dynamic()
-                .pose(to_pose(&world_from_child))
-                .additional_mass_properties(mprops)
+            RigidBodyBuilder::dynamic().pose(to_pose(&world_from_child)).additional_mass_properties(mprops)
         } else {
             RigidBodyBuilder::fixed().pose(to_pose(&placed.world_from_root))
         };
@@ -422,18 +354,13 @@ pub fn build(
                 .collision_groups(groups)
                 .solver_groups(groups)
                 .build();
-            physics
-                .colliders
-                .insert_with_parent(col, h, &mut physics.bodies);
+            physics.colliders.insert_with_parent(col, h, &mut physics.bodies);
         }
         handles[b] = h;
     }
     let mj = &model.joints[active];
     let a = mj.axis.into_inner();
-    let frame_in_child = Pose::from_rotation(Rotation::from_rotation_arc(
-        Vector::X,
-        Vector::new(a.x, a.y, a.z),
-    ));
+    let frame_in_child = Pose::from_rotation(Rotation::from_rotation_arc(Vector::X, Vector::new(a.x, a.y, a.z)));
     let root_body_from_parent = owner[mj.parent].1;
     let frame_in_parent = to_pose(&(root_body_from_parent * mj.parent_from_joint)) * frame_in_child;
     let (locked, axis, dof_axis) = match spec.kind {
@@ -450,14 +377,8 @@ pub fn build(
         .multibody_joints
         .insert(handles[0], handles[1], joint, true)
         .ok_or_else(|| bad("cannot insert the multibody joint".into()))?;
-    let link = *physics
-        .multibody_joints
-        .rigid_body_link(handles[1])
-        .ok_or_else(|| bad("no multibody".into()))?;
-    let mb = physics
-        .multibody_joints
-        .get_multibody_mut(link.multibody)
-        .ok_or_else(|| bad("no multibody".into()))?;
+    let link = *physics.multibody_joints.rigid_body_link(handles[1]).ok_or_else(|| bad("no multibody".into()))?;
+    let mb = physics.multibody_joints.get_multibody_mut(link.multibody).ok_or_else(|| bad("no multibody".into()))?;
     let dof = mb.link(link.id).map(|l| l.assembly_id()).unwrap_or(0);
     for d in mb.damping_mut().iter_mut() {
         *d = 0.0;
@@ -477,10 +398,7 @@ pub fn build(
     sync_collider_poses(physics, &handles);
     let mut link_bodies = HashMap::new();
     for (l, (m, body_from_l)) in owner.iter().enumerate() {
-        link_bodies.insert(
-            model.links[l].name.clone(),
-            (handles[usize::from(*m)], *body_from_l),
-        );
+        link_bodies.insert(model.links[l].name.clone(), (handles[usize::from(*m)], *body_from_l));
     }
     Ok(MechanismBodies {
         root: handles[0],
@@ -492,11 +410,7 @@ pub fn build(
 }
 
 /// Opening (rad or m) and its rate of a built mechanism.
-pub fn opening(
-    physics: &PhysicsWorld,
-    bodies: &MechanismBodies,
-    kind: MechanismKind,
-) -> (f64, f64) {
+pub fn opening(physics: &PhysicsWorld, bodies: &MechanismBodies, kind: MechanismKind) -> (f64, f64) {
     let Some(mb) = physics.multibody_joints.get_multibody(bodies.multibody) else {
         return (0.0, 0.0);
     };
@@ -513,13 +427,6 @@ pub fn opening(
 }
 
 /// Pose of a mechanism link in the world.
-pub fn world_from_link(
-    physics: &PhysicsWorld,
-    bodies: &MechanismBodies,
-    link: &str,
-) -> Option<Isometry3<f64>> {
-    bodies
-        .link_bodies
-        .get(link)
-        .map(|(h, body_from_l)| to_isometry(physics.bodies[*h].position()) * body_from_l)
+pub fn world_from_link(physics: &PhysicsWorld, bodies: &MechanismBodies, link: &str) -> Option<Isometry3<f64>> {
+    bodies.link_bodies.get(link).map(|(h, body_from_l)| to_isometry(physics.bodies[*h].position()) * body_from_l)
 }

@@ -14,10 +14,8 @@
 //! The base is at `cfg.base_pose_world`, the mechanism's x axis along the base's x (the robot
 //! faces the mechanism squarely).
 
-use robot_model::{
-    epc_arm_chain, frames, HookOrientation, IkBudget, IkConfig, IkMode, IkSolver, RobotModel,
-};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use robot_model::{epc_arm_chain, frames, HookOrientation, IkBudget, IkConfig, IkMode, IkSolver, RobotModel};
 
 use crate::config::{SimConfig, ARM_DOF};
 use crate::error::{Result, SimError};
@@ -42,11 +40,8 @@ impl TargetPosition {
     /// The paper's target position 2: the handle in the middle of the planar workspace at the
     /// best torso height (our Fig. 7 workspace at z = -0.16 m spans x 0.12..0.68 m, y
     /// +0.10..-0.65 m; the middle, moved 5 cm out so the pull has room towards the robot).
-    pub const TARGET_2: TargetPosition = TargetPosition {
-        handle_xy_in_torso_m: [0.56, -0.27],
-        handle_z_in_torso_m: -0.16,
-        clearance_m: 0.001,
-    };
+    pub const TARGET_2: TargetPosition =
+        TargetPosition { handle_xy_in_torso_m: [0.56, -0.27], handle_z_in_torso_m: -0.16, clearance_m: 0.001 };
 }
 
 /// A trial's initial state.
@@ -67,11 +62,7 @@ pub struct HookedStart {
 impl HookedStart {
     /// A simulation configuration starting from this state (the other fields from `base`).
     pub fn sim_config(&self, base: &SimConfig) -> SimConfig {
-        SimConfig {
-            initial_position_rad: self.q_arm,
-            initial_torso_position_m: self.torso_m,
-            ..base.clone()
-        }
+        SimConfig { initial_position_rad: self.q_arm, initial_torso_position_m: self.torso_m, ..base.clone() }
     }
 }
 
@@ -104,42 +95,26 @@ pub fn hooked_start(
     }
     let world_from_torso = world_from_base * lift.fk(&[torso_m])?;
     let [x, y] = target.handle_xy_in_torso_m;
-    let torso_from_tip = Isometry3::from_parts(
-        Translation3::new(x, y, target.handle_z_in_torso_m),
-        hook.target_rotation_in_torso(),
-    );
+    let torso_from_tip =
+        Isometry3::from_parts(Translation3::new(x, y, target.handle_z_in_torso_m), hook.target_rotation_in_torso());
     let solver = IkSolver::new(epc_arm_chain(model)?, IkConfig::default())?;
     let seed = [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0];
-    let sol = solver
-        .solve(
-            &torso_from_tip,
-            &seed,
-            IkMode::Pose,
-            IkBudget::deterministic(200),
-        )
-        .map_err(|e| SimError::InvalidArgument {
+    let sol = solver.solve(&torso_from_tip, &seed, IkMode::Pose, IkBudget::deterministic(200)).map_err(|e| {
+        SimError::InvalidArgument {
             what: "target position".into(),
             reason: format!("no IK solution for the hook at {torso_from_tip}: {e}"),
-        })?;
+        }
+    })?;
     let q_arm: [f64; ARM_DOF] = std::array::from_fn(|i| sol.q[i]);
     let world_from_tip = world_from_torso * torso_from_tip;
     let x_tip = world_from_tip.rotation * Vector3::x();
     let z_tip = world_from_tip.rotation * Vector3::z();
     let r = spec.bar_radius_m + target.clearance_m;
-    let bar_centre =
-        world_from_tip.translation.vector - r * x_tip + (SHANK_HALF_THICKNESS_M + r) * z_tip;
+    let bar_centre = world_from_tip.translation.vector - r * x_tip + (SHANK_HALF_THICKNESS_M + r) * z_tip;
     // Mechanism frame: x into the mechanism (the hook's approach, horizontal), z up.
     let yaw = x_tip.y.atan2(x_tip.x);
-    let world_from_grasp = Isometry3::from_parts(
-        Translation3::from(bar_centre),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-    );
+    let world_from_grasp =
+        Isometry3::from_parts(Translation3::from(bar_centre), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw));
     let placed = PlacedMechanism::with_grasp_at(spec, world_from_grasp)?;
-    Ok(HookedStart {
-        q_arm,
-        torso_m,
-        placed,
-        world_from_hook_tip: world_from_tip,
-        hook,
-    })
+    Ok(HookedStart { q_arm, torso_m, placed, world_from_hook_tip: world_from_tip, hook })
 }

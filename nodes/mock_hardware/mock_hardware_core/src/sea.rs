@@ -52,8 +52,7 @@ impl TorqueLoopGains {
         let w = 2.0 * std::f64::consts::PI * p.torque_bandwidth_hz;
         Self {
             kp: w * w * p.motor_inertia_kg_m2 / p.spring_stiffness_nm_per_rad - 1.0,
-            kd_nms_per_rad: (2.0 * zeta * w * p.motor_inertia_kg_m2 - p.motor_damping_nms_per_rad)
-                .max(0.0),
+            kd_nms_per_rad: (2.0 * zeta * w * p.motor_inertia_kg_m2 - p.motor_damping_nms_per_rad).max(0.0),
         }
     }
 }
@@ -75,8 +74,7 @@ pub fn torque_loop_nm(
     tau_d_nm: f64,
 ) -> f64 {
     let tau_s = spring_torque_nm(p, m, q_rad);
-    let tau = tau_d_nm + g.kp * (tau_d_nm - tau_s)
-        - g.kd_nms_per_rad * (m.omega_rad_per_s - qd_rad_per_s);
+    let tau = tau_d_nm + g.kp * (tau_d_nm - tau_s) - g.kd_nms_per_rad * (m.omega_rad_per_s - qd_rad_per_s);
     tau.clamp(-p.motor_torque_limit_nm, p.motor_torque_limit_nm)
 }
 
@@ -93,9 +91,8 @@ pub fn position_servo_nm(
 ) -> f64 {
     let w = 2.0 * std::f64::consts::PI * bandwidth_hz;
     let tau_s = spring_torque_nm(p, m, q_rad);
-    let tau = tau_s
-        + p.motor_inertia_kg_m2
-            * (w * w * (theta_target_rad - m.theta_rad) - 2.0 * zeta * w * m.omega_rad_per_s);
+    let tau =
+        tau_s + p.motor_inertia_kg_m2 * (w * w * (theta_target_rad - m.theta_rad) - 2.0 * zeta * w * m.omega_rad_per_s);
     tau.clamp(-p.motor_torque_limit_nm, p.motor_torque_limit_nm)
 }
 
@@ -106,8 +103,7 @@ pub fn integrate_motor(p: &SeaParams, m: &mut MotorState, q_rad: f64, tau_m_nm: 
     let j = p.motor_inertia_kg_m2;
     let k = p.spring_stiffness_nm_per_rad;
     let b = p.motor_damping_nms_per_rad;
-    let w = (j * m.omega_rad_per_s + dt_s * (tau_m_nm - k * (m.theta_rad - q_rad)))
-        / (j + dt_s * b + dt_s * dt_s * k);
+    let w = (j * m.omega_rad_per_s + dt_s * (tau_m_nm - k * (m.theta_rad - q_rad))) / (j + dt_s * b + dt_s * dt_s * k);
     m.omega_rad_per_s = w;
     m.theta_rad += dt_s * w;
 }

@@ -16,11 +16,11 @@
 // Per-joint state lives in parallel fixed-size arrays indexed by joint number.
 #![allow(clippy::needless_range_loop)]
 
-use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain};
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d_f64::prelude::*;
+use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain};
 
 use crate::config::{SimConfig, ARM_DOF, TORQUE_DOF};
 use crate::error::{Result, SimError};
@@ -58,18 +58,11 @@ impl ArmCommand {
 
     /// Effort command.
     pub fn effort(effort_nm: [f64; TORQUE_DOF], position_rad: [f64; 2]) -> Self {
-        Self {
-            mode: ArmCommandMode::Effort,
-            effort_nm,
-            position_rad,
-        }
+        Self { mode: ArmCommandMode::Effort, effort_nm, position_rad }
     }
 
     fn is_finite(&self) -> bool {
-        self.effort_nm
-            .iter()
-            .chain(self.position_rad.iter())
-            .all(|v| v.is_finite())
+        self.effort_nm.iter().chain(self.position_rad.iter()).all(|v| v.is_finite())
     }
 }
 
@@ -230,38 +223,27 @@ impl Simulation {
     pub fn new(cfg: SimConfig) -> Result<Self> {
         cfg.validate()?;
         let text = match (&cfg.urdf_path, &cfg.urdf_text) {
-            (Some(p), _) => std::fs::read_to_string(p).map_err(|source| SimError::UrdfIo {
-                path: p.clone(),
-                source,
-            })?,
+            (Some(p), _) => {
+                std::fs::read_to_string(p).map_err(|source| SimError::UrdfIo { path: p.clone(), source })?
+            }
             (None, Some(t)) => t.clone(),
             (None, None) => robot_model::EPC_ROBOT_URDF.to_string(),
         };
         let model = RobotModel::from_urdf_str(&text)?;
-        let urdf = urdf_rs::read_from_string(&text).map_err(|e| SimError::InvalidModel {
-            reason: e.to_string(),
-        })?;
+        let urdf = urdf_rs::read_from_string(&text).map_err(|e| SimError::InvalidModel { reason: e.to_string() })?;
         let chain = epc_arm_chain(&model)?;
         if chain.joint_names() != frames::ARM_JOINTS {
-            return Err(SimError::InvalidModel {
-                reason: format!("arm chain joints {:?}", chain.joint_names()),
-            });
+            return Err(SimError::InvalidModel { reason: format!("arm chain joints {:?}", chain.joint_names()) });
         }
         let mut limits = [(0.0, 0.0); ARM_DOF];
         let mut effort_limits = [0.0; ARM_DOF];
         for (i, j) in chain.joints().iter().enumerate() {
             limits[i] = (j.lower, j.upper);
-            effort_limits[i] = if j.effort > 0.0 {
-                j.effort
-            } else {
-                f64::INFINITY
-            };
+            effort_limits[i] = if j.effort > 0.0 { j.effort } else { f64::INFINITY };
         }
         let tj = model.joint(frames::TORSO_LIFT_JOINT)?;
         let torso_limits = (tj.lower, tj.upper);
-        let gains = std::array::from_fn(|i| {
-            TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio)
-        });
+        let gains = std::array::from_fn(|i| TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio));
         let q0 = cfg.initial_position_rad;
         let t0 = cfg.initial_torso_position_m;
         // Field-named errors for the initial configuration.
@@ -356,11 +338,7 @@ impl Simulation {
     /// Gravity torques g(q) of the arm chain (torques gravity exerts; -g compensates) at the
     /// true torso orientation (Nm).
     pub fn gravity_torques_nm(&self, position_rad: &[f64; ARM_DOF]) -> [f64; ARM_DOF] {
-        let g_torso = self
-            .world_from_link_unchecked(frames::TORSO)
-            .rotation
-            .inverse()
-            * Vector3::new(0.0, 0.0, -9.81);
+        let g_torso = self.world_from_link_unchecked(frames::TORSO).rotation.inverse() * Vector3::new(0.0, 0.0, -9.81);
         match self.chain.gravity_torques(position_rad, &g_torso) {
             Ok(g) => std::array::from_fn(|i| g[i]),
             Err(_) => [0.0; ARM_DOF],
@@ -375,9 +353,7 @@ impl Simulation {
         for i in 0..ARM_DOF {
             let v = position_rad[i];
             if !v.is_finite() {
-                return Err(SimError::NonFinite {
-                    what: format!("position_rad[{i}]"),
-                });
+                return Err(SimError::NonFinite { what: format!("position_rad[{i}]") });
             }
             let (lo, hi) = self.limits[i];
             if v < lo || v > hi {
@@ -390,9 +366,7 @@ impl Simulation {
             }
         }
         if !torso_position_m.is_finite() {
-            return Err(SimError::NonFinite {
-                what: "torso_position_m".into(),
-            });
+            return Err(SimError::NonFinite { what: "torso_position_m".into() });
         }
         let (lo, hi) = self.torso_limits;
         if torso_position_m < lo || torso_position_m > hi {
@@ -403,13 +377,7 @@ impl Simulation {
                 max: hi,
             });
         }
-        self.world = RobotWorld::build(
-            &self.model,
-            &self.urdf,
-            &self.cfg,
-            position_rad,
-            torso_position_m,
-        )?;
+        self.world = RobotWorld::build(&self.model, &self.urdf, &self.cfg, position_rad, torso_position_m)?;
         self.mech_bodies = match &self.mechanism {
             Some((placed, q)) => {
                 self.world.physics.integration_parameters.num_solver_iterations = self.cfg.contact_solver_iterations;
@@ -420,10 +388,7 @@ impl Simulation {
         let g = self.gravity_torques_nm(position_rad);
         for i in 0..ARM_DOF {
             let k = self.cfg.sea[i].spring_stiffness_nm_per_rad;
-            self.motors[i] = MotorState {
-                theta_rad: position_rad[i] - g[i] / k,
-                omega_rad_per_s: 0.0,
-            };
+            self.motors[i] = MotorState { theta_rad: position_rad[i] - g[i] / k, omega_rad_per_s: 0.0 };
             self.motor_torque[i] = -g[i];
         }
         self.set_springs();
@@ -436,11 +401,7 @@ impl Simulation {
         self.rng = ChaCha8Rng::seed_from_u64(self.cfg.seed);
         self.hook_contact = (Vector3::zeros(), Vector3::zeros(), 0);
         for i in 0..6 {
-            let sd = if i < 3 {
-                self.cfg.ft_force_bias_std_n
-            } else {
-                self.cfg.ft_torque_bias_std_nm
-            };
+            let sd = if i < 3 { self.cfg.ft_force_bias_std_n } else { self.cfg.ft_torque_bias_std_nm };
             self.ft_bias[i] = sd * gaussian(&mut self.rng);
         }
         self.ft_tare = [0.0; 6];
@@ -453,15 +414,9 @@ impl Simulation {
 
     /// Load (or with `None` remove) the mechanism, at `opening` (rad or m, clamped to its
     /// travel), and reset the robot at its current true configuration (see [`Self::reset`]).
-    pub fn set_mechanism(
-        &mut self,
-        mechanism: Option<PlacedMechanism>,
-        opening: f64,
-    ) -> Result<()> {
+    pub fn set_mechanism(&mut self, mechanism: Option<PlacedMechanism>, opening: f64) -> Result<()> {
         if !opening.is_finite() {
-            return Err(SimError::NonFinite {
-                what: "mechanism opening".into(),
-            });
+            return Err(SimError::NonFinite { what: "mechanism opening".into() });
         }
         self.mechanism = mechanism.map(|m| (m, opening));
         let (q, _) = self.joint_q_qd();
@@ -502,11 +457,7 @@ impl Simulation {
     pub fn tare_ft(&mut self) {
         let raw = self.ft_raw();
         for i in 0..6 {
-            let sd = if i < 3 {
-                self.cfg.ft_force_noise_std_n
-            } else {
-                self.cfg.ft_torque_noise_std_nm
-            };
+            let sd = if i < 3 { self.cfg.ft_force_noise_std_n } else { self.cfg.ft_torque_noise_std_nm };
             self.ft_tare[i] = raw[i] + sd / 10.0 * gaussian(&mut self.rng);
         }
     }
@@ -521,10 +472,7 @@ impl Simulation {
             return (Vector3::zeros(), Vector3::zeros(), 0);
         };
         let physics = &self.world.physics;
-        let origin = self
-            .world_from_link_unchecked(frames::FT_SENSOR)
-            .translation
-            .vector;
+        let origin = self.world_from_link_unchecked(frames::FT_SENSOR).translation.vector;
         let dt = self.cfg.dt_s;
         let mut f = Vector3::zeros();
         let mut t = Vector3::zeros();
@@ -571,9 +519,7 @@ impl Simulation {
     /// most at `torso_speed_limit_m_per_s` and then holds (kinematic DoF: holds any load).
     pub fn set_torso_target(&mut self, position_m: f64) -> Result<()> {
         if !position_m.is_finite() {
-            return Err(SimError::NonFinite {
-                what: "torso target".into(),
-            });
+            return Err(SimError::NonFinite { what: "torso target".into() });
         }
         self.torso_target_m = position_m.clamp(self.torso_limits.0, self.torso_limits.1);
         Ok(())
@@ -590,18 +536,10 @@ impl Simulation {
         duration_s: f64,
     ) -> Result<()> {
         if !self.world.link_bodies.contains_key(link) {
-            return Err(SimError::UnknownLink {
-                name: link.to_string(),
-            });
+            return Err(SimError::UnknownLink { name: link.to_string() });
         }
-        if !force_world_n
-            .iter()
-            .chain(torque_world_nm.iter())
-            .all(|v| v.is_finite())
-        {
-            return Err(SimError::NonFinite {
-                what: "wrench".into(),
-            });
+        if !force_world_n.iter().chain(torque_world_nm.iter()).all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite { what: "wrench".into() });
         }
         if !(duration_s.is_finite() && duration_s >= 0.0) {
             return Err(SimError::InvalidArgument {
@@ -609,17 +547,8 @@ impl Simulation {
                 reason: format!("{duration_s} must be >= 0"),
             });
         }
-        let until_s = if duration_s == 0.0 {
-            f64::INFINITY
-        } else {
-            self.time_s() + duration_s
-        };
-        self.wrenches.push(ExternalWrench {
-            link: link.to_string(),
-            force_world_n,
-            torque_world_nm,
-            until_s,
-        });
+        let until_s = if duration_s == 0.0 { f64::INFINITY } else { self.time_s() + duration_s };
+        self.wrenches.push(ExternalWrench { link: link.to_string(), force_world_n, torque_world_nm, until_s });
         Ok(())
     }
 
@@ -664,40 +593,26 @@ impl Simulation {
     fn torso_q_qd(&self) -> (f64, f64) {
         let mb = self.multibody();
         match mb.link(self.world.torso_link_id) {
-            Some(l) => (
-                l.joint().coords()[0],
-                mb.generalized_velocity()[l.assembly_id()],
-            ),
+            Some(l) => (l.joint().coords()[0], mb.generalized_velocity()[l.assembly_id()]),
             None => (0.0, 0.0),
         }
     }
 
     fn set_springs(&mut self) {
         let ids = self.world.arm_link_ids;
-        let Some(mb) = self
-            .world
-            .physics
-            .multibody_joints
-            .get_multibody_mut(self.world.multibody)
-        else {
+        let Some(mb) = self.world.physics.multibody_joints.get_multibody_mut(self.world.multibody) else {
             return;
         };
         for i in 0..ARM_DOF {
             if let Some(l) = mb.link_mut(ids[i]) {
-                l.joint.set_spring(
-                    3,
-                    self.cfg.sea[i].spring_stiffness_nm_per_rad,
-                    self.motors[i].theta_rad,
-                );
+                l.joint.set_spring(3, self.cfg.sea[i].spring_stiffness_nm_per_rad, self.motors[i].theta_rad);
             }
         }
     }
 
     fn world_from_link_unchecked(&self, link: &str) -> Isometry3<f64> {
         match self.world.link_bodies.get(link) {
-            Some((h, body_from_link)) => {
-                to_isometry(self.world.physics.bodies[*h].position()) * body_from_link
-            }
+            Some((h, body_from_link)) => to_isometry(self.world.physics.bodies[*h].position()) * body_from_link,
             None => Isometry3::identity(),
         }
     }
@@ -705,9 +620,7 @@ impl Simulation {
     /// Pose of any URDF link in the world frame.
     pub fn world_from_link(&self, link: &str) -> Result<Isometry3<f64>> {
         if !self.world.link_bodies.contains_key(link) {
-            return Err(SimError::UnknownLink {
-                name: link.to_string(),
-            });
+            return Err(SimError::UnknownLink { name: link.to_string() });
         }
         Ok(self.world_from_link_unchecked(link))
     }
@@ -730,10 +643,8 @@ impl Simulation {
                 self.hold_latch = None;
                 for i in 0..TORQUE_DOF {
                     let p = &self.cfg.sea[i];
-                    let tau_d =
-                        cmd.effort_nm[i].clamp(-self.effort_limits[i], self.effort_limits[i]);
-                    self.motor_torque[i] =
-                        sea::torque_loop_nm(p, &self.gains[i], &self.motors[i], q[i], qd[i], tau_d);
+                    let tau_d = cmd.effort_nm[i].clamp(-self.effort_limits[i], self.effort_limits[i]);
+                    self.motor_torque[i] = sea::torque_loop_nm(p, &self.gains[i], &self.motors[i], q[i], qd[i], tau_d);
                 }
                 // J5, J6: stiff position servo; the set point includes the spring deflection
                 // that holds the wrist's own gravity load, so only external loads deflect it.
@@ -741,32 +652,21 @@ impl Simulation {
                 for i in TORQUE_DOF..ARM_DOF {
                     let p = &self.cfg.sea[i];
                     let (lo, hi) = self.limits[i];
-                    let target = cmd.position_rad[i - TORQUE_DOF].clamp(lo, hi)
-                        - g[i] / p.spring_stiffness_nm_per_rad;
-                    self.motor_torque[i] =
-                        sea::position_servo_nm(p, &self.motors[i], q[i], target, bw, zp);
+                    let target = cmd.position_rad[i - TORQUE_DOF].clamp(lo, hi) - g[i] / p.spring_stiffness_nm_per_rad;
+                    self.motor_torque[i] = sea::position_servo_nm(p, &self.motors[i], q[i], target, bw, zp);
                 }
             }
             ArmCommandMode::Hold => {
-                let latch = *self
-                    .hold_latch
-                    .get_or_insert(std::array::from_fn(|i| self.motors[i].theta_rad));
+                let latch = *self.hold_latch.get_or_insert(std::array::from_fn(|i| self.motors[i].theta_rad));
                 for i in 0..ARM_DOF {
                     let p = &self.cfg.sea[i];
-                    self.motor_torque[i] =
-                        sea::position_servo_nm(p, &self.motors[i], q[i], latch[i], bw, zp);
+                    self.motor_torque[i] = sea::position_servo_nm(p, &self.motors[i], q[i], latch[i], bw, zp);
                 }
             }
         }
         self.applied_mode = mode;
         for i in 0..ARM_DOF {
-            sea::integrate_motor(
-                &self.cfg.sea[i],
-                &mut self.motors[i],
-                q[i],
-                self.motor_torque[i],
-                dt,
-            );
+            sea::integrate_motor(&self.cfg.sea[i], &mut self.motors[i], q[i], self.motor_torque[i], dt);
         }
         self.set_springs();
         self.drive_torso(dt);
@@ -789,20 +689,13 @@ impl Simulation {
         let v_lim = vmax.min(v_brake.max(amax * dt));
         let v_des = (err / dt).clamp(-v_lim, v_lim);
         let v_prev = self.torso_velocity_m_per_s;
-        let v = v_des
-            .clamp(v_prev - amax * dt, v_prev + amax * dt)
-            .clamp(-vmax, vmax);
+        let v = v_des.clamp(v_prev - amax * dt, v_prev + amax * dt).clamp(-vmax, vmax);
         self.torso_velocity_m_per_s = v;
         self.torso_profile_m += v * dt;
         let k = self.cfg.torso_servo_stiffness_n_per_m;
         let rest = self.torso_profile_m + self.cfg.torso_servo_damping_ns_per_m / k * v;
         let id = self.world.torso_link_id;
-        let Some(mb) = self
-            .world
-            .physics
-            .multibody_joints
-            .get_multibody_mut(self.world.multibody)
-        else {
+        let Some(mb) = self.world.physics.multibody_joints.get_multibody_mut(self.world.multibody) else {
             return;
         };
         if let Some(l) = mb.link_mut(id) {
@@ -834,28 +727,18 @@ impl Simulation {
     fn sample_sensors(&mut self) -> ArmState {
         let (q, qd) = self.joint_q_qd();
         let (torso, _) = self.torso_q_qd();
-        let mut s = ArmState {
-            step: self.step,
-            time_s: self.time_s(),
-            torso_position_m: torso,
-            ..Default::default()
-        };
+        let mut s = ArmState { step: self.step, time_s: self.time_s(), torso_position_m: torso, ..Default::default() };
         // Fixed draw order and count per step, whatever the standard deviations.
         for i in 0..ARM_DOF {
             let tau_s = sea::spring_torque_nm(&self.cfg.sea[i], &self.motors[i], q[i]);
             s.position_rad[i] = q[i] + self.cfg.position_noise_std_rad * gaussian(&mut self.rng);
-            s.velocity_rad_per_s[i] =
-                qd[i] + self.cfg.velocity_noise_std_rad_per_s * gaussian(&mut self.rng);
+            s.velocity_rad_per_s[i] = qd[i] + self.cfg.velocity_noise_std_rad_per_s * gaussian(&mut self.rng);
             s.effort_nm[i] = tau_s + self.cfg.effort_noise_std_nm * gaussian(&mut self.rng);
         }
         s.torso_position_m += self.cfg.torso_noise_std_m * gaussian(&mut self.rng);
         let raw = self.ft_raw();
         for i in 0..6 {
-            let sd = if i < 3 {
-                self.cfg.ft_force_noise_std_n
-            } else {
-                self.cfg.ft_torque_noise_std_nm
-            };
+            let sd = if i < 3 { self.cfg.ft_force_noise_std_n } else { self.cfg.ft_torque_noise_std_nm };
             let v = raw[i] - self.ft_tare[i] + sd * gaussian(&mut self.rng);
             if i < 3 {
                 s.ft_force_n[i] = v;
@@ -880,12 +763,8 @@ impl Simulation {
             opening_rate,
             axis_point_world_m: (placed.world_from_root * p).coords,
             axis_world: placed.world_from_root.rotation * a.into_inner(),
-            world_from_grasp: mechanism::world_from_link(
-                &self.world.physics,
-                bodies,
-                &spec.grasp_link,
-            )
-            .unwrap_or_else(Isometry3::identity),
+            world_from_grasp: mechanism::world_from_link(&self.world.physics, bodies, &spec.grasp_link)
+                .unwrap_or_else(Isometry3::identity),
         })
     }
 
@@ -907,9 +786,7 @@ impl Simulation {
             time_s: now,
             position_rad: q,
             velocity_rad_per_s: qd,
-            spring_torque_nm: std::array::from_fn(|i| {
-                sea::spring_torque_nm(&self.cfg.sea[i], &self.motors[i], q[i])
-            }),
+            spring_torque_nm: std::array::from_fn(|i| sea::spring_torque_nm(&self.cfg.sea[i], &self.motors[i], q[i])),
             motor_position_rad: std::array::from_fn(|i| self.motors[i].theta_rad),
             motor_velocity_rad_per_s: std::array::from_fn(|i| self.motors[i].omega_rad_per_s),
             motor_torque_nm: self.motor_torque,

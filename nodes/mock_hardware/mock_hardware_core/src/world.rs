@@ -6,9 +6,9 @@
 
 use std::collections::HashMap;
 
-use robot_model::{frames, JointKind, RobotModel};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
+use robot_model::{frames, JointKind, RobotModel};
 
 use crate::config::{SimConfig, ARM_DOF};
 use crate::error::{Result, SimError};
@@ -23,10 +23,7 @@ pub const ENVIRONMENT_COLLISION_GROUP: Group = Group::GROUP_2;
 pub fn to_pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion();
-    Pose::from_parts(
-        Vector::new(t.x, t.y, t.z),
-        Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize(),
-    )
+    Pose::from_parts(Vector::new(t.x, t.y, t.z), Rotation::from_xyzw(q.i, q.j, q.k, q.w).normalize())
 }
 
 /// rapier (glam) pose -> nalgebra isometry.
@@ -65,10 +62,9 @@ pub fn urdf_collision_shape(
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
     );
     match &c.geometry {
-        urdf_rs::Geometry::Box { size } => Some((
-            SharedShape::cuboid(size.0[0] / 2.0, size.0[1] / 2.0, size.0[2] / 2.0),
-            pose,
-        )),
+        urdf_rs::Geometry::Box { size } => {
+            Some((SharedShape::cuboid(size.0[0] / 2.0, size.0[1] / 2.0, size.0[2] / 2.0), pose))
+        }
         urdf_rs::Geometry::Cylinder { radius, length } => {
             Some((SharedShape::cylinder(length / 2.0, *radius), pose * y_to_z))
         }
@@ -134,16 +130,12 @@ impl RobotWorld {
         for name in frames::ARM_JOINTS {
             let j = model.joint_id(name)?;
             if model.joints[j].kind != JointKind::Revolute {
-                return Err(SimError::InvalidModel {
-                    reason: format!("`{name}` must be revolute"),
-                });
+                return Err(SimError::InvalidModel { reason: format!("`{name}` must be revolute") });
             }
             active.push(j);
         }
         if model.joints[torso_joint].kind != JointKind::Prismatic {
-            return Err(SimError::InvalidModel {
-                reason: "`torso_lift_joint` must be prismatic".into(),
-            });
+            return Err(SimError::InvalidModel { reason: "`torso_lift_joint` must be prismatic".into() });
         }
 
         // Owner body of every link: walk up through non-active joints (frozen at q = 0).
@@ -162,16 +154,12 @@ impl RobotWorld {
             }
             owner.push((cur, body_from_l));
         }
-        let body_links: Vec<usize> = std::iter::once(model.root)
-            .chain(active.iter().map(|&j| model.joints[j].child))
-            .collect();
+        let body_links: Vec<usize> =
+            std::iter::once(model.root).chain(active.iter().map(|&j| model.joints[j].child)).collect();
         if model.links[model.root].name != frames::BASE {
-            return Err(SimError::InvalidModel {
-                reason: format!("root link must be `{}`", frames::BASE),
-            });
+            return Err(SimError::InvalidModel { reason: format!("root link must be `{}`", frames::BASE) });
         }
-        let urdf_links: HashMap<&str, &urdf_rs::Link> =
-            robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let urdf_links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
 
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
@@ -183,11 +171,8 @@ impl RobotWorld {
             Translation3::new(bx, by, 0.0),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), byaw),
         );
-        let groups = InteractionGroups::new(
-            ROBOT_COLLISION_GROUP,
-            ENVIRONMENT_COLLISION_GROUP,
-            InteractionTestMode::And,
-        );
+        let groups =
+            InteractionGroups::new(ROBOT_COLLISION_GROUP, ENVIRONMENT_COLLISION_GROUP, InteractionTestMode::And);
         let mut handle_of_link: HashMap<usize, RigidBodyHandle> = HashMap::new();
         let mut bodies = Vec::new();
         let mut link_colliders: HashMap<String, Vec<ColliderHandle>> = HashMap::new();
@@ -204,21 +189,16 @@ impl RobotWorld {
                 let m = ul.inertial.mass.value;
                 if m > 0.0 {
                     let i = &ul.inertial.inertia;
-                    let inertia = Matrix::from_cols_array(&[
-                        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-                    ]);
+                    let inertia =
+                        Matrix::from_cols_array(&[i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz]);
                     let local = MassProperties::with_inertia_matrix(Vector::ZERO, m, inertia);
-                    mprops += local
-                        .transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
+                    mprops += local.transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
                 }
                 if cfg.robot_colliders {
                     for c in &ul.collision {
                         if let Some((shape, pose)) = urdf_collision_shape(c, body_from_l) {
-                            let friction = if model.links[l].name == frames::HOOK {
-                                cfg.hook_friction
-                            } else {
-                                ROBOT_FRICTION
-                            };
+                            let friction =
+                                if model.links[l].name == frames::HOOK { cfg.hook_friction } else { ROBOT_FRICTION };
                             shapes.push((shape, pose, friction, model.links[l].name.clone()));
                         }
                     }
@@ -227,9 +207,7 @@ impl RobotWorld {
             let builder = if bl == model.root {
                 RigidBodyBuilder::fixed().pose(to_pose(&world_from_base))
             } else {
-                RigidBodyBuilder::dynamic()
-                    .pose(to_pose(&world_from_base))
-                    .additional_mass_properties(mprops)
+                RigidBodyBuilder::dynamic().pose(to_pose(&world_from_base)).additional_mass_properties(mprops)
             };
             let rb = builder.can_sleep(false).build();
             let h = physics.bodies.insert(rb);
@@ -241,9 +219,7 @@ impl RobotWorld {
                     .collision_groups(groups)
                     .solver_groups(groups)
                     .build();
-                let ch = physics
-                    .colliders
-                    .insert_with_parent(col, h, &mut physics.bodies);
+                let ch = physics.colliders.insert_with_parent(col, h, &mut physics.bodies);
                 link_colliders.entry(link_name).or_default().push(ch);
             }
             handle_of_link.insert(bl, h);
@@ -257,8 +233,7 @@ impl RobotWorld {
             let a = mj.axis.into_inner();
             let frame_rot = Rotation::from_rotation_arc(Vector::X, Vector::new(a.x, a.y, a.z));
             let frame_in_child = Pose::from_rotation(frame_rot);
-            let frame_in_parent =
-                to_pose(&(body_from_parent * mj.parent_from_joint)) * frame_in_child;
+            let frame_in_parent = to_pose(&(body_from_parent * mj.parent_from_joint)) * frame_in_child;
             let (locked, axis) = if n == 0 {
                 (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX)
             } else {
@@ -276,24 +251,16 @@ impl RobotWorld {
             // one (LU dimension mismatch panic); the torso is a stiff implicit servo instead.
             let inserted = physics.multibody_joints.insert(h1, h2, b.build(), true);
             if inserted.is_none() {
-                return Err(SimError::InvalidModel {
-                    reason: format!("cannot insert multibody joint `{}`", mj.name),
-                });
+                return Err(SimError::InvalidModel { reason: format!("cannot insert multibody joint `{}`", mj.name) });
             }
         }
         let base = handle_of_link[&model.root];
         let root_id = *physics
             .multibody_joints
             .rigid_body_link(base)
-            .ok_or_else(|| SimError::InvalidModel {
-                reason: "no multibody".into(),
-            })?;
+            .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
         let link_id = |physics: &PhysicsWorld, link: usize| -> usize {
-            physics
-                .multibody_joints
-                .rigid_body_link(handle_of_link[&link])
-                .map(|l| l.id)
-                .unwrap_or(0)
+            physics.multibody_joints.rigid_body_link(handle_of_link[&link]).map(|l| l.id).unwrap_or(0)
         };
         let torso_link_id = link_id(&physics, model.joints[torso_joint].child);
         let mut arm_link_ids = [0; ARM_DOF];
@@ -305,9 +272,7 @@ impl RobotWorld {
             let mb = physics
                 .multibody_joints
                 .get_multibody_mut(root_id.multibody)
-                .ok_or_else(|| SimError::InvalidModel {
-                    reason: "no multibody".into(),
-                })?;
+                .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
             mb.set_self_contacts_enabled(false);
             let ndofs = mb.ndofs();
             let mut disp = vec![0.0; ndofs];
@@ -319,14 +284,10 @@ impl RobotWorld {
             mb.damping_mut()[torso_dof] = cfg.torso_servo_damping_ns_per_m;
             disp[torso_dof] = torso_m;
             if let Some(l) = mb.link_mut(torso_link_id) {
-                l.joint
-                    .set_spring(0, cfg.torso_servo_stiffness_n_per_m, torso_m);
+                l.joint.set_spring(0, cfg.torso_servo_stiffness_n_per_m, torso_m);
             }
             for i in 0..ARM_DOF {
-                let dof = mb
-                    .link(arm_link_ids[i])
-                    .map(|l| l.assembly_id())
-                    .unwrap_or(0);
+                let dof = mb.link(arm_link_ids[i]).map(|l| l.assembly_id()).unwrap_or(0);
                 mb.damping_mut()[dof] = cfg.joint_damping_nms_per_rad[i];
                 mb.armature_mut()[dof] = cfg.joint_armature_kg_m2[i];
                 disp[dof] = q_arm[i];
@@ -339,10 +300,7 @@ impl RobotWorld {
 
         let mut link_bodies = HashMap::new();
         for (l, (o, body_from_l)) in owner.iter().enumerate() {
-            link_bodies.insert(
-                model.links[l].name.clone(),
-                (handle_of_link[o], *body_from_l),
-            );
+            link_bodies.insert(model.links[l].name.clone(), (handle_of_link[o], *body_from_l));
         }
         Ok(Self {
             physics,

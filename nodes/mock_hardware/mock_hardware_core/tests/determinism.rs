@@ -22,7 +22,8 @@ fn scripted_run(sim: &mut Simulation) -> Vec<(ArmState, [f64; 7])> {
             let t = k as f64 * 1e-3;
             let mut e = [0.0; TORQUE_DOF];
             for i in 0..TORQUE_DOF {
-                e[i] = -g[i] - 10.0 * (s.position_rad[i] - q0[i] - 0.1 * (3.0 * t).sin()) - 1.0 * s.velocity_rad_per_s[i];
+                e[i] =
+                    -g[i] - 10.0 * (s.position_rad[i] - q0[i] - 0.1 * (3.0 * t).sin()) - 1.0 * s.velocity_rad_per_s[i];
             }
             ArmCommand::effort(e, [q0[5] + 0.1 * t.sin(), q0[6]])
         };
@@ -35,7 +36,12 @@ fn scripted_run(sim: &mut Simulation) -> Vec<(ArmState, [f64; 7])> {
 fn bits(run: &[(ArmState, [f64; 7])]) -> Vec<u64> {
     run.iter()
         .flat_map(|(s, m)| {
-            s.position_rad.iter().chain(&s.velocity_rad_per_s).chain(&s.effort_nm).chain(m).chain([&s.torso_position_m, &s.time_s])
+            s.position_rad
+                .iter()
+                .chain(&s.velocity_rad_per_s)
+                .chain(&s.effort_nm)
+                .chain(m)
+                .chain([&s.torso_position_m, &s.time_s])
                 .map(|v| v.to_bits())
                 .collect::<Vec<_>>()
         })

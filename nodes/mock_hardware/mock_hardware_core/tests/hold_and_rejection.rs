@@ -15,7 +15,11 @@ fn hold_keeps_the_arm_within_spring_compliance_for_3_s() {
         worst = worst.max(common::max_abs_diff(&sim.ground_truth().position_rad, &q0));
     }
     let gt = sim.ground_truth();
-    eprintln!("hold: worst deviation {:.4} deg, final |qd| max {:.2e}", worst.to_degrees(), gt.velocity_rad_per_s.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    eprintln!(
+        "hold: worst deviation {:.4} deg, final |qd| max {:.2e}",
+        worst.to_degrees(),
+        gt.velocity_rad_per_s.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+    );
     // Reset starts in the gravity-holding deflection, so Hold moves the arm only by the small
     // servo transient; 0.5 deg is far below the ~6 deg the springs allow at rated torque.
     assert!(worst.to_degrees() < 0.5, "hold moved the arm {} deg", worst.to_degrees());
@@ -27,7 +31,8 @@ fn hold_keeps_the_arm_within_spring_compliance_for_3_s() {
 fn hold_yields_only_by_spring_deflection_under_an_external_force() {
     let q0 = [0.6, 0.3, 0.2, 1.1, 0.3, 0.2, -0.2];
     let mut sim = Simulation::new(SimConfig { initial_position_rad: q0, ..SimConfig::default() }).unwrap();
-    sim.apply_external_wrench("hook_tip", nalgebra::Vector3::new(0.0, 0.0, -20.0), nalgebra::Vector3::zeros(), 0.0).unwrap();
+    sim.apply_external_wrench("hook_tip", nalgebra::Vector3::new(0.0, 0.0, -20.0), nalgebra::Vector3::zeros(), 0.0)
+        .unwrap();
     for _ in 0..3000 {
         sim.step(&ArmCommand::hold());
     }

@@ -1,9 +1,9 @@
 //! Mechanisms, hook-handle contact and the wrist F/T sensor.
 
-use robot_model::epc_arm_chain;
 use mock_hardware_core::mechanism::{load_directory, MechanismSpec};
 use mock_hardware_core::{hooked_start, ArmCommand, MechanismKind, SimConfig, Simulation, TargetPosition};
 use nalgebra::{DVector, Vector3};
+use robot_model::epc_arm_chain;
 
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms");
 
@@ -36,29 +36,15 @@ fn pull_command(sim: &Simulation, f_world: Vector3<f64>) -> ArmCommand {
 #[test]
 fn the_ten_paper_mechanisms_load_and_start_hooked() {
     let all = load_directory(DIR).unwrap();
-    assert_eq!(
-        all.len(),
-        10,
-        "{:?}",
-        all.iter().map(|s| &s.name).collect::<Vec<_>>()
-    );
-    let rotary = all
-        .iter()
-        .filter(|s| s.kind == MechanismKind::Rotary)
-        .count();
+    assert_eq!(all.len(), 10, "{:?}", all.iter().map(|s| &s.name).collect::<Vec<_>>());
+    let rotary = all.iter().filter(|s| s.kind == MechanismKind::Rotary).count();
     assert_eq!(rotary, 7);
     let model = robot_model::RobotModel::epc_robot().unwrap();
     for s in all {
         let hook = s.hook;
         let name = s.name.clone();
-        let start = hooked_start(
-            &model,
-            &SimConfig::default(),
-            s,
-            hook,
-            &TargetPosition::TARGET_2,
-        )
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let start = hooked_start(&model, &SimConfig::default(), s, hook, &TargetPosition::TARGET_2)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         // The grasp point sits in the crook, within 2 cm of the hook tip.
         let grasp = start.placed.world_from_root.translation.vector;
         let d = (grasp - start.world_from_hook_tip.translation.vector).norm();
@@ -69,17 +55,11 @@ fn the_ten_paper_mechanisms_load_and_start_hooked() {
 #[test]
 fn bad_mechanism_files_are_refused_with_the_reason() {
     let text = std::fs::read_to_string(format!("{DIR}/right_door_1.urdf")).unwrap();
-    let e = MechanismSpec::from_urdf_str(&text.replace("hook=\"left\"", "hook=\"down\""))
-        .unwrap_err()
-        .to_string();
+    let e = MechanismSpec::from_urdf_str(&text.replace("hook=\"left\"", "hook=\"down\"")).unwrap_err().to_string();
     assert!(e.contains("hook"), "{e}");
-    let e = MechanismSpec::from_urdf_str(&text.replace("friction=\"0.4\"", "friction=\"-1\""))
-        .unwrap_err()
-        .to_string();
+    let e = MechanismSpec::from_urdf_str(&text.replace("friction=\"0.4\"", "friction=\"-1\"")).unwrap_err().to_string();
     assert!(e.contains("friction"), "{e}");
-    let e = MechanismSpec::from_urdf_str(&text.replace("<epc_mechanism", "<not_epc"))
-        .unwrap_err()
-        .to_string();
+    let e = MechanismSpec::from_urdf_str(&text.replace("<epc_mechanism", "<not_epc")).unwrap_err().to_string();
     assert!(e.contains("epc_mechanism"), "{e}");
 }
 
@@ -89,8 +69,7 @@ fn ft_sensor_reads_the_contact_force_of_a_static_pull() {
     // robot with 20 N and the bar holds it; the sensor (tared at reset) must read the handle
     // pushing the hook away from the robot with 20 N.
     let text = std::fs::read_to_string(format!("{DIR}/drawer_1.urdf")).unwrap();
-    let stuck =
-        MechanismSpec::from_urdf_str(&text.replace("friction=\"4\"", "friction=\"500\"")).unwrap();
+    let stuck = MechanismSpec::from_urdf_str(&text.replace("friction=\"4\"", "friction=\"500\"")).unwrap();
     let mut sim = hooked(stuck, SimConfig::default());
     let pull = Vector3::new(-20.0, 0.0, 0.0);
     let mut f_world_mean = Vector3::zeros();
@@ -111,10 +90,7 @@ fn ft_sensor_reads_the_contact_force_of_a_static_pull() {
     let opening = gt.mechanism.unwrap().opening;
     assert!(opening.abs() < 0.005, "stuck drawer moved {opening} m");
     for (what, f) in [("sensor", f_world_mean), ("contact truth", truth_mean)] {
-        assert!(
-            (f.x - 20.0).abs() < 2.0 && f.y.abs() < 2.0 && f.z.abs() < 3.0,
-            "{what}: {f:?}"
-        );
+        assert!((f.x - 20.0).abs() < 2.0 && f.y.abs() < 2.0 && f.z.abs() < 3.0, "{what}: {f:?}");
     }
 }
 
@@ -155,8 +131,7 @@ fn pulling_the_hook_opens_a_door_and_a_drawer() {
         let m = gt.mechanism.unwrap();
         assert!(m.opening > 0.02, "{name}: opening {}", m.opening);
         assert!(gt.hook_contact_points > 0, "{name}: hook lost contact");
-        let d = (m.world_from_grasp.translation.vector - gt.world_from_hook_tip.translation.vector)
-            .norm();
+        let d = (m.world_from_grasp.translation.vector - gt.world_from_hook_tip.translation.vector).norm();
         assert!(d < 0.03, "{name}: handle {d} m from the hook tip");
     }
 }

@@ -14,8 +14,15 @@ const KP: [f64; TORQUE_DOF] = [20.0, 50.0, 15.0, 25.0, 2.5];
 #[derive(Clone, Copy)]
 enum Ctrl {
     /// Torque loop under the paper's joint impedance (outer gains kp, kd) commanding tau_d.
-    Torque { gains: TorqueLoopGains, kp: f64, kd: f64 },
-    Servo { bandwidth_hz: f64, zeta: f64 },
+    Torque {
+        gains: TorqueLoopGains,
+        kp: f64,
+        kd: f64,
+    },
+    Servo {
+        bandwidth_hz: f64,
+        zeta: f64,
+    },
 }
 
 /// One step of (theta_m, omega_m, q, qd) with zero command, as `Simulation::step` does it.
@@ -49,7 +56,8 @@ fn sea_step_map_decays_for_link_inertias_1e_5_to_1_kg_m2() {
     let dt = cfg.dt_s;
     let mut worst: f64 = 0.0;
     for (j, p) in cfg.sea.iter().enumerate() {
-        let ctrls = vec![Ctrl::Servo { bandwidth_hz: cfg.position_servo_bandwidth_hz, zeta: cfg.position_servo_damping_ratio }];
+        let ctrls =
+            vec![Ctrl::Servo { bandwidth_hz: cfg.position_servo_bandwidth_hz, zeta: cfg.position_servo_damping_ratio }];
         for e in 0..=50 {
             let inertia = 10f64.powf(-5.0 + 5.0 * e as f64 / 50.0);
             let mut ctrls = ctrls.clone();

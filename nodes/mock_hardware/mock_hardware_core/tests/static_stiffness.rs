@@ -5,9 +5,9 @@
 
 mod common;
 
-use robot_model::{epc_arm_chain, RobotModel};
 use mock_hardware_core::{ArmCommand, SimConfig, Simulation, TORQUE_DOF};
 use nalgebra::{DVector, Vector3};
+use robot_model::{epc_arm_chain, RobotModel};
 
 const KP: [f64; TORQUE_DOF] = [20.0, 50.0, 15.0, 25.0, 2.5];
 const KD: [f64; TORQUE_DOF] = [3.0, 4.0, 2.0, 2.0, 0.05];

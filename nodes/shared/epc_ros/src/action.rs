@@ -44,8 +44,13 @@ pub enum GoalOutcome<R> {
 
 /// Serve `server` until shutdown. `check` validates a goal (Err = reject with that reason);
 /// `execute` runs an accepted goal.
-pub async fn serve<A, C, E, Fut>(server: AsyncActionServer<A::Goal, A::Result, A::Feedback>, logger: Logger, shutdown: Shutdown, check: C, execute: E)
-where
+pub async fn serve<A, C, E, Fut>(
+    server: AsyncActionServer<A::Goal, A::Result, A::Feedback>,
+    logger: Logger,
+    shutdown: Shutdown,
+    check: C,
+    execute: E,
+) where
     A: RosAction,
     A::Goal: Clone + Send + Sync,
     A::Result: Clone + Send + Sync,

@@ -124,7 +124,10 @@ impl RosArgs {
                     "-e" | "--enclave" => {
                         value(&mut i, arg)?;
                     }
-                    "--disable-rosout-logs" | "--disable-stdout-logs" | "--enable-rosout-logs" | "--enable-stdout-logs" => {}
+                    "--disable-rosout-logs"
+                    | "--disable-stdout-logs"
+                    | "--enable-rosout-logs"
+                    | "--enable-stdout-logs" => {}
                     _ => return Err(ArgsError::Unknown { arg: arg.into() }),
                 }
             }
@@ -234,7 +237,8 @@ mod tests {
 
     #[test]
     fn first_matching_name_rule_wins_and_relative_namespaces_are_refused() {
-        let (ros, _) = parse("--ros-args -r echo:__node:=a -r __node:=b -r rostopic://x:=y --log-level rcl:=debug").unwrap();
+        let (ros, _) =
+            parse("--ros-args -r echo:__node:=a -r __node:=b -r rostopic://x:=y --log-level rcl:=debug").unwrap();
         assert_eq!(ros.resolved_node_name("echo"), "a");
         assert_eq!(ros.resolved_node_name("other"), "b");
         assert_eq!(ros.remaps[0].from, "x");

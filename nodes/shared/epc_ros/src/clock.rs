@@ -247,7 +247,11 @@ mod tests {
         let t0 = ticks[0].now_ns;
         for (i, t) in ticks.iter().enumerate() {
             let expected = t0 + i as i64 * 100_000_000;
-            assert!(t.now_ns >= expected && t.now_ns < expected + 20_000_000, "tick {i} at {} not near {expected}", t.now_ns);
+            assert!(
+                t.now_ns >= expected && t.now_ns < expected + 20_000_000,
+                "tick {i} at {} not near {expected}",
+                t.now_ns
+            );
         }
     }
 

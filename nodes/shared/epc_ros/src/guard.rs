@@ -105,7 +105,11 @@ impl InputGuard {
         if let Err(e) = &result {
             self.rejected += 1;
             if let Some(suppressed) = self.limiter.allow(Instant::now()) {
-                let more = if suppressed > 0 { format!(" ({suppressed} more rejected since the last report)") } else { String::new() };
+                let more = if suppressed > 0 {
+                    format!(" ({suppressed} more rejected since the last report)")
+                } else {
+                    String::new()
+                };
                 report(&format!("rejected input: {e}{more}"));
             }
         }
@@ -201,7 +205,13 @@ impl<'a> ser::Serializer for &'a mut Finder {
     fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, v: &T) -> Result<(), Stop> {
         v.serialize(self)
     }
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(self, _: &'static str, _: u32, _: &'static str, v: &T) -> Result<(), Stop> {
+    fn serialize_newtype_variant<T: ?Sized + Serialize>(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        v: &T,
+    ) -> Result<(), Stop> {
         v.serialize(self)
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
@@ -252,8 +262,12 @@ macro_rules! items {
         }
     )*};
 }
-items!(SerializeSeq::serialize_element, SerializeTuple::serialize_element, SerializeTupleStruct::serialize_field,
-       SerializeTupleVariant::serialize_field);
+items!(
+    SerializeSeq::serialize_element,
+    SerializeTuple::serialize_element,
+    SerializeTupleStruct::serialize_field,
+    SerializeTupleVariant::serialize_field
+);
 
 impl ser::SerializeMap for Items<'_> {
     type Ok = ();

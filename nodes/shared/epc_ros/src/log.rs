@@ -23,7 +23,12 @@ pub struct Logger {
 }
 
 impl Logger {
-    pub fn new(name: &str, min_level: LogLevel, clock: RosClock, rosout: Option<ros2_client::NodeLoggingHandle>) -> Self {
+    pub fn new(
+        name: &str,
+        min_level: LogLevel,
+        clock: RosClock,
+        rosout: Option<ros2_client::NodeLoggingHandle>,
+    ) -> Self {
         let rosout = rosout.map(Arc::new);
         Self { name: name.into(), min_level, clock, rosout, throttles: Arc::default() }
     }
@@ -45,7 +50,12 @@ impl Logger {
             LogLevel::Error => "ERROR",
             LogLevel::Fatal => "FATAL",
         };
-        eprintln!("[{tag}] [{}.{:09}] [{}]: {text}", ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000), self.name);
+        eprintln!(
+            "[{tag}] [{}.{:09}] [{}]: {text}",
+            ns.div_euclid(1_000_000_000),
+            ns.rem_euclid(1_000_000_000),
+            self.name
+        );
         if let Some(handle) = &self.rosout {
             let ros_level = match level {
                 LogLevel::Debug => ros2_client::ros2::LogLevel::Debug,

@@ -11,7 +11,9 @@ use anyhow::Context as _;
 use epc_msgs::{RosAction, RosMessage, RosService};
 use futures::StreamExt;
 use ros2_client::action::AsyncActionServer;
-use ros2_client::{Client, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server, ServiceMapping, Subscription};
+use ros2_client::{
+    Client, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server, ServiceMapping, Subscription,
+};
 use tokio::sync::watch;
 
 use crate::args::{LogLevel, RosArgs};
@@ -105,10 +107,14 @@ impl<P: NodeParams> EpcNode<P> {
         let namespace = args.resolved_namespace(default_name, "/");
         let identity = NodeIdentity::new(&namespace, &name)?;
         let fqn = identity.fully_qualified_name();
-        let params = Arc::new(ParamStore::<P>::load(&fqn, &name, &args.params_files, &args.params).with_context(|| format!("node {fqn}"))?);
+        let params = Arc::new(
+            ParamStore::<P>::load(&fqn, &name, &args.params_files, &args.params)
+                .with_context(|| format!("node {fqn}"))?,
+        );
         let domain_id = domain_id_from_env()?;
-        let context = ros2_client::Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain_id))
-            .context("creating the DDS participant")?;
+        let context =
+            ros2_client::Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain_id))
+                .context("creating the DDS participant")?;
         let mut node = context
             .new_node(
                 NodeName::new(&namespace, &name).map_err(|e| anyhow::anyhow!("node name {fqn}: {e:?}"))?,
@@ -116,7 +122,12 @@ impl<P: NodeParams> EpcNode<P> {
             )
             .with_context(|| format!("creating node {fqn}"))?;
         let clock = RosClock::new(params.watch_use_sim_time());
-        let logger = Logger::new(&fqn, args.resolved_log_level(&name).unwrap_or(LogLevel::Info), clock.clone(), Some(node.logging_handle()));
+        let logger = Logger::new(
+            &fqn,
+            args.resolved_log_level(&name).unwrap_or(LogLevel::Info),
+            clock.clone(),
+            Some(node.logging_handle()),
+        );
 
         // The node's time source: /clock, used whenever use_sim_time is true.
         let clock_topic = node.create_topic(
@@ -234,7 +245,10 @@ impl<P: NodeParams> EpcNode<P> {
             .with_context(|| format!("service client {name}"))?)
     }
 
-    pub fn action_server<A: RosAction>(&mut self, action: &str) -> anyhow::Result<AsyncActionServer<A::Goal, A::Result, A::Feedback>> {
+    pub fn action_server<A: RosAction>(
+        &mut self,
+        action: &str,
+    ) -> anyhow::Result<AsyncActionServer<A::Goal, A::Result, A::Feedback>> {
         let name = self.resolve(action)?;
         let server = self
             .node

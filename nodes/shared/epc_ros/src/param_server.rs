@@ -63,7 +63,9 @@ fn describe<P: NodeParams>(store: &ParamStore<P>, name: &str) -> rcl::ParameterD
         Some(Range::Double { min, max }) => {
             d.floating_point_range = vec![rcl::FloatingPointRange { from_value: min, to_value: max, step: 0.0 }]
         }
-        Some(Range::Integer { min, max }) => d.integer_range = vec![rcl::IntegerRange { from_value: min, to_value: max, step: 0 }],
+        Some(Range::Integer { min, max }) => {
+            d.integer_range = vec![rcl::IntegerRange { from_value: min, to_value: max, step: 0 }]
+        }
         None => {}
     }
     if !spec.unit.is_empty() {
@@ -128,7 +130,8 @@ pub fn start<P: NodeParams>(
         <rcl::ParameterEvent as epc_msgs::RosMessage>::message_type_name(),
         &qos::reliable(),
     )?;
-    let events: Arc<Publisher<rcl::ParameterEvent>> = Arc::new(node.create_publisher(&events_topic, Some(qos::reliable()))?);
+    let events: Arc<Publisher<rcl::ParameterEvent>> =
+        Arc::new(node.create_publisher(&events_topic, Some(qos::reliable()))?);
 
     macro_rules! serve {
         ($srv:ty, $suffix:expr, |$req:ident, $store:ident, $ctx:ident| $body:expr) => {{
@@ -146,10 +149,16 @@ pub fn start<P: NodeParams>(
                             let $ctx = (&ctx_store, &logger, &events, &clock, &node_name);
                             let response = $body;
                             if let Err(e) = s.async_send_response(id, response).await {
-                                logger.warn_throttled(concat!("param_srv_", $suffix), &format!("{}: cannot send response: {e:?}", $suffix));
+                                logger.warn_throttled(
+                                    concat!("param_srv_", $suffix),
+                                    &format!("{}: cannot send response: {e:?}", $suffix),
+                                );
                             }
                         }
-                        Err(e) => logger.warn_throttled(concat!("param_srv_rx_", $suffix), &format!("{}: bad request: {e:?}", $suffix)),
+                        Err(e) => logger.warn_throttled(
+                            concat!("param_srv_rx_", $suffix),
+                            &format!("{}: bad request: {e:?}", $suffix),
+                        ),
                     }
                 }
             });
@@ -166,7 +175,11 @@ pub fn start<P: NodeParams>(
     });
     serve!(srv::GetParameterTypes, "get_parameter_types", |req, store, ctx| {
         srv::GetParameterTypesResponse {
-            types: req.names.iter().map(|n| store.value(n).map(|v| v.type_id()).unwrap_or(param_type::NOT_SET)).collect(),
+            types: req
+                .names
+                .iter()
+                .map(|n| store.value(n).map(|v| v.type_id()).unwrap_or(param_type::NOT_SET))
+                .collect(),
         }
     });
     serve!(srv::DescribeParameters, "describe_parameters", |req, store, ctx| {
@@ -174,11 +187,7 @@ pub fn start<P: NodeParams>(
     });
     serve!(srv::SetParameters, "set_parameters", |req, store, ctx| {
         // Each parameter is set on its own, as rcl's set_parameters does.
-        let results = req
-            .parameters
-            .iter()
-            .map(|p| apply(ctx, std::slice::from_ref(p)))
-            .collect();
+        let results = req.parameters.iter().map(|p| apply(ctx, std::slice::from_ref(p))).collect();
         srv::SetParametersResponse { results }
     });
     serve!(srv::SetParametersAtomically, "set_parameters_atomically", |req, store, ctx| {
@@ -188,7 +197,13 @@ pub fn start<P: NodeParams>(
 }
 
 fn apply<P: NodeParams>(
-    (store, logger, events, clock, node_name): (&Arc<ParamStore<P>>, &Logger, &Arc<Publisher<rcl::ParameterEvent>>, &crate::clock::RosClock, &String),
+    (store, logger, events, clock, node_name): (
+        &Arc<ParamStore<P>>,
+        &Logger,
+        &Arc<Publisher<rcl::ParameterEvent>>,
+        &crate::clock::RosClock,
+        &String,
+    ),
     params: &[rcl::Parameter],
 ) -> rcl::SetParametersResult {
     let updates: Result<Vec<(String, ParamValue)>, String> = params

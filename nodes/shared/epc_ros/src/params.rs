@@ -72,7 +72,8 @@ impl ParamValue {
 
     /// Parse a value written in YAML, as `-p name:=value` and params files do.
     pub fn from_yaml_str(text: &str) -> Result<Self, String> {
-        let yaml: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| format!("`{text}` is not valid YAML: {e}"))?;
+        let yaml: serde_yaml::Value =
+            serde_yaml::from_str(text).map_err(|e| format!("`{text}` is not valid YAML: {e}"))?;
         Self::from_yaml(&yaml)
     }
 
@@ -83,15 +84,21 @@ impl ParamValue {
             Y::Number(n) if n.is_i64() => Self::Integer(n.as_i64().unwrap_or_default()),
             Y::Number(n) => Self::Double(n.as_f64().ok_or_else(|| format!("{n} is out of range"))?),
             Y::String(s) => Self::String(s.clone()),
-            Y::Sequence(items) if items.is_empty() => return Err("an empty list has no type; give at least one element".into()),
+            Y::Sequence(items) if items.is_empty() => {
+                return Err("an empty list has no type; give at least one element".into())
+            }
             Y::Sequence(items) => {
                 let values: Result<Vec<ParamValue>, String> = items.iter().map(Self::from_yaml).collect();
                 let values = values?;
                 let all = |f: fn(&ParamValue) -> bool| values.iter().all(f);
                 if all(|v| matches!(v, Self::Bool(_))) {
-                    Self::BoolArray(values.iter().filter_map(|v| if let Self::Bool(b) = v { Some(*b) } else { None }).collect())
+                    Self::BoolArray(
+                        values.iter().filter_map(|v| if let Self::Bool(b) = v { Some(*b) } else { None }).collect(),
+                    )
                 } else if all(|v| matches!(v, Self::Integer(_))) {
-                    Self::IntegerArray(values.iter().filter_map(|v| if let Self::Integer(i) = v { Some(*i) } else { None }).collect())
+                    Self::IntegerArray(
+                        values.iter().filter_map(|v| if let Self::Integer(i) = v { Some(*i) } else { None }).collect(),
+                    )
                 } else if all(|v| matches!(v, Self::Integer(_) | Self::Double(_))) {
                     Self::DoubleArray(
                         values
@@ -104,7 +111,12 @@ impl ParamValue {
                             .collect(),
                     )
                 } else if all(|v| matches!(v, Self::String(_))) {
-                    Self::StringArray(values.iter().filter_map(|v| if let Self::String(s) = v { Some(s.clone()) } else { None }).collect())
+                    Self::StringArray(
+                        values
+                            .iter()
+                            .filter_map(|v| if let Self::String(s) = v { Some(s.clone()) } else { None })
+                            .collect(),
+                    )
                 } else {
                     return Err("list elements must all have the same type".into());
                 }
@@ -120,7 +132,9 @@ impl ParamValue {
     fn coerce_to(self, like: &ParamValue) -> Result<ParamValue, String> {
         match (self, like) {
             (Self::Integer(i), Self::Double(_)) => Ok(Self::Double(i as f64)),
-            (Self::IntegerArray(v), Self::DoubleArray(_)) => Ok(Self::DoubleArray(v.into_iter().map(|i| i as f64).collect())),
+            (Self::IntegerArray(v), Self::DoubleArray(_)) => {
+                Ok(Self::DoubleArray(v.into_iter().map(|i| i as f64).collect()))
+            }
             (v, like) if v.type_id() == like.type_id() => Ok(v),
             (v, like) => Err(format!("expected a {}, got a {} ({v:?})", like.type_name(), v.type_name())),
         }
@@ -166,7 +180,14 @@ pub struct ParamSpec {
 
 impl ParamSpec {
     pub fn new(name: &str, default: ParamValue, unit: &str, description: &str) -> Self {
-        Self { name: name.into(), default, unit: unit.into(), description: description.into(), range: None, read_only: false }
+        Self {
+            name: name.into(),
+            default,
+            unit: unit.into(),
+            description: description.into(),
+            range: None,
+            read_only: false,
+        }
     }
     pub fn double(name: &str, default: f64, unit: &str, description: &str) -> Self {
         Self::new(name, ParamValue::Double(default), unit, description)
@@ -200,16 +221,24 @@ impl ParamSpec {
         let value = value.coerce_to(&self.default)?;
         let out_of = |v: String| Err(format!("{v} is outside [{}]", self.range_text()));
         match (&self.range, &value) {
-            (Some(Range::Double { min, max }), ParamValue::Double(v)) if !(v >= min && v <= max) => out_of(v.to_string()),
-            (Some(Range::Double { min, max }), ParamValue::DoubleArray(vs)) => match vs.iter().find(|v| !(*v >= min && *v <= max)) {
-                Some(v) => out_of(v.to_string()),
-                None => Ok(value),
-            },
-            (Some(Range::Integer { min, max }), ParamValue::Integer(v)) if !(v >= min && v <= max) => out_of(v.to_string()),
-            (Some(Range::Integer { min, max }), ParamValue::IntegerArray(vs)) => match vs.iter().find(|v| !(*v >= min && *v <= max)) {
-                Some(v) => out_of(v.to_string()),
-                None => Ok(value),
-            },
+            (Some(Range::Double { min, max }), ParamValue::Double(v)) if !(v >= min && v <= max) => {
+                out_of(v.to_string())
+            }
+            (Some(Range::Double { min, max }), ParamValue::DoubleArray(vs)) => {
+                match vs.iter().find(|v| !(*v >= min && *v <= max)) {
+                    Some(v) => out_of(v.to_string()),
+                    None => Ok(value),
+                }
+            }
+            (Some(Range::Integer { min, max }), ParamValue::Integer(v)) if !(v >= min && v <= max) => {
+                out_of(v.to_string())
+            }
+            (Some(Range::Integer { min, max }), ParamValue::IntegerArray(vs)) => {
+                match vs.iter().find(|v| !(*v >= min && *v <= max)) {
+                    Some(v) => out_of(v.to_string()),
+                    None => Ok(value),
+                }
+            }
             (_, ParamValue::Double(v)) if !v.is_finite() => Err(format!("{v} is not finite")),
             (_, ParamValue::DoubleArray(vs)) if vs.iter().any(|v| !v.is_finite()) => Err("non-finite element".into()),
             _ => Ok(value),
@@ -327,7 +356,10 @@ fn builtin_specs() -> Vec<ParamSpec> {
 /// (`robot: {arm: {ros__parameters: ...}}` is `/robot/arm`). Entries under a key naming this node
 /// exactly must be declared parameters; entries under wildcard keys (`/**`) for parameters the
 /// node does not have are ignored: they are meant for other nodes.
-pub fn read_params_file(path: &Path, fully_qualified_name: &str) -> Result<Vec<(String, ParamValue, bool)>, ParamError> {
+pub fn read_params_file(
+    path: &Path,
+    fully_qualified_name: &str,
+) -> Result<Vec<(String, ParamValue, bool)>, ParamError> {
     let file_err = |reason: String| ParamError::File { path: path.display().to_string(), reason };
     let text = std::fs::read_to_string(path).map_err(|e| file_err(e.to_string()))?;
     let yaml: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| file_err(format!("not valid YAML: {e}")))?;
@@ -354,7 +386,11 @@ pub fn read_params_file(path: &Path, fully_qualified_name: &str) -> Result<Vec<(
 }
 
 /// Collect (absolute node key, ros__parameters body) from nested mappings.
-fn node_blocks<'a>(value: &'a serde_yaml::Value, path: String, out: &mut Vec<(String, &'a serde_yaml::Value)>) -> Result<(), String> {
+fn node_blocks<'a>(
+    value: &'a serde_yaml::Value,
+    path: String,
+    out: &mut Vec<(String, &'a serde_yaml::Value)>,
+) -> Result<(), String> {
     let serde_yaml::Value::Mapping(map) = value else {
         return Err(format!("`{path}` must be a mapping of node names or `ros__parameters`"));
     };
@@ -474,7 +510,8 @@ impl<P: NodeParams> ParamStore<P> {
         };
         for path in files {
             for (name, value, wildcard) in read_params_file(path, fully_qualified_name)? {
-                set(&name, value, wildcard).map_err(|e| ParamError::File { path: path.display().to_string(), reason: e.to_string() })?;
+                set(&name, value, wildcard)
+                    .map_err(|e| ParamError::File { path: path.display().to_string(), reason: e.to_string() })?;
             }
         }
         for o in overrides {
@@ -636,7 +673,9 @@ mod tests {
         let mut watch = store.watch();
         let e = store.set_all(&[("kp".into(), ParamValue::Double(500.0))]).unwrap_err();
         assert!(e.contains("outside [0, 100]"), "{e}");
-        let e = store.set_all(&[("kd".into(), ParamValue::Double(5.0)), ("kp".into(), ParamValue::Double(2.0))]).unwrap_err();
+        let e = store
+            .set_all(&[("kd".into(), ParamValue::Double(5.0)), ("kp".into(), ParamValue::Double(2.0))])
+            .unwrap_err();
         assert!(e.contains("must not exceed"), "{e}");
         let e = store.set_all(&[("joints".into(), ParamValue::Integer(7))]).unwrap_err();
         assert!(e.contains("read-only"), "{e}");
@@ -664,7 +703,8 @@ mod tests {
 
     #[test]
     fn nested_node_keys_join_with_slashes() {
-        let f = write("robot:\n  arm:\n    ros__parameters:\n      kp: 33.0\n/other:\n  ros__parameters:\n    kp: 1.0\n");
+        let f =
+            write("robot:\n  arm:\n    ros__parameters:\n      kp: 33.0\n/other:\n  ros__parameters:\n    kp: 1.0\n");
         let got = read_params_file(&f, "/robot/arm").unwrap();
         assert_eq!(got, vec![("kp".to_string(), ParamValue::Double(33.0), false)]);
     }

@@ -54,10 +54,9 @@ pub struct ChainJoint {
 impl ChainJoint {
     fn motion(&self, q: f64) -> Isometry3<f64> {
         match self.kind {
-            JointKind::Prismatic => Isometry3::from_parts(
-                Translation3::from(self.axis.into_inner() * q),
-                UnitQuaternion::identity(),
-            ),
+            JointKind::Prismatic => {
+                Isometry3::from_parts(Translation3::from(self.axis.into_inner() * q), UnitQuaternion::identity())
+            }
             _ => Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&self.axis, q)),
         }
     }
@@ -86,9 +85,10 @@ impl SerialChain {
         for &j in &path {
             let mj = &model.joints[j];
             if mj.kind.is_movable() {
-                let next_movable = movable.iter().copied().find(|&m| {
-                    path.iter().position(|&p| p == m) > path.iter().position(|&p| p == j)
-                });
+                let next_movable = movable
+                    .iter()
+                    .copied()
+                    .find(|&m| path.iter().position(|&p| p == m) > path.iter().position(|&p| p == j));
                 let excluded: Vec<usize> = next_movable.into_iter().collect();
                 let (mass, moment) = model.lumped_mass(mj.child, &excluded);
                 let com = if mass > 0.0 { Point3::from(moment / mass) } else { Point3::origin() };

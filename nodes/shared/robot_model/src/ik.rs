@@ -335,7 +335,13 @@ impl IkSolver {
         let mut iterations = 0;
         while iterations < cfg.max_iterations_per_attempt {
             if self.converged(p_err, r_err, mode) {
-                return Attempt { converged: true, iterations, cost, position_error_m: p_err, rotation_error_rad: r_err };
+                return Attempt {
+                    converged: true,
+                    iterations,
+                    cost,
+                    position_error_m: p_err,
+                    rotation_error_rad: r_err,
+                };
             }
             iterations += 1;
             let lambda = mu * (cost + cfg.damping_bias_m2);

@@ -157,8 +157,8 @@ impl RobotModel {
 
     /// Load a model from URDF text.
     pub fn from_urdf_str(text: &str) -> Result<Self> {
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| KinematicsError::UrdfParse { message: e.to_string() })?;
+        let robot =
+            urdf_rs::read_from_string(text).map_err(|e| KinematicsError::UrdfParse { message: e.to_string() })?;
         let mut links = Vec::with_capacity(robot.links.len());
         let mut link_index = HashMap::new();
         for l in &robot.links {
@@ -175,7 +175,9 @@ impl RobotModel {
                 inertial: LinkInertial {
                     mass_kg: l.inertial.mass.value,
                     com_link_m: Point3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
-                    inertia_com_link_kg_m2: link_from_inertial.matrix() * inertia_inertial_frame * link_from_inertial.matrix().transpose(),
+                    inertia_com_link_kg_m2: link_from_inertial.matrix()
+                        * inertia_inertial_frame
+                        * link_from_inertial.matrix().transpose(),
                 },
                 parent_joint: None,
                 child_joints: Vec::new(),
@@ -306,7 +308,12 @@ impl RobotModel {
     /// frame, kg m). Used to lump off-chain bodies into chain segments for gravity.
     /// Rotational inertia (kg m^2) of `link` and everything rigidly attached to it (children
     /// through joints not in `excluded_joints`, at q = 0), about `about_link_m` in `link`'s axes.
-    pub(crate) fn lumped_inertia(&self, link: usize, excluded_joints: &[usize], about_link_m: &Point3<f64>) -> Matrix3<f64> {
+    pub(crate) fn lumped_inertia(
+        &self,
+        link: usize,
+        excluded_joints: &[usize],
+        about_link_m: &Point3<f64>,
+    ) -> Matrix3<f64> {
         let mut total = Matrix3::zeros();
         let mut stack = vec![(link, Isometry3::identity())];
         while let Some((l, link_from_l)) = stack.pop() {

@@ -19,7 +19,8 @@ pub const GREY: Rgb = [200, 200, 200];
 /// Red (maxima).
 pub const RED: Rgb = [220, 30, 30];
 /// A palette for several series.
-pub const PALETTE: [Rgb; 6] = [[31, 119, 180], [44, 160, 44], [255, 127, 14], [148, 103, 189], [140, 86, 75], [23, 190, 207]];
+pub const PALETTE: [Rgb; 6] =
+    [[31, 119, 180], [44, 160, 44], [255, 127, 14], [148, 103, 189], [140, 86, 75], [23, 190, 207]];
 
 /// An RGB image in memory.
 #[derive(Debug, Clone)]
@@ -144,7 +145,8 @@ impl Canvas {
 
     /// Write as an 8-bit RGB PNG.
     pub fn save_png(&self, path: &Path) -> Result<()> {
-        let file = std::fs::File::create(path).map_err(|source| KinematicsError::Io { path: path.to_path_buf(), source })?;
+        let file =
+            std::fs::File::create(path).map_err(|source| KinematicsError::Io { path: path.to_path_buf(), source })?;
         let mut enc = png::Encoder::new(BufWriter::new(file), self.width_px, self.height_px);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);

@@ -234,7 +234,12 @@ pub fn cache_path(cache_dir: &Path, key: &str) -> PathBuf {
 
 /// Compute one slice (see the module docs). `solver` must be the `torso_link` -> `hook_tip`
 /// chain (or any chain whose root is the frame the grid is expressed in).
-pub fn compute_slice(solver: &IkSolver, orientation: HookOrientation, z_m: f64, params: &WorkspaceParams) -> WorkspaceSlice {
+pub fn compute_slice(
+    solver: &IkSolver,
+    orientation: HookOrientation,
+    z_m: f64,
+    params: &WorkspaceParams,
+) -> WorkspaceSlice {
     let step = params.grid_step_m;
     let rot = orientation.target_rotation_in_torso();
     let ix_lo = (params.x_min_m / step).ceil() as i32;
@@ -242,11 +247,12 @@ pub fn compute_slice(solver: &IkSolver, orientation: HookOrientation, z_m: f64, 
     let iy_lo = (params.y_min_m / step).ceil() as i32;
     let iy_hi = (params.y_max_m / step).floor() as i32;
     let in_box = |c: [i32; 2]| c[0] >= ix_lo && c[0] <= ix_hi && c[1] >= iy_lo && c[1] <= iy_hi;
-    let target = |c: [i32; 2]| {
-        Isometry3::from_parts(Translation3::new(c[0] as f64 * step, c[1] as f64 * step, z_m), rot)
-    };
+    let target =
+        |c: [i32; 2]| Isometry3::from_parts(Translation3::new(c[0] as f64 * step, c[1] as f64 * step, z_m), rot);
     let cell_seed = |c: [i32; 2], salt: u64| {
-        fnv1a64(format!("{}:{}:{}:{}:{}", c[0], c[1], (z_m * 1e4).round() as i64, orientation.as_str(), salt).as_bytes())
+        fnv1a64(
+            format!("{}:{}:{}:{}:{}", c[0], c[1], (z_m * 1e4).round() as i64, orientation.as_str(), salt).as_bytes(),
+        )
     };
     let mut ik_calls = 0u64;
     let mid = solver.chain().mid_range();
@@ -273,7 +279,11 @@ pub fn compute_slice(solver: &IkSolver, orientation: HookOrientation, z_m: f64, 
     let mut queue: VecDeque<([i32; 2], Vec<f64>)> = VecDeque::new();
     for c in candidates {
         ik_calls += 1;
-        let budget = IkBudget { max_restarts: params.restarts_per_start_candidate, max_duration: None, rng_seed: cell_seed(c, 0) };
+        let budget = IkBudget {
+            max_restarts: params.restarts_per_start_candidate,
+            max_duration: None,
+            rng_seed: cell_seed(c, 0),
+        };
         if let Ok(sol) = solver.solve(&target(c), &mid, IkMode::Pose, budget) {
             for n in neighbours(c) {
                 queue.push_back((n, sol.q.clone()));
@@ -293,7 +303,8 @@ pub fn compute_slice(solver: &IkSolver, orientation: HookOrientation, z_m: f64, 
         *t += 1;
         let attempt = *t as u64;
         ik_calls += 1;
-        let budget = IkBudget { max_restarts: params.restarts_per_cell, max_duration: None, rng_seed: cell_seed(c, attempt) };
+        let budget =
+            IkBudget { max_restarts: params.restarts_per_cell, max_duration: None, rng_seed: cell_seed(c, attempt) };
         if let Ok(sol) = solver.solve(&target(c), &seed, IkMode::Pose, budget) {
             for n in neighbours(c) {
                 if !solved.contains_key(&n) {
@@ -306,7 +317,8 @@ pub fn compute_slice(solver: &IkSolver, orientation: HookOrientation, z_m: f64, 
     let set: HashSet<[i32; 2]> = solved.keys().copied().collect();
     let mut cells: Vec<[i32; 2]> = set.iter().copied().collect();
     cells.sort_unstable();
-    let boundary: Vec<[i32; 2]> = cells.iter().copied().filter(|&c| neighbours(c).iter().any(|n| !set.contains(n))).collect();
+    let boundary: Vec<[i32; 2]> =
+        cells.iter().copied().filter(|&c| neighbours(c).iter().any(|n| !set.contains(n))).collect();
     WorkspaceSlice {
         orientation,
         z_m,
@@ -397,8 +409,10 @@ pub fn load_or_compute(
         }
     }
     let report = compute_workspace(model, params, threads)?;
-    std::fs::create_dir_all(cache_dir).map_err(|source| KinematicsError::Io { path: cache_dir.to_path_buf(), source })?;
-    let text = serde_json::to_string(&report).map_err(|e| KinematicsError::Cache { path: path.clone(), message: e.to_string() })?;
+    std::fs::create_dir_all(cache_dir)
+        .map_err(|source| KinematicsError::Io { path: cache_dir.to_path_buf(), source })?;
+    let text = serde_json::to_string(&report)
+        .map_err(|e| KinematicsError::Cache { path: path.clone(), message: e.to_string() })?;
     std::fs::write(&path, text).map_err(|source| KinematicsError::Io { path: path.clone(), source })?;
     Ok((report, false))
 }
@@ -410,7 +424,13 @@ pub fn plot_workspace(report: &WorkspaceReport, path: &Path) -> Result<()> {
     let row_h = 560i64;
     let w = 1500i64;
     let mut c = Canvas::new(w as u32, (row_h * report.sweeps.len().max(1) as i64 + 40) as u32);
-    c.text(20, 12, "PLANAR WORKSPACE OF THE HOOK TIP (1 CM GRID, TORSO FRAME) - CF. JAIN AND KEMP 2010 FIG. 7", 2, BLACK);
+    c.text(
+        20,
+        12,
+        "PLANAR WORKSPACE OF THE HOOK TIP (1 CM GRID, TORSO FRAME) - CF. JAIN AND KEMP 2010 FIG. 7",
+        2,
+        BLACK,
+    );
     let p = &report.params;
     for (r, sweep) in report.sweeps.iter().enumerate() {
         let top = 40 + r as i64 * row_h;
@@ -447,7 +467,11 @@ pub fn plot_workspace(report: &WorkspaceReport, path: &Path) -> Result<()> {
         c.disc(sx, sy, 4, BLACK);
         // Right: area vs height.
         let max_area = sweep.slices.iter().map(|s| s.area_m2).fold(0.0, f64::max).max(0.01);
-        let ax2 = Axes { px: (1100, top + 60, 1460, top + 60 + 400), x_range: (0.0, (max_area * 1.15 * 10.0).ceil() / 10.0), y_range: (p.z_min_m, p.z_max_m) };
+        let ax2 = Axes {
+            px: (1100, top + 60, 1460, top + 60 + 400),
+            x_range: (0.0, (max_area * 1.15 * 10.0).ceil() / 10.0),
+            y_range: (p.z_min_m, p.z_max_m),
+        };
         ax2.draw_frame(&mut c, if max_area > 0.3 { 0.1 } else { 0.05 }, 0.1, "AREA (M2)", "Z (M)");
         let mut prev: Option<(i64, i64)> = None;
         for s in &sweep.slices {

@@ -2,13 +2,13 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use robot_model::{
-    epc_arm_chain, frames, HookOrientation, IkBudget, IkConfig, IkError, IkMode, IkSolver, KinematicsError,
-    RobotModel, SerialChain, GRAVITY_Z_UP_M_PER_S2,
-};
 use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use robot_model::{
+    epc_arm_chain, frames, HookOrientation, IkBudget, IkConfig, IkError, IkMode, IkSolver, KinematicsError, RobotModel,
+    SerialChain, GRAVITY_Z_UP_M_PER_S2,
+};
 
 fn model() -> RobotModel {
     RobotModel::epc_robot().expect("repository URDF loads")
@@ -268,7 +268,8 @@ fn ik_reaches_random_reachable_hook_poses_from_a_mid_range_seed() {
 fn ik_position_mode_ignores_orientation() {
     let solver = arm_solver();
     let target = Isometry3::from_parts(Translation3::new(0.45, -0.25, -0.25), Default::default());
-    let sol = solver.solve(&target, &solver.chain().mid_range(), IkMode::Position, IkBudget::deterministic(50)).unwrap();
+    let sol =
+        solver.solve(&target, &solver.chain().mid_range(), IkMode::Position, IkBudget::deterministic(50)).unwrap();
     let reached = solver.chain().fk(&sol.q).unwrap();
     assert!((reached.translation.vector - target.translation.vector).norm() <= 1e-4);
 }
@@ -276,10 +277,8 @@ fn ik_position_mode_ignores_orientation() {
 #[test]
 fn ik_is_reproducible_without_a_time_budget() {
     let solver = arm_solver();
-    let target = Isometry3::from_parts(
-        Translation3::new(0.5, -0.2, -0.3),
-        HookOrientation::Left.target_rotation_in_torso(),
-    );
+    let target =
+        Isometry3::from_parts(Translation3::new(0.5, -0.2, -0.3), HookOrientation::Left.target_rotation_in_torso());
     let a = solver.solve(&target, &[0.0; 7], IkMode::Pose, IkBudget::deterministic(300)).unwrap();
     let b = solver.solve(&target, &[0.0; 7], IkMode::Pose, IkBudget::deterministic(300)).unwrap();
     assert_eq!(a, b);
@@ -330,10 +329,21 @@ fn mass_matrix_is_spd_and_matches_kinetic_energy_from_finite_differences() {
     assert!((m[(0, 0)] - with_torso.moving_mass_kg()).abs() < 1e-9);
 
     let arm = model.chain("torso_link", "hook_tip").unwrap();
-    let links: Vec<&str> = ["arm_link0", "arm_link1", "arm_link2", "arm_link3", "arm_link4", "arm_link5", "arm_link6", "ft_sensor_link", "hook_link", "hook_tip"]
-        .into_iter()
-        .filter(|l| model.has_link(l))
-        .collect();
+    let links: Vec<&str> = [
+        "arm_link0",
+        "arm_link1",
+        "arm_link2",
+        "arm_link3",
+        "arm_link4",
+        "arm_link5",
+        "arm_link6",
+        "ft_sensor_link",
+        "hook_link",
+        "hook_tip",
+    ]
+    .into_iter()
+    .filter(|l| model.has_link(l))
+    .collect();
     let q = DVector::from_vec(vec![0.4, 0.3, -0.2, 1.2, 0.5, -0.3, 0.2]);
     let qd = DVector::from_vec(vec![0.5, -0.4, 0.3, 0.2, -0.6, 0.7, 0.1]);
     let h = 1e-6;

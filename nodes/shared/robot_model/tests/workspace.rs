@@ -2,9 +2,9 @@
 
 use std::collections::HashSet;
 
+use nalgebra::Vector3;
 use robot_model::workspace::{cache_key, compute_slice, load_or_compute, plot_workspace, WorkspaceParams};
 use robot_model::{epc_arm_chain, HookOrientation, IkConfig, IkSolver, RobotModel};
-use nalgebra::Vector3;
 
 fn coarse_params() -> WorkspaceParams {
     WorkspaceParams {
@@ -44,7 +44,12 @@ fn every_workspace_cell_has_a_hook_pose_solution_and_the_boundary_touches_the_ou
         for p in slice.points_m().iter().step_by(17) {
             let target = nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], -0.2), rot);
             let sol = solver
-                .solve(&target, &solver.chain().mid_range(), robot_model::IkMode::Pose, robot_model::IkBudget::deterministic(300))
+                .solve(
+                    &target,
+                    &solver.chain().mid_range(),
+                    robot_model::IkMode::Pose,
+                    robot_model::IkBudget::deterministic(300),
+                )
                 .expect("workspace cell solvable");
             let reached = solver.chain().fk(&sol.q).unwrap();
             assert!((reached.translation.vector - Vector3::new(p[0], p[1], -0.2)).norm() < 1e-3);

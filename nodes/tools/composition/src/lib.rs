@@ -39,7 +39,9 @@
 pub mod trial;
 pub mod trial_plot;
 
-use arm_impedance_core::{ImpedanceCommand, ImpedanceController, ImpedanceError, ImpedanceGains, JepReport, JointEquilibrium};
+use arm_impedance_core::{
+    ImpedanceCommand, ImpedanceController, ImpedanceError, ImpedanceGains, JepReport, JointEquilibrium,
+};
 use mock_hardware_core::{ArmCommand, ArmState, GroundTruth, SimConfig, SimError, Simulation};
 
 /// Errors of the composition: those of its parts, and bad arguments.
@@ -125,7 +127,12 @@ impl ArmLoop {
 
     /// Set the JEP from named joints, as the `arm/jep` topic does (a subset keeps the other
     /// joints; with no JEP yet they take the current measured position, as in the node).
-    pub fn set_jep_named(&mut self, names: &[String], positions_rad: &[f64], stiffness_scale: &[f64]) -> Result<JepReport> {
+    pub fn set_jep_named(
+        &mut self,
+        names: &[String],
+        positions_rad: &[f64],
+        stiffness_scale: &[f64],
+    ) -> Result<JepReport> {
         let q_now = self.sim.state().position_rad;
         Ok(self.controller.set_jep_named(names, positions_rad, stiffness_scale, &q_now)?)
     }

@@ -19,15 +19,15 @@
 //! the true radius is the horizontal distance from the hinge axis to the hook tip at the start
 //! (the circle the estimator fits is the hook tip's, which sits ~1 cm off the bar centre).
 
+use arm_impedance_core::ImpedanceGains;
 use cep_controller_core::{
     CepConfig, CepController, Inputs, MechanismEstimate, PullGoal, StopReason, TickOutput, Wrench,
 };
 use kinematics_estimator_core::{Estimator, EstimatorConfig, Kind};
-use arm_impedance_core::ImpedanceGains;
-use robot_model::{epc_arm_chain, frames, HookOrientation, RobotModel, SerialChain};
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::{hooked_start, MechanismKind, SimConfig, TargetPosition};
 use nalgebra::{Point3, Vector3};
+use robot_model::{epc_arm_chain, frames, HookOrientation, RobotModel, SerialChain};
 
 use crate::{ArmLoop, CompositionError, Result};
 
@@ -161,11 +161,7 @@ pub fn to_mechanism_estimate(
     let mut m = MechanismEstimate::unknown(stamp_s);
     m.kind = e.kind;
     m.num_points = e.num_points.min(u32::MAX as usize) as u32;
-    m.fit_residual_m = if e.rms_residual_m.is_finite() {
-        e.rms_residual_m
-    } else {
-        0.0
-    };
+    m.fit_residual_m = if e.rms_residual_m.is_finite() { e.rms_residual_m } else { 0.0 };
     match e.kind {
         Kind::Rotary => {
             m.center_odom_m = Point3::new(e.center_m.x, e.center_m.y, mean_z_m);
@@ -185,12 +181,8 @@ pub fn to_mechanism_estimate(
 fn hook_tip_world(arm: &SerialChain, lift: &SerialChain, loop_: &ArmLoop) -> Result<Vector3<f64>> {
     let s = loop_.state();
     let base = loop_.ground_truth().world_from_base_link;
-    let torso = lift
-        .fk(&[s.torso_position_m])
-        .map_err(|e| CompositionError::Sim(e.into()))?;
-    let tip = arm
-        .fk(&s.position_rad)
-        .map_err(|e| CompositionError::Sim(e.into()))?;
+    let torso = lift.fk(&[s.torso_position_m]).map_err(|e| CompositionError::Sim(e.into()))?;
+    let tip = arm.fk(&s.position_rad).map_err(|e| CompositionError::Sim(e.into()))?;
     Ok((base * torso * tip).translation.vector)
 }
 
@@ -207,18 +199,13 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
     arm_loop.run_for(cfg.settle_s)?;
 
     let arm = epc_arm_chain(&model).map_err(|e| CompositionError::Sim(e.into()))?;
-    let lift = model
-        .chain(frames::BASE, frames::TORSO)
-        .map_err(|e| CompositionError::Sim(e.into()))?;
-    let mut estimator = Estimator::new(cfg.estimator.clone())
-        .map_err(|e| CompositionError::Component(e.to_string()))?;
-    let mut cep = CepController::new(&model, cfg.cep.clone())
-        .map_err(|e| CompositionError::Component(e.to_string()))?;
+    let lift = model.chain(frames::BASE, frames::TORSO).map_err(|e| CompositionError::Sim(e.into()))?;
+    let mut estimator =
+        Estimator::new(cfg.estimator.clone()).map_err(|e| CompositionError::Component(e.to_string()))?;
+    let mut cep =
+        CepController::new(&model, cfg.cep.clone()).map_err(|e| CompositionError::Component(e.to_string()))?;
     let truth0 = arm_loop.ground_truth();
-    let mech0 = truth0
-        .mechanism
-        .clone()
-        .ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
+    let mech0 = truth0.mechanism.clone().ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
     let tip0 = truth0.world_from_hook_tip.translation.vector;
     let radius_true_m = match kind {
         MechanismKind::Rotary => (tip0 - mech0.axis_point_world_m).xy().norm(),
@@ -230,26 +217,20 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
     let mut ft_n = 0usize;
     let mut wrench = Wrench::zero();
     let mut estimate: Option<MechanismEstimate> = None;
-    let inputs =
-        |loop_: &ArmLoop, time_s: f64, wrench: Wrench, estimate: Option<MechanismEstimate>| {
-            let s = loop_.state();
-            Inputs {
-                time_s,
-                q_arm: s.position_rad,
-                torso_m: s.torso_position_m,
-                odom_from_base: loop_.ground_truth().world_from_base_link,
-                wrench_ft: wrench,
-                estimate,
-            }
-        };
-    let t0 = arm_loop.time_s();
-    let goal = PullGoal {
-        hook,
-        goal_angle_rad: cfg.goal_angle_rad,
-        goal_distance_m: cfg.goal_distance_m,
+    let inputs = |loop_: &ArmLoop, time_s: f64, wrench: Wrench, estimate: Option<MechanismEstimate>| {
+        let s = loop_.state();
+        Inputs {
+            time_s,
+            q_arm: s.position_rad,
+            torso_m: s.torso_position_m,
+            odom_from_base: loop_.ground_truth().world_from_base_link,
+            wrench_ft: wrench,
+            estimate,
+        }
     };
-    cep.start(goal, &inputs(&arm_loop, t0, wrench, None))
-        .map_err(|e| CompositionError::Component(e.to_string()))?;
+    let t0 = arm_loop.time_s();
+    let goal = PullGoal { hook, goal_angle_rad: cfg.goal_angle_rad, goal_distance_m: cfg.goal_distance_m };
+    cep.start(goal, &inputs(&arm_loop, t0, wrench, None)).map_err(|e| CompositionError::Component(e.to_string()))?;
     let mut samples = Vec::new();
     let mut last: Option<TickOutput> = None;
     let (mut cep_tick_us, mut estimate_us) = (Vec::new(), Vec::new());
@@ -264,10 +245,7 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         let now = arm_loop.time_s();
         if k % ft_window as u64 == 0 {
             let m = |i: usize| ft_sum[i] / ft_n as f64;
-            wrench = Wrench {
-                force_n: Vector3::new(m(0), m(1), m(2)),
-                torque_nm: Vector3::new(m(3), m(4), m(5)),
-            };
+            wrench = Wrench { force_n: Vector3::new(m(0), m(1), m(2)), torque_nm: Vector3::new(m(3), m(4), m(5)) };
             ft_sum = [0.0; 6];
             ft_n = 0;
             estimator.push_world(&hook_tip_world(&arm, &lift, &arm_loop)?);
@@ -280,7 +258,9 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         }
         if k % 100 == 0 {
             let started = std::time::Instant::now();
-            let out = cep.tick(&inputs(&arm_loop, now, wrench, estimate)).map_err(|e| CompositionError::Component(e.to_string()))?;
+            let out = cep
+                .tick(&inputs(&arm_loop, now, wrench, estimate))
+                .map_err(|e| CompositionError::Component(e.to_string()))?;
             cep_tick_us.push(started.elapsed().as_secs_f64() * 1e6);
             arm_loop.set_jep_position(out.jep)?;
             let truth = arm_loop.ground_truth();
@@ -322,17 +302,11 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         kind,
         hook,
         stop: stop.as_ref().map(|s| s.reason),
-        message: stop
-            .map(|s| s.message)
-            .unwrap_or_else(|| format!("no stop within {} s", cfg.max_duration_s)),
+        message: stop.map(|s| s.message).unwrap_or_else(|| format!("no stop within {} s", cfg.max_duration_s)),
         opening_true,
         opening_estimated: final_est.opening,
         estimated_kind: final_est.kind,
-        radius_estimated_m: if final_est.kind == Kind::Rotary {
-            final_est.radius_m
-        } else {
-            0.0
-        },
+        radius_estimated_m: if final_est.kind == Kind::Rotary { final_est.radius_m } else { 0.0 },
         radius_true_m,
         success,
         hooked_at_stop: truth.hook_contact_points > 0,
@@ -340,14 +314,8 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         samples,
         cep_tick_us,
         estimate_us,
-        center_estimated_m: (final_est.kind == Kind::Rotary).then(|| {
-            Point3::new(
-                final_est.center_m.x,
-                final_est.center_m.y,
-                estimator.mean_z_m(),
-            )
-        }),
-        hinge_true_m: (kind == MechanismKind::Rotary)
-            .then(|| Point3::from(mech0.axis_point_world_m)),
+        center_estimated_m: (final_est.kind == Kind::Rotary)
+            .then(|| Point3::new(final_est.center_m.x, final_est.center_m.y, estimator.mean_z_m())),
+        hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(mech0.axis_point_world_m)),
     })
 }

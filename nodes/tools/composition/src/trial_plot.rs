@@ -16,11 +16,7 @@ const FIT: Rgb = PALETTE[1];
 fn nice_tick(span: f64) -> f64 {
     let raw = span / 6.0;
     let p = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * p)
-        .find(|t| *t >= raw)
-        .unwrap_or(10.0 * p)
+    [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|t| *t >= raw).unwrap_or(10.0 * p)
 }
 
 fn polyline(c: &mut Canvas, ax: &Axes, pts: &[(f64, f64)], col: Rgb) {
@@ -38,23 +34,15 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
     let (open, unit) = r.opening_display();
     let title = format!(
         "{} (HOOK {}): OPENED {open:.2} {unit}, STOP {}, FIXED BASE",
-        if r.paper_name.is_empty() {
-            &r.name
-        } else {
-            &r.paper_name
-        },
+        if r.paper_name.is_empty() { &r.name } else { &r.paper_name },
         r.hook,
-        r.stop
-            .map_or_else(|| "TIME LIMIT".to_string(), |s| format!("{s:?}"))
+        r.stop.map_or_else(|| "TIME LIMIT".to_string(), |s| format!("{s:?}"))
     );
     c.text(20, 14, &title.to_uppercase(), 2, BLACK);
 
     // Top view, equal scale: x (into the mechanism) horizontal, y (left) vertical.
-    let mut pts: Vec<(f64, f64)> = r
-        .samples
-        .iter()
-        .flat_map(|s| [(s.hook_tip_m.x, s.hook_tip_m.y), (s.cep_m.x, s.cep_m.y)])
-        .collect();
+    let mut pts: Vec<(f64, f64)> =
+        r.samples.iter().flat_map(|s| [(s.hook_tip_m.x, s.hook_tip_m.y), (s.cep_m.x, s.cep_m.y)]).collect();
     if let Some(h) = r.hinge_true_m {
         pts.push((h.x, h.y));
     }
@@ -81,21 +69,12 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
         y_range: (cy - span / 2.0, cy + span / 2.0),
     };
     let tick = nice_tick(span);
-    ax.draw_frame(
-        &mut c,
-        tick,
-        tick,
-        "X (M, WORLD: INTO THE MECHANISM)",
-        "Y (M, WORLD: LEFT)",
-    );
+    ax.draw_frame(&mut c, tick, tick, "X (M, WORLD: INTO THE MECHANISM)", "Y (M, WORLD: LEFT)");
     if let (Some(cc), true) = (r.center_estimated_m, r.radius_estimated_m > 0.0) {
         let circle: Vec<(f64, f64)> = (0..=360)
             .map(|k| {
                 let a = (k as f64).to_radians();
-                (
-                    cc.x + r.radius_estimated_m * a.cos(),
-                    cc.y + r.radius_estimated_m * a.sin(),
-                )
+                (cc.x + r.radius_estimated_m * a.cos(), cc.y + r.radius_estimated_m * a.sin())
             })
             .filter(|(x, y)| (x - cx).abs() < span / 2.0 && (y - cy).abs() < span / 2.0)
             .collect();
@@ -112,30 +91,18 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
         let (x, y) = ax.to_px(h.x, h.y);
         c.disc(x, y, 5, RED);
     }
-    let tip: Vec<(f64, f64)> = r
-        .samples
-        .iter()
-        .map(|s| (s.hook_tip_m.x, s.hook_tip_m.y))
-        .collect();
+    let tip: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.hook_tip_m.x, s.hook_tip_m.y)).collect();
     let cep: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.cep_m.x, s.cep_m.y)).collect();
     polyline(&mut c, &ax, &cep, CEP);
     polyline(&mut c, &ax, &tip, TIP);
-    let legend = [
-        (TIP, "HOOK TIP"),
-        (CEP, "CEP"),
-        (FIT, "FITTED CIRCLE, CENTRE"),
-        (RED, "TRUE HINGE"),
-    ];
+    let legend = [(TIP, "HOOK TIP"), (CEP, "CEP"), (FIT, "FITTED CIRCLE, CENTRE"), (RED, "TRUE HINGE")];
     for (i, (col, label)) in legend.iter().enumerate() {
         let y = 100 + 24 * i as i64;
         c.fill_rect(130, y, 150, y + 12, *col);
         c.text(158, y - 1, label, 2, BLACK);
     }
     let radius = if r.radius_estimated_m > 0.0 {
-        format!(
-            "EST. RADIUS {:.3} M, TRUE {:.3} M",
-            r.radius_estimated_m, r.radius_true_m
-        )
+        format!("EST. RADIUS {:.3} M, TRUE {:.3} M", r.radius_estimated_m, r.radius_true_m)
     } else {
         format!("ESTIMATE: {:?}", r.estimated_kind).to_uppercase()
     };
@@ -143,30 +110,11 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
 
     // Force over time.
     let end = r.samples.last().map_or(1.0, |s| s.t_s).max(1.0);
-    let fmax = r
-        .samples
-        .iter()
-        .map(|s| s.force_n.max(s.force_threshold_n))
-        .fold(10.0, f64::max)
-        * 1.05;
-    let fx = Axes {
-        px: (850, 90, 1460, 670),
-        x_range: (0.0, end),
-        y_range: (0.0, fmax),
-    };
-    fx.draw_frame(
-        &mut c,
-        nice_tick(end),
-        nice_tick(fmax),
-        "TIME (S)",
-        "WRIST FORCE (N)",
-    );
+    let fmax = r.samples.iter().map(|s| s.force_n.max(s.force_threshold_n)).fold(10.0, f64::max) * 1.05;
+    let fx = Axes { px: (850, 90, 1460, 670), x_range: (0.0, end), y_range: (0.0, fmax) };
+    fx.draw_frame(&mut c, nice_tick(end), nice_tick(fmax), "TIME (S)", "WRIST FORCE (N)");
     let f: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t_s, s.force_n)).collect();
-    let th: Vec<(f64, f64)> = r
-        .samples
-        .iter()
-        .map(|s| (s.t_s, s.force_threshold_n))
-        .collect();
+    let th: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t_s, s.force_threshold_n)).collect();
     polyline(&mut c, &fx, &th, RED);
     polyline(&mut c, &fx, &f, TIP);
     for (i, (col, label)) in [(TIP, "|F|"), (RED, "F_TH, EQ. (7)(8)")].iter().enumerate() {

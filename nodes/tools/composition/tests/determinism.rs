@@ -14,7 +14,9 @@ fn run() -> Vec<u64> {
         let jep: [f64; 7] = std::array::from_fn(|i| q0[i] + 0.2 * (1.5 * t + i as f64).sin());
         arm.set_jep_position(jep).expect("finite JEP");
         if k == 5 {
-            arm.sim_mut().apply_external_wrench("hook_tip", Vector3::new(3.0, -2.0, -4.0), Vector3::zeros(), 0.3).expect("hook_tip");
+            arm.sim_mut()
+                .apply_external_wrench("hook_tip", Vector3::new(3.0, -2.0, -4.0), Vector3::zeros(), 0.3)
+                .expect("hook_tip");
         }
         arm.run_for_with(0.1, |a| {
             let (s, t) = (a.state(), a.ground_truth());

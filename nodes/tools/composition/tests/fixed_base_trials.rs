@@ -25,7 +25,12 @@ fn a_right_door_opens_until_the_reach_ends_and_its_radius_is_estimated() {
     // and the final one is within 3 cm.
     let true_r = r.radius_true_m;
     for s in r.samples.iter().filter(|s| s.opening_true.to_degrees() > 30.0) {
-        assert!((s.radius_estimated_m - true_r).abs() < 0.07, "radius {} vs {true_r} at {:.1} s", s.radius_estimated_m, s.t_s);
+        assert!(
+            (s.radius_estimated_m - true_r).abs() < 0.07,
+            "radius {} vs {true_r} at {:.1} s",
+            s.radius_estimated_m,
+            s.t_s
+        );
     }
     let final_r = r.radius_estimated_m;
     assert!((final_r - true_r).abs() < 0.03, "radius {final_r} vs {true_r}");
@@ -37,12 +42,7 @@ fn a_right_door_opens_until_the_reach_ends_and_its_radius_is_estimated() {
 #[test]
 fn a_left_door_opens_and_stops_for_a_reason() {
     let r = run("left_door_2");
-    assert!(
-        r.opening_true.to_degrees() > 20.0,
-        "opened {:.1} deg: {}",
-        r.opening_true.to_degrees(),
-        r.message
-    );
+    assert!(r.opening_true.to_degrees() > 20.0, "opened {:.1} deg: {}", r.opening_true.to_degrees(), r.message);
     assert!(r.stop.is_some(), "{}", r.message);
     assert_ne!(r.stop, Some(StopReason::HookSlipped), "{}", r.message);
 }
@@ -50,12 +50,7 @@ fn a_left_door_opens_and_stops_for_a_reason() {
 #[test]
 fn a_drawer_opens_past_the_papers_30_cm_and_is_classified_prismatic() {
     let r = run("drawer_1");
-    assert!(
-        r.opening_true > 0.30,
-        "opened {:.3} m: {}",
-        r.opening_true,
-        r.message
-    );
+    assert!(r.opening_true > 0.30, "opened {:.3} m: {}", r.opening_true, r.message);
     assert!(r.success);
     assert_eq!(r.estimated_kind, Kind::Prismatic);
 }

@@ -4,8 +4,8 @@
 
 mod common;
 
-use composition::ArmLoop;
 use arm_impedance_core::JointEquilibrium;
+use composition::ArmLoop;
 use mock_hardware_core::SimConfig;
 
 fn worst_deviation_deg(q0: [f64; 7], stiffness_scale: [f64; 5]) -> f64 {

@@ -4,8 +4,8 @@
 
 mod common;
 
-use composition::{to_arm_command, ArmLoop, CompositionError};
 use arm_impedance_core::ImpedanceError;
+use composition::{to_arm_command, ArmLoop, CompositionError};
 use mock_hardware_core::{ArmCommand, ArmCommandMode};
 
 #[test]
@@ -19,7 +19,10 @@ fn non_finite_jep_is_rejected_and_the_arm_keeps_its_jep() {
         let mut q = jep;
         q[2] = bad;
         let err = arm.set_jep_position(q).expect_err("non-finite JEP must be rejected");
-        assert!(matches!(&err, CompositionError::Impedance(e) if matches!(**e, ImpedanceError::NonFinite { .. })), "{err}");
+        assert!(
+            matches!(&err, CompositionError::Impedance(e) if matches!(**e, ImpedanceError::NonFinite { .. })),
+            "{err}"
+        );
         let names = vec!["arm_j1".to_string()];
         assert!(arm.set_jep_named(&names, &[bad], &[]).is_err());
     }

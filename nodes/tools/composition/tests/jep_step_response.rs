@@ -28,7 +28,9 @@ fn jep_step_settles_every_joint_within_0_5_deg_inside_2_s_and_stays() {
         }
     })
     .expect("valid duration");
-    eprintln!("inside the 0.5 deg band from t = {last_outside_s:.3} s; worst error after 2 s {worst_after_2s_deg:.4} deg");
+    eprintln!(
+        "inside the 0.5 deg band from t = {last_outside_s:.3} s; worst error after 2 s {worst_after_2s_deg:.4} deg"
+    );
     assert!(last_outside_s < 2.0, "some joint was outside the 0.5 deg band at t = {last_outside_s} s");
     assert!(worst_after_2s_deg < 0.5);
     assert_eq!(arm.hold_commands(), 0);

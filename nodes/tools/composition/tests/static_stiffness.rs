@@ -11,11 +11,11 @@
 
 mod common;
 
-use composition::ArmLoop;
 use arm_impedance_core::{NOMINAL_POSTURE_DEG, PAPER_STIFFNESS_NM_PER_RAD};
-use robot_model::{epc_arm_chain, frames, RobotModel};
+use composition::ArmLoop;
 use mock_hardware_core::SimConfig;
 use nalgebra::Vector3;
+use robot_model::{epc_arm_chain, frames, RobotModel};
 
 #[test]
 fn hook_tip_force_deflects_j0_to_j4_by_tau_ext_over_kp_within_10_percent() {
@@ -29,7 +29,9 @@ fn hook_tip_force_deflects_j0_to_j4_by_tau_ext_over_kp_within_10_percent() {
     let torso = arm.ground_truth().world_from_torso_link;
     assert!(torso.rotation.angle() < 1e-9, "torso frame rotated from the world by {} rad", torso.rotation.angle());
 
-    arm.sim_mut().apply_external_wrench(frames::HOOK_TIP, force_world_n, Vector3::zeros(), 0.0).expect("hook_tip exists");
+    arm.sim_mut()
+        .apply_external_wrench(frames::HOOK_TIP, force_world_n, Vector3::zeros(), 0.0)
+        .expect("hook_tip exists");
     arm.run_for(3.5).expect("valid duration");
     // Average the true joint angles over the last 0.5 s (settled; averages out the residual
     // motion driven by sensor noise).

@@ -41,7 +41,8 @@ struct EchoParams {
 impl NodeParams for EchoParams {
     fn declare() -> Vec<ParamSpec> {
         vec![
-            ParamSpec::double("tick_rate_hz", 10.0, "Hz", "Rate of the tick topic on the node clock.").range(0.1, 1000.0),
+            ParamSpec::double("tick_rate_hz", 10.0, "Hz", "Rate of the tick topic on the node clock.")
+                .range(0.1, 1000.0),
             ParamSpec::double("gain", 1.0, "1", "Factor applied to echoed std_msgs/Float64.").range(-100.0, 100.0),
             ParamSpec::string("prefix", "", "Text prepended to echoed std_msgs/String."),
         ]
@@ -113,13 +114,18 @@ fn no_check<M>(_: &str, _: &M) -> Result<(), InputError> {
 
 fn check_kinematics(topic: &str, m: &MechanismKinematics) -> Result<(), InputError> {
     if m.kind > MechanismKinematics::KIND_PRISMATIC {
-        return Err(InputError::Malformed { topic: topic.into(), reason: format!("field `kind` = {} is not a known kind", m.kind) });
+        return Err(InputError::Malformed {
+            topic: topic.into(),
+            reason: format!("field `kind` = {} is not a known kind", m.kind),
+        });
     }
     epc_ros::guard::check_range(topic, "radius", m.radius, 0.0, 1e3).map(|_| ())
 }
 
 fn check_jep(topic: &str, m: &JointEquilibriumPoint) -> Result<(), InputError> {
-    if m.name.len() != m.position.len() || !(m.stiffness_scale.is_empty() || m.stiffness_scale.len() == m.position.len()) {
+    if m.name.len() != m.position.len()
+        || !(m.stiffness_scale.is_empty() || m.stiffness_scale.len() == m.position.len())
+    {
         return Err(InputError::Malformed {
             topic: topic.into(),
             reason: format!(
@@ -143,7 +149,11 @@ fn check_self_test(goal: &SelfTestGoal) -> Result<(), String> {
     Ok(())
 }
 
-async fn self_test(clock: RosClock, goal: SelfTestGoal, mut ctx: GoalContext<SelfTestFeedback>) -> GoalOutcome<SelfTestResult> {
+async fn self_test(
+    clock: RosClock,
+    goal: SelfTestGoal,
+    mut ctx: GoalContext<SelfTestFeedback>,
+) -> GoalOutcome<SelfTestResult> {
     let mut rate = Rate::new(clock.clone(), Duration::from_secs_f64(goal.period));
     let mut first = None;
     let mut last = 0;
@@ -161,7 +171,12 @@ async fn self_test(clock: RosClock, goal: SelfTestGoal, mut ctx: GoalContext<Sel
         }
     }
     let elapsed = (last - first.unwrap_or(last)) as f64 * 1e-9;
-    GoalOutcome::Succeeded(SelfTestResult { success: true, steps_done: goal.steps, elapsed, message: format!("{} checks passed", goal.steps) })
+    GoalOutcome::Succeeded(SelfTestResult {
+        success: true,
+        steps_done: goal.steps,
+        elapsed,
+        message: format!("{} checks passed", goal.steps),
+    })
 }
 
 async fn run() -> anyhow::Result<()> {
@@ -169,11 +184,29 @@ async fn run() -> anyhow::Result<()> {
     let logger = node.logger();
     let counters = Arc::new(Counters { enabled: AtomicBool::new(true), ..Default::default() });
 
-    spawn_echo::<StringMsg>(&mut node, "chatter", "chatter_echo", counters.clone(), no_check, |m, p| StringMsg { data: format!("{}{}", p.prefix, m.data) })?;
-    spawn_echo::<Float64>(&mut node, "value", "value_echo", counters.clone(), no_check, |m, p| Float64 { data: m.data * p.gain })?;
+    spawn_echo::<StringMsg>(&mut node, "chatter", "chatter_echo", counters.clone(), no_check, |m, p| StringMsg {
+        data: format!("{}{}", p.prefix, m.data),
+    })?;
+    spawn_echo::<Float64>(&mut node, "value", "value_echo", counters.clone(), no_check, |m, p| Float64 {
+        data: m.data * p.gain,
+    })?;
     spawn_echo::<PoseStamped>(&mut node, "pose", "pose_echo", counters.clone(), no_check, |m, _| m)?;
-    spawn_echo::<MechanismKinematics>(&mut node, "kinematics", "kinematics_echo", counters.clone(), check_kinematics, |m, _| m)?;
-    spawn_echo::<JointEquilibriumPoint>(&mut node, "joint_equilibrium", "joint_equilibrium_echo", counters.clone(), check_jep, |m, _| m)?;
+    spawn_echo::<MechanismKinematics>(
+        &mut node,
+        "kinematics",
+        "kinematics_echo",
+        counters.clone(),
+        check_kinematics,
+        |m, _| m,
+    )?;
+    spawn_echo::<JointEquilibriumPoint>(
+        &mut node,
+        "joint_equilibrium",
+        "joint_equilibrium_echo",
+        counters.clone(),
+        check_jep,
+        |m, _| m,
+    )?;
 
     // tick: a rate loop on the node clock; follows a changed tick_rate_hz.
     let tick_pub = node.publisher::<Header>("tick", qos::reliable())?;
@@ -215,14 +248,21 @@ async fn run() -> anyhow::Result<()> {
     let c = counters.clone();
     tokio::spawn(epc_ros::service::serve::<SetBool, _, _>(enable, logger.clone(), "~/enable".into(), move |req| {
         let was = c.enabled.swap(req.data, Ordering::Relaxed);
-        std::future::ready(SetBoolResponse { success: true, message: format!("echo was {}, now {}", on_off(was), on_off(req.data)) })
+        std::future::ready(SetBoolResponse {
+            success: true,
+            message: format!("echo was {}, now {}", on_off(was), on_off(req.data)),
+        })
     }));
 
     let server = node.action_server::<SelfTest>("~/self_test")?;
     let clock = node.clock();
-    tokio::spawn(epc_ros::action::serve::<SelfTest, _, _, _>(server, logger.clone(), node.shutdown(), check_self_test, move |goal, ctx| {
-        self_test(clock.clone(), goal, ctx)
-    }));
+    tokio::spawn(epc_ros::action::serve::<SelfTest, _, _, _>(
+        server,
+        logger.clone(),
+        node.shutdown(),
+        check_self_test,
+        move |goal, ctx| self_test(clock.clone(), goal, ctx),
+    ));
 
     logger.info(&format!("ready: {} (use_sim_time={})", node.fully_qualified_name(), node.clock().is_sim()));
     node.shutdown().wait().await;

@@ -5,8 +5,8 @@
 #![allow(dead_code)]
 
 use cep_controller_core::*;
-use robot_model::{frames, IkBudget, IkConfig, IkMode, IkSolver, RobotModel, SerialChain};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use robot_model::{frames, IkBudget, IkConfig, IkMode, IkSolver, RobotModel, SerialChain};
 
 pub const TORSO_M: f64 = 0.3;
 pub const START_TIP_TORSO_M: [f64; 3] = [0.45, -0.15, -0.2];
@@ -25,13 +25,7 @@ impl Rig {
         let model = RobotModel::epc_robot().unwrap();
         let arm = model.chain(frames::TORSO, frames::HOOK_TIP).unwrap();
         let lift = model.chain(frames::BASE, frames::TORSO).unwrap();
-        Self {
-            model,
-            arm,
-            lift,
-            odom_from_base,
-            torso_m: TORSO_M,
-        }
+        Self { model, arm, lift, odom_from_base, torso_m: TORSO_M }
     }
 
     pub fn identity() -> Self {
@@ -57,19 +51,13 @@ impl Rig {
     /// The hooked start posture for `hook` (IK, seeded with the impedance node's nominal posture).
     pub fn start_q(&self, hook: HookOrientation) -> [f64; 7] {
         let solver = IkSolver::new(self.arm.clone(), IkConfig::default()).unwrap();
-        let seed: Vec<f64> = [-1.7f64, 29.6, -9.6, 113.2, 29.8, -13.8, 19.8]
-            .iter()
-            .map(|d| d.to_radians())
-            .collect();
+        let seed: Vec<f64> = [-1.7f64, 29.6, -9.6, 113.2, 29.8, -13.8, 19.8].iter().map(|d| d.to_radians()).collect();
         let [x, y, z] = match hook {
             HookOrientation::Up => START_TIP_TORSO_M,
             HookOrientation::Left => START_TIP_LEFT_TORSO_M,
         };
-        let target =
-            Isometry3::from_parts(Translation3::new(x, y, z), hook.target_rotation_in_torso());
-        let sol = solver
-            .solve(&target, &seed, IkMode::Pose, IkBudget::deterministic(200))
-            .unwrap();
+        let target = Isometry3::from_parts(Translation3::new(x, y, z), hook.target_rotation_in_torso());
+        let sol = solver.solve(&target, &seed, IkMode::Pose, IkBudget::deterministic(200)).unwrap();
         let mut q = [0.0; 7];
         q.copy_from_slice(&sol.q);
         q
@@ -94,27 +82,13 @@ impl Rig {
     }
 
     /// The wrench in `ft_sensor_link` whose force, rotated into w, is `force_w`.
-    pub fn wrench(
-        &self,
-        q: &[f64; 7],
-        odom_from_w: &Isometry3<f64>,
-        force_w: Vector3<f64>,
-    ) -> Wrench {
+    pub fn wrench(&self, q: &[f64; 7], odom_from_w: &Isometry3<f64>, force_w: Vector3<f64>) -> Wrench {
         let odom_from_ft = self.odom_from_torso() * self.arm.fk_link(q, frames::FT_SENSOR).unwrap();
         let f_ft = odom_from_ft.rotation.inverse() * (odom_from_w.rotation * force_w);
-        Wrench {
-            force_n: f_ft,
-            torque_nm: Vector3::zeros(),
-        }
+        Wrench { force_n: f_ft, torque_nm: Vector3::zeros() }
     }
 
-    pub fn inputs(
-        &self,
-        t: f64,
-        q: &[f64; 7],
-        wrench: Wrench,
-        estimate: Option<MechanismEstimate>,
-    ) -> Inputs {
+    pub fn inputs(&self, t: f64, q: &[f64; 7], wrench: Wrench, estimate: Option<MechanismEstimate>) -> Inputs {
         Inputs {
             time_s: t,
             q_arm: *q,
@@ -166,9 +140,5 @@ pub fn prismatic_estimate(
 }
 
 pub fn goal(hook: HookOrientation) -> PullGoal {
-    PullGoal {
-        hook,
-        goal_angle_rad: 0.0,
-        goal_distance_m: 0.0,
-    }
+    PullGoal { hook, goal_angle_rad: 0.0, goal_distance_m: 0.0 }
 }

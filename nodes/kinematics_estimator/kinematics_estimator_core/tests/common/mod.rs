@@ -59,7 +59,14 @@ impl Door {
 }
 
 /// `n` noisy points evenly spread along a straight segment from `start` to `start + length * dir`.
-pub fn line(start: Vector2<f64>, dir: Vector2<f64>, length: f64, n: usize, sigma: f64, rng: &mut Rng) -> Vec<Vector2<f64>> {
+pub fn line(
+    start: Vector2<f64>,
+    dir: Vector2<f64>,
+    length: f64,
+    n: usize,
+    sigma: f64,
+    rng: &mut Rng,
+) -> Vec<Vector2<f64>> {
     let d = dir.normalize();
     (0..n).map(|i| start + d * (length * i as f64 / (n - 1) as f64) + rng.noise(sigma)).collect()
 }

@@ -20,7 +20,11 @@ fn main() {
     let nproc = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown".into());
     println!("machine: {nproc} CPUs, {cpu}");
     println!(
@@ -63,7 +67,10 @@ fn main() {
     println!("Simulation::step: median {m:.1} us, p99 {p99:.1} us, mean {mean:.1} us");
     println!("step + gravity-comp command: median {lm:.1} us, p99 {lp99:.1} us, mean {lmean:.1} us");
     let sim_time = steps as f64 * cfg.dt_s;
-    println!("real-time factor: {:.1}x ({steps} steps, {sim_time:.1} s simulated in {wall:.3} s wall)", sim_time / wall);
+    println!(
+        "real-time factor: {:.1}x ({steps} steps, {sim_time:.1} s simulated in {wall:.3} s wall)",
+        sim_time / wall
+    );
     let drift = q0.iter().zip(sim.ground_truth().position_rad).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("max joint drift over the run: {:.4} deg", drift.to_degrees());
 }

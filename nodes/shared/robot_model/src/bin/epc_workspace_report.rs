@@ -11,9 +11,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use nalgebra::{Isometry3, Translation3};
 use robot_model::workspace::{cache_path, load_or_compute, plot_workspace, WorkspaceParams};
 use robot_model::{epc_arm_chain, IkBudget, IkConfig, IkMode, IkSolver, RobotModel};
-use nalgebra::{Isometry3, Translation3};
 
 struct Args {
     urdf: Option<PathBuf>,
@@ -67,7 +67,8 @@ fn run() -> Result<(), String> {
     println!("EPC workspace report (Jain & Kemp ICRA 2010, sec. VIII-A / Fig. 7)");
     println!("URDF: {urdf_source} ({} links, {} joints)", model.links.len(), model.joints.len());
     let t0 = Instant::now();
-    let (report, cached) = load_or_compute(&model, &args.params, &cache_dir, args.threads).map_err(|e| e.to_string())?;
+    let (report, cached) =
+        load_or_compute(&model, &args.params, &cache_dir, args.threads).map_err(|e| e.to_string())?;
     let cache_file = cache_path(&cache_dir, &report.key);
     if cached {
         println!("workspace: loaded from cache {} in {:.2} s", cache_file.display(), t0.elapsed().as_secs_f64());
@@ -119,7 +120,8 @@ fn run() -> Result<(), String> {
         let n = pts.len() as f64;
         let (cx, cy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0] / n, a.1 + p[1] / n));
         let (cx, cy) = if b.contains_m(cx, cy) { (cx, cy) } else { (pts[pts.len() / 2][0], pts[pts.len() / 2][1]) };
-        let target = Isometry3::from_parts(Translation3::new(cx, cy, s.best_z_m), s.orientation.target_rotation_in_torso());
+        let target =
+            Isometry3::from_parts(Translation3::new(cx, cy, s.best_z_m), s.orientation.target_rotation_in_torso());
         let t = Instant::now();
         let r = solver.solve(&target, &seed, IkMode::Pose, IkBudget::default());
         let us = t.elapsed().as_secs_f64() * 1e6;

@@ -13,12 +13,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use composition::ArmLoop;
 use arm_impedance_core::{DEFAULT_DAMPING_NMS_PER_RAD, NOMINAL_POSTURE_DEG, PAPER_STIFFNESS_NM_PER_RAD};
-use robot_model::plot::{Axes, Canvas, Rgb, BLACK, PALETTE};
-use robot_model::{epc_arm_chain, frames};
+use composition::ArmLoop;
 use mock_hardware_core::SimConfig;
 use nalgebra::Vector3;
+use robot_model::plot::{Axes, Canvas, Rgb, BLACK, PALETTE};
+use robot_model::{epc_arm_chain, frames};
 
 /// Shading of the +-0.5 deg band.
 const BAND: Rgb = [205, 235, 205];
@@ -45,7 +45,12 @@ fn dashed(c: &mut Canvas, ax: &Axes, from: (f64, f64), to: (f64, f64), color: Rg
     let mut s = 0.0;
     while s < len {
         let e = (s + 8.0).min(len);
-        let p = |f: f64| ((a.0 as f64 + (b.0 - a.0) as f64 * f / len).round() as i64, (a.1 as f64 + (b.1 - a.1) as f64 * f / len).round() as i64);
+        let p = |f: f64| {
+            (
+                (a.0 as f64 + (b.0 - a.0) as f64 * f / len).round() as i64,
+                (a.1 as f64 + (b.1 - a.1) as f64 * f / len).round() as i64,
+            )
+        };
         let (p0, p1) = (p(s), p(e));
         for d in 0..width_px {
             if a.1 == b.1 {
@@ -101,7 +106,9 @@ fn step_response(out: &Path) -> anyhow::Result<()> {
     let q1: [f64; 7] = std::array::from_fn(|i| q0[i] + STEP_DEG[i].to_radians());
     arm.set_jep_position(q0)?;
     let mut samples = Vec::new();
-    let mut record = |a: &ArmLoop, jep: [f64; 7]| samples.push(Sample { time_s: a.time_s(), q_rad: a.ground_truth().position_rad, jep_rad: jep });
+    let mut record = |a: &ArmLoop, jep: [f64; 7]| {
+        samples.push(Sample { time_s: a.time_s(), q_rad: a.ground_truth().position_rad, jep_rad: jep })
+    };
     arm.run_for_with(steps_s[0], |a| record(a, q0))?;
     arm.set_jep_position(q1)?;
     arm.run_for_with(steps_s[1] - steps_s[0], |a| record(a, q1))?;
@@ -112,7 +119,11 @@ fn step_response(out: &Path) -> anyhow::Result<()> {
     let settle_s = |joint: usize, from_s: f64, to_s: f64| {
         samples
             .iter()
-            .filter(|s| s.time_s > from_s && s.time_s <= to_s && (s.q_rad[joint] - s.jep_rad[joint]).abs().to_degrees() > BAND_DEG)
+            .filter(|s| {
+                s.time_s > from_s
+                    && s.time_s <= to_s
+                    && (s.q_rad[joint] - s.jep_rad[joint]).abs().to_degrees() > BAND_DEG
+            })
             .map(|s| s.time_s - from_s)
             .fold(0.0, f64::max)
     };
@@ -136,7 +147,12 @@ fn step_response(out: &Path) -> anyhow::Result<()> {
         &mut c,
         30,
         88,
-        &[(PALETTE[0], false, "joint angle (true)"), (BLACK, false, "JEP (dashed)"), (BAND, true, "JEP +-0.5 deg band"), (MARK, false, "JEP step (dashed)")],
+        &[
+            (PALETTE[0], false, "joint angle (true)"),
+            (BLACK, false, "JEP (dashed)"),
+            (BAND, true, "JEP +-0.5 deg band"),
+            (MARK, false, "JEP step (dashed)"),
+        ],
     );
     c.text(110, 118, "Joint angle and JEP", 2, BLACK);
     c.text(850, 118, "Angle - JEP, zoomed to +-2 deg", 2, BLACK);
@@ -174,7 +190,8 @@ fn step_response(out: &Path) -> anyhow::Result<()> {
         for &ts in &steps_s {
             dashed(&mut c, &ax, (ts, ax.y_range.0), (ts, ax.y_range.1), MARK, 1);
         }
-        let e_pts: Vec<(f64, f64)> = samples.iter().map(|s| (s.time_s, (s.q_rad[joint] - s.jep_rad[joint]).to_degrees())).collect();
+        let e_pts: Vec<(f64, f64)> =
+            samples.iter().map(|s| (s.time_s, (s.q_rad[joint] - s.jep_rad[joint]).to_degrees())).collect();
         polyline(&mut c, &ax, &e_pts, color, 2);
         let s1 = settle_s(joint, steps_s[0], steps_s[1]);
         let s2 = settle_s(joint, steps_s[1], end_s);
@@ -245,7 +262,12 @@ fn stiffness(out: &Path) -> anyhow::Result<()> {
         let label = format!("J{i}");
         c.text(x - Canvas::text_width(&label, 2) / 2, 648, &label, 2, BLACK);
     }
-    legend(&mut c, 110, 690, &[(MARK, true, "predicted tau_ext/Kp"), (PALETTE[0], true, "measured (colour per joint)")]);
+    legend(
+        &mut c,
+        110,
+        690,
+        &[(MARK, true, "predicted tau_ext/Kp"), (PALETTE[0], true, "measured (colour per joint)")],
+    );
     for i in 0..5 {
         let line = format!(
             "J{i}: tau_ext {:+.3} Nm, predicted {:+.3} deg, measured {:+.3} deg, ratio {:.3}",
@@ -279,7 +301,10 @@ fn stiffness(out: &Path) -> anyhow::Result<()> {
     c.save_png(&path).with_context(|| format!("writing {}", path.display()))?;
     println!("wrote {}", path.display());
     for i in 0..5 {
-        println!("J{i}: tau_ext {:+.3} Nm, predicted {:+.3} deg, measured {:+.3} deg", tau_ext_nm[i], predicted_deg[i], measured_deg[i]);
+        println!(
+            "J{i}: tau_ext {:+.3} Nm, predicted {:+.3} deg, measured {:+.3} deg",
+            tau_ext_nm[i], predicted_deg[i], measured_deg[i]
+        );
     }
     Ok(())
 }

@@ -17,8 +17,7 @@ use mock_hardware_core::MechanismKind;
 const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms");
 
 fn stop_name(r: &TrialResult) -> String {
-    r.stop
-        .map_or_else(|| "time limit".to_string(), |s| format!("{s:?}"))
+    r.stop.map_or_else(|| "time limit".to_string(), |s| format!("{s:?}"))
 }
 
 /// "median .. us, p99 .. us, max .. us (n calls)".
@@ -39,13 +38,7 @@ fn main() -> anyhow::Result<()> {
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => out = PathBuf::from(args.next().context("--out needs a directory")?),
-            "--seed" => {
-                seed = args
-                    .next()
-                    .context("--seed needs a number")?
-                    .parse()
-                    .context("--seed")?
-            }
+            "--seed" => seed = args.next().context("--seed needs a number")?.parse().context("--seed")?,
             "-h" | "--help" => {
                 println!("usage: fixed_base_table [--out DIR] [--seed N] [NAME ...]");
                 return Ok(());
@@ -78,16 +71,8 @@ fn main() -> anyhow::Result<()> {
         } else {
             "-".into()
         };
-        let est_r = if r.radius_estimated_m > 0.0 {
-            format!("{:.3} m", r.radius_estimated_m)
-        } else {
-            "-".into()
-        };
-        let true_r = if rotary {
-            format!("{:.3} m", r.radius_true_m)
-        } else {
-            "-".into()
-        };
+        let est_r = if r.radius_estimated_m > 0.0 { format!("{:.3} m", r.radius_estimated_m) } else { "-".into() };
+        let true_r = if rotary { format!("{:.3} m", r.radius_true_m) } else { "-".into() };
         println!("{name}: opened {open:.2} {unit}, {}, stop {} ({}), estimate {:?} r {est_r} (true {true_r}), {:.1} s sim in {wall:.1} s", if r.success { "success" } else { "short" }, stop_name(&r), r.message, r.estimated_kind, r.duration_s);
         md.push_str(&format!(
             "| {} | {} | {open:.2} {unit} | {} | {} | {} | {:?} | {est_r} | {true_r} | {err} | {:.1} s | {wall:.1} s |\n",
@@ -112,11 +97,7 @@ fn main() -> anyhow::Result<()> {
             r.estimated_kind,
             r.radius_estimated_m,
             r.radius_true_m,
-            if err == "-" {
-                String::new()
-            } else {
-                err.clone()
-            },
+            if err == "-" { String::new() } else { err.clone() },
             r.duration_s
         ));
         ticks.extend_from_slice(&r.cep_tick_us);
@@ -131,9 +112,6 @@ fn main() -> anyhow::Result<()> {
     ));
     std::fs::write(out.join("table.md"), &md)?;
     std::fs::write(out.join("table.csv"), &csv)?;
-    println!(
-        "\n{md}\nwrote {}/table.md, table.csv and one PNG per trial",
-        out.display()
-    );
+    println!("\n{md}\nwrote {}/table.md, table.csv and one PNG per trial", out.display());
     Ok(())
 }

@@ -18,7 +18,12 @@ fn machine() -> String {
     let nproc = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
     format!("{nproc} CPUs (nproc), {cpu}")
 }
@@ -37,7 +42,9 @@ fn main() -> anyhow::Result<()> {
     for k in 0..jeps {
         // A sweep of +-10 deg per joint at 0.2-0.5 Hz, sampled at 10 Hz.
         let t_s = k as f64 * JEP_PERIOD_S;
-        let jep: [f64; 7] = std::array::from_fn(|i| q0[i] + 10f64.to_radians() * (2.0 * std::f64::consts::PI * (0.2 + 0.05 * i as f64) * t_s).sin());
+        let jep: [f64; 7] = std::array::from_fn(|i| {
+            q0[i] + 10f64.to_radians() * (2.0 * std::f64::consts::PI * (0.2 + 0.05 * i as f64) * t_s).sin()
+        });
         arm.set_jep_position(jep).context("JEP")?;
         for _ in 0..steps_per_jep {
             let t0 = Instant::now();
@@ -54,7 +61,12 @@ fn main() -> anyhow::Result<()> {
     println!("machine: {}", machine());
     println!("in-process sim + impedance (ArmLoop), JEP every {JEP_PERIOD_S} s: {steps} steps, {sim_s:.1} s simulated in {wall_s:.2} s wall");
     println!("steps/s: {:.0}", steps as f64 / wall_s);
-    println!("combined step (controller + physics): median {:.1} us, p99 {:.1} us, max {:.1} us, mean {mean:.1} us", q(0.5), q(0.99), step_us[steps - 1]);
+    println!(
+        "combined step (controller + physics): median {:.1} us, p99 {:.1} us, max {:.1} us, mean {mean:.1} us",
+        q(0.5),
+        q(0.99),
+        step_us[steps - 1]
+    );
     println!("real-time factor: {:.1}x (target >= 20x)", sim_s / wall_s);
     println!("hold commands (non-finite states): {}", arm.hold_commands());
     Ok(())

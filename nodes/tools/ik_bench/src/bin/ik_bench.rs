@@ -11,10 +11,10 @@
 
 use std::time::Instant;
 
-use robot_model::{epc_arm_chain, IkBudget, IkConfig, IkMode, IkSolver, RobotModel, SerialChain};
 use k::InverseKinematicsSolver;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use robot_model::{epc_arm_chain, IkBudget, IkConfig, IkMode, IkSolver, RobotModel, SerialChain};
 
 /// k uses nalgebra 0.30; convert through plain arrays.
 fn to_k_iso(t: &nalgebra::Isometry3<f64>) -> k::nalgebra::Isometry3<f64> {
