@@ -15,7 +15,7 @@ LOCKSTEP_S="${LOCKSTEP_S:-20}"
 REALTIME_S="${REALTIME_S:-60}"
 REPORT_PERIOD_S="${REPORT_PERIOD_S:-5}"
 
-cargo build --locked -p composition --bin rtf_bench -p mock_hardware --bin mock_hardware \
+cargo build --locked -p benchmarks --bin rtf_bench -p mock_hardware --bin mock_hardware \
   -p arm_impedance --bin arm_impedance
 bin="$repo/target/debug"
 logs="$(mktemp -d)"

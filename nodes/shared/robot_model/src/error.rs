@@ -112,14 +112,6 @@ pub enum KinematicsError {
         /// What went wrong.
         what: String,
     },
-    /// Writing a PNG failed.
-    #[error("cannot encode PNG {path}: {message}")]
-    Png {
-        /// The output file.
-        path: PathBuf,
-        /// The encoder's message.
-        message: String,
-    },
 }
 
 /// Result alias of this crate.

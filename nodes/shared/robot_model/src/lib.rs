@@ -1,16 +1,19 @@
-//! `robot_model`: the pure kinematics of the EPC robot (no ROS, no DDS), after
+//! `robot_model`: the robot model and its kinematics, shared by every block (no ROS, no DDS), after
 //! A. Jain and C. C. Kemp, "Pulling Open Doors and Drawers: Coordinating an Omni-directional Base
 //! and a Compliant Arm with Equilibrium Point Control", ICRA 2010.
 //!
 //! - [`model`]: the URDF (`urdf/epc_robot.urdf`) as a tree of links and joints, frame names.
 //! - [`chain`]: serial chains between any two frames; forward kinematics, geometric Jacobian,
 //!   gravity torques g(q) for the impedance law of sec. IV.
+//! - [`robot`]: [`RobotKinematics`], the torso lift and arm chains, and the one computation of
+//!   the hook tip in `odom` (paper sec. V-B).
 //! - [`hook`]: the two hook orientations (Up, Left) as target rotations in the torso frame.
+//! - [`mechanism`]: [`MechanismKind`], rotary or prismatic (sec. V-B).
+//! - [`wrench`]: [`Wrench`], the F/T sensor's force and torque on the hook.
 //! - [`ik`]: TRAC-IK-style damped least squares with random restarts (eq. 4).
 //! - [`workspace`]: the planar workspace on a 1 cm grid per height and hook orientation, its
 //!   boundary (used by the base controller, eqs. 9-12) and the area-maximising torso height
 //!   (sec. VIII-A, Fig. 7), cached as JSON.
-//! - [`plot`]: a dependency-light PNG renderer for the Fig. 7 style plots.
 //!
 //! Robot kinematics source: the Healthcare Robotics Lab's released code for the robot "Cody"
 //! (gt-ros-pkg/hrl, `hrl_cody_arms/cody_arm_kinematics.py`): a KDL chain from the torso frame
@@ -27,14 +30,19 @@ pub mod error;
 pub mod hook;
 pub mod ik;
 pub mod model;
-pub mod plot;
+pub mod mechanism;
+pub mod robot;
 pub mod workspace;
+pub mod wrench;
 
 pub use chain::{ChainJoint, SerialChain};
 pub use error::{KinematicsError, Result};
 pub use hook::HookOrientation;
 pub use ik::{IkBudget, IkConfig, IkError, IkMode, IkSolution, IkSolver, IkTolerance};
+pub use mechanism::MechanismKind;
 pub use model::{frames, JointKind, RobotModel, EPC_ROBOT_URDF};
+pub use robot::{RobotKinematics, ARM_DOF, TORQUE_DOF};
+pub use wrench::Wrench;
 
 /// Gravity in a z-up frame (m/s^2).
 pub const GRAVITY_Z_UP_M_PER_S2: nalgebra::Vector3<f64> = nalgebra::Vector3::new(0.0, 0.0, -9.81);

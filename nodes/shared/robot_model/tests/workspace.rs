@@ -3,7 +3,7 @@
 use std::collections::HashSet;
 
 use nalgebra::Vector3;
-use robot_model::workspace::{cache_key, compute_slice, load_or_compute, plot_workspace, WorkspaceParams};
+use robot_model::workspace::{cache_key, compute_slice, load_or_compute, WorkspaceParams};
 use robot_model::{epc_arm_chain, HookOrientation, IkConfig, IkSolver, RobotModel};
 
 fn coarse_params() -> WorkspaceParams {
@@ -90,10 +90,6 @@ fn second_workspace_call_loads_the_cache_and_parameters_change_the_key() {
         cache_key(model.urdf_text(), &params).unwrap(),
         cache_key(&format!("{} ", model.urdf_text()), &params).unwrap()
     );
-    let png = dir.join("fig7.png");
-    plot_workspace(&second, &png).unwrap();
-    let bytes = std::fs::read(&png).unwrap();
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -37,7 +37,6 @@
 #![warn(missing_docs)]
 
 pub mod trial;
-pub mod trial_plot;
 
 use arm_impedance_core::{
     ImpedanceCommand, ImpedanceController, ImpedanceError, ImpedanceGains, JepReport, JointEquilibrium,

@@ -1,6 +1,6 @@
 //! `arm_plots`: the two figures of issue 3 ("Done when"), from the in-process composition
 //! ([`composition::ArmLoop`]: the simulated SEA arm under the 1 kHz joint impedance law of
-//! paper sec. IV), drawn with `robot_model::plot`:
+//! paper sec. IV), drawn with `plots::canvas`:
 //! - `arm_step_response.png`: joint angles J0..J4 (deg) against time (s) for two JEP steps
 //!   (out and back), with the JEP, the step times and the 0.5 deg band of issue 3's settling
 //!   test, and the error to the JEP on a zoomed axis;
@@ -17,7 +17,7 @@ use arm_impedance_core::{DEFAULT_DAMPING_NMS_PER_RAD, NOMINAL_POSTURE_DEG, PAPER
 use composition::ArmLoop;
 use mock_hardware_core::SimConfig;
 use nalgebra::Vector3;
-use robot_model::plot::{Axes, Canvas, Rgb, BLACK, PALETTE};
+use plots::canvas::{Axes, Canvas, Rgb, BLACK, PALETTE};
 use robot_model::{epc_arm_chain, frames};
 
 /// Shading of the +-0.5 deg band.

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use composition::trial::{run_trial, TrialConfig, TrialResult};
-use composition::trial_plot::plot_trial;
+use plots::trial::plot_trial;
 use mock_hardware_core::mechanism::load_directory;
 use mock_hardware_core::MechanismKind;
 

@@ -5,9 +5,9 @@
 
 use std::path::Path;
 
-use robot_model::plot::{Axes, Canvas, Rgb, BLACK, PALETTE, RED};
+use crate::canvas::{Axes, Canvas, Rgb, BLACK, PALETTE, RED};
 
-use crate::trial::TrialResult;
+use composition::trial::TrialResult;
 
 const TIP: Rgb = PALETTE[0];
 const CEP: Rgb = PALETTE[2];

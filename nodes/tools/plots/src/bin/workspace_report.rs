@@ -1,8 +1,8 @@
-//! `epc_workspace_report`: load the URDF, compute (or load from cache) the arm's planar
+//! `workspace_report`: load the URDF, compute (or load from cache) the arm's planar
 //! workspace for both hook orientations (paper sec. VIII-A, Fig. 7), write the PNG figure and
 //! print a short report with an IK sanity check.
 //!
-//! Usage: `epc_workspace_report [--urdf PATH] [--out DIR] [--cache-dir DIR] [--threads N]
+//! Usage: `workspace_report [--urdf PATH] [--out DIR] [--cache-dir DIR] [--threads N]
 //!         [--z-step-m M] [--grid-step-m M]`
 //! Defaults: `--urdf urdf/epc_robot.urdf` (the embedded copy if that file does not exist),
 //! `--out out/`, `--cache-dir <out>/cache`, threads = available cores, z step 0.02 m, grid 0.01 m.
@@ -12,7 +12,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Translation3};
-use robot_model::workspace::{cache_path, load_or_compute, plot_workspace, WorkspaceParams};
+use plots::workspace::plot_workspace;
+use robot_model::workspace::{cache_path, load_or_compute, WorkspaceParams};
 use robot_model::{epc_arm_chain, IkBudget, IkConfig, IkMode, IkSolver, RobotModel};
 
 struct Args {
@@ -43,7 +44,7 @@ fn parse_args() -> Result<Args, String> {
             "--z-step-m" => a.params.z_step_m = num(value()?)?,
             "--grid-step-m" => a.params.grid_step_m = num(value()?)?,
             "-h" | "--help" => {
-                println!("usage: epc_workspace_report [--urdf PATH] [--out DIR] [--cache-dir DIR] [--threads N] [--z-step-m M] [--grid-step-m M]");
+                println!("usage: workspace_report [--urdf PATH] [--out DIR] [--cache-dir DIR] [--threads N] [--z-step-m M] [--grid-step-m M]");
                 std::process::exit(0);
             }
             other => return Err(format!("unknown argument `{other}` (try --help)")),
@@ -148,7 +149,7 @@ fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("epc_workspace_report: {e}");
+            eprintln!("workspace_report: {e}");
             ExitCode::FAILURE
         }
     }

@@ -1,11 +1,11 @@
-//! A small raster canvas that writes PNG files, with a built-in 5x7 bitmap font, used for the
-//! paper's Fig. 7 style workspace plots. It needs no system font or graphics library (only the
-//! `png` encoder), so it builds on a bare CI machine.
+//! A small raster canvas that writes PNG files, with a built-in 5x7 bitmap font, used for every
+//! figure of the repository (workspace, trials, arm responses). It needs no system font or
+//! graphics library (only the `png` encoder), so it builds on a bare CI machine.
 
 use std::io::BufWriter;
 use std::path::Path;
 
-use crate::error::{KinematicsError, Result};
+use crate::{PlotError, Result};
 
 /// An RGB colour.
 pub type Rgb = [u8; 3];
@@ -146,11 +146,11 @@ impl Canvas {
     /// Write as an 8-bit RGB PNG.
     pub fn save_png(&self, path: &Path) -> Result<()> {
         let file =
-            std::fs::File::create(path).map_err(|source| KinematicsError::Io { path: path.to_path_buf(), source })?;
+            std::fs::File::create(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
         let mut enc = png::Encoder::new(BufWriter::new(file), self.width_px, self.height_px);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let png_err = |e: png::EncodingError| KinematicsError::Png { path: path.to_path_buf(), message: e.to_string() };
+        let png_err = |e: png::EncodingError| PlotError::Png { path: path.to_path_buf(), message: e.to_string() };
         let mut writer = enc.write_header().map_err(png_err)?;
         writer.write_image_data(&self.rgb).map_err(png_err)?;
         writer.finish().map_err(png_err)
