@@ -99,21 +99,52 @@ def test_efforts_follow_the_impedance_law_computed_independently_from_the_urdf(n
     assert "ready" in p.text()
 
 
-def test_out_of_limit_jep_is_clamped_and_non_finite_jep_rejected(node, spawn, ns, arm):
+def test_a_jep_within_the_margin_is_clamped_beyond_it_or_non_finite_rejected_keeping_the_last(node, spawn, ns, arm):
+    """The JEP policy: beyond a joint limit by at most 0.05 rad, clamped and reported; further
+    (200 deg, 1e9 rad), NaN or malformed: rejected with the reason, the previous JEP kept."""
     p = spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}")
     h = Harness(node, ns)
     _, kd = get_damping(node, ns)
-    q = np.radians([0.0, 20.0, 0.0, 60.0, 0.0, 0.0, 0.0])
+    q = np.radians([118.0, 20.0, 0.0, 2.0, 0.0, 0.0, 0.0])
     h.command_for(q, np.zeros(7))
-    h.send_jep_until(lambda: "outside the joint limits, clamped" in p.text(), np.radians([200.0, 20.0, 0.0, -30.0, 0.0, 0.0, 60.0]))
-    clamped = np.clip(np.radians([200.0, 20.0, 0.0, -30.0, 0.0, 0.0, 60.0]), LOWER, UPPER)
+    near = np.radians([121.0, 20.0, 0.0, -2.0, 0.0, 0.0, 0.0])  # 1 deg past J0's 120, 2 deg past J3's 0
+    h.send_jep_until(lambda: "outside the joint limits, clamped" in p.text(), near)
+    clamped = np.clip(near, LOWER, UPPER)
     c = h.command_for(q, np.zeros(7))
     np.testing.assert_allclose(c.effort, law(arm, q, np.zeros(7), clamped, kd=kd), atol=1e-6)
     assert "arm_j0" in p.text() and "arm_j3" in p.text()
+    for far in (np.radians([200.0, 20.0, 0.0, 10.0, 0.0, 0.0, 0.0]), [1e9, 0.3, 0.0, 0.5, 0.0, 0.0, 0.0]):
+        h.send_jep_until(lambda: "beyond the joint limits" in p.text() and "keeping the previous JEP" in p.text(), far)
+        c = h.command_for(q, np.zeros(7))
+        np.testing.assert_allclose(c.effort, law(arm, q, np.zeros(7), clamped, kd=kd), atol=1e-6)
     h.send_jep_until(lambda: "not finite" in p.text(), [math.nan] + [0.0] * 6)
     c = h.command_for(q, np.zeros(7))
     np.testing.assert_allclose(c.effort, law(arm, q, np.zeros(7), clamped, kd=kd), atol=1e-6)
-    h.send_jep_until(lambda: "1 names but 2 positions" in p.text(), [0.1, 0.2], names=["arm_j0"])
+    h.send_jep_until(lambda: "field `position` has 2 values but `name` has 1" in p.text(), [0.1, 0.2], names=["arm_j0"])
+    np.testing.assert_allclose(h.command_for(q, np.zeros(7)).effort, law(arm, q, np.zeros(7), clamped, kd=kd), atol=1e-6)
+
+
+def test_a_far_jep_is_approached_at_the_slew_limit_never_more_than_0_3_rad_per_state(node, spawn, ns, arm):
+    """A JEP 1 rad away (as a user might send by hand) moves the applied JEP by 0.3 rad in the
+    first control period, then 3 rad/s (3 mrad per 1 kHz state), until it arrives; the applied
+    JEP is read back from the efforts (tau = -g - Kp (q - q_eq))."""
+    spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}")
+    h = Harness(node, ns)
+    q = np.radians([0.0, 20.0, 0.0, 60.0, 0.0, 0.0, 0.0])
+    g = arm.gravity_torques(q)
+    applied_j0 = lambda c: q[0] + (c.effort[0] + g[0]) / KP[0]
+    assert abs(applied_j0(h.command_for(q, np.zeros(7))) - q[0]) < 1e-9, "holding before the JEP"
+    target = q.copy()
+    target[0] += 1.0
+    moved = []
+    h.send_jep_until(lambda: moved.append(applied_j0(h.command_for(q, np.zeros(7)))) or moved[-1] > q[0] + 1e-6, target)
+    assert abs(moved[-1] - (q[0] + 0.3)) < 1e-6, f"first period: {moved[-1] - q[0]:.6f} rad"
+    track = [moved[-1]]
+    while track[-1] < target[0] - 1e-9 and len(track) < 400:
+        track.append(applied_j0(h.command_for(q, np.zeros(7))))
+    steps = np.diff(track)
+    assert np.all(steps <= 0.003 + 1e-6) and np.all(steps[:-1] >= 0.003 - 1e-6), steps[:5]
+    assert abs(track[-1] - target[0]) < 1e-6 and len(track) == 235, (len(track), track[-1] - target[0])
 
 
 def test_non_finite_state_is_answered_with_hold(node, spawn, ns):

@@ -21,17 +21,21 @@
 //! computed in `torso_link` with gravity (0, 0, -9.81) (the torso is upright on a level base).
 //!
 //! Safety (the controller never panics on input): a JEP with a non-finite value, unknown joint
-//! or bad stiffness scale is rejected and the previous JEP kept; a JEP outside the joint limits
-//! is clamped and the clamped joints reported; with no JEP yet the controller holds the current
+//! or bad stiffness scale is rejected and the previous JEP kept; the JEP input policy of [`jep`]
+//! applies (beyond a joint limit by more than a small margin: rejected; within it: clamped and
+//! reported; the applied JEP slew-limited); with no JEP yet the controller holds the current
 //! position with gravity compensation; efforts are saturated at the torque limits.
 
-use robot_model::{RobotModel, SerialChain, GRAVITY_Z_UP_M_PER_S2};
+pub mod jep;
+
+use robot_model::frames::ARM_JOINTS;
+use robot_model::{RobotModel, SerialChain, GRAVITY_Z_UP_M_PER_S2, TORQUE_DOF};
 use serde::Deserialize;
 
-/// Arm joint names, J0..J6.
-pub const ARM_JOINTS: [&str; 7] = ["arm_j0", "arm_j1", "arm_j2", "arm_j3", "arm_j4", "arm_j5", "arm_j6"];
+pub use jep::{JepPolicy, JepSlew};
+
 /// Torque-controlled joints J0..J4.
-pub const IMPEDANCE_JOINTS: usize = 5;
+const IMPEDANCE_JOINTS: usize = TORQUE_DOF;
 
 /// The paper's joint stiffness, J0..J4 (Nm/rad).
 pub const PAPER_STIFFNESS_NM_PER_RAD: [f64; 5] = [20.0, 50.0, 15.0, 25.0, 2.5];
@@ -44,12 +48,18 @@ pub const DEFAULT_DAMPING_NMS_PER_RAD: [f64; 5] = [4.21, 6.03, 2.49, 3.33, 0.074
 /// Default torque limits, J0..J4 (Nm): the URDF effort limits.
 pub const DEFAULT_TORQUE_LIMIT_NM: [f64; 5] = [40.0, 40.0, 20.0, 20.0, 5.0];
 
+/// What the controller refused, with the values involved.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ImpedanceError {
     #[error("{field}[{joint}] = {value}: {reason}")]
     BadGain { field: &'static str, joint: usize, value: f64, reason: &'static str },
+    #[error("JEP policy: {field} = {value} must be finite and > 0 (the margin >= 0)")]
+    BadPolicy { field: &'static str, value: f64 },
     #[error("JEP {joint}: {value} is not finite")]
     NonFinite { joint: String, value: f64 },
+    #[error("JEP {joint}: {value} rad is beyond the joint limits [{lower}, {upper}] rad by more than {margin} rad")]
+    BeyondLimit { joint: String, value: f64, lower: f64, upper: f64, margin: f64 },
     #[error("JEP: unknown joint `{name}` (expected {expected:?})")]
     UnknownJoint { name: String, expected: [&'static str; 7] },
     #[error("JEP: {names} names but {positions} positions")]
@@ -125,14 +135,17 @@ pub struct JointEquilibrium {
 /// What `set_jep` did.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct JepReport {
-    /// (joint index, requested, applied) for each joint clamped to its limits.
+    /// (joint index, requested, applied) for each joint clamped to its limits (it was within the
+    /// policy's margin of them).
     pub clamped: Vec<(usize, f64, f64)>,
 }
 
 /// The command for the hardware: efforts J0..J4, positions J5, J6.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImpedanceCommand {
+    /// Torques J0..J4 (Nm), saturated at the torque limits.
     pub effort_nm: [f64; 5],
+    /// Positions J5, J6 (rad): the applied JEP's.
     pub position_rad: [f64; 2],
     /// Which efforts hit their torque limit.
     pub saturated: [bool; 5],
@@ -145,15 +158,26 @@ pub struct ImpedanceCommand {
 pub struct ImpedanceController {
     arm: SerialChain,
     gains: ImpedanceGains,
+    policy: JepPolicy,
     lower: [f64; 7],
     upper: [f64; 7],
+    /// The requested JEP.
     jep: Option<JointEquilibrium>,
+    /// The applied JEP chasing it (the policy's slew limit).
+    slew: JepSlew,
 }
 
 impl ImpedanceController {
-    /// `model` must contain the arm chain `torso_link` -> `hook_tip` with joints arm_j0..arm_j6.
+    /// `model` must contain the arm chain `torso_link` -> `hook_tip` with joints arm_j0..arm_j6;
+    /// the JEP policy is [`JepPolicy::default`].
     pub fn new(model: &RobotModel, gains: ImpedanceGains) -> Result<Self, ImpedanceError> {
+        Self::with_policy(model, gains, JepPolicy::default())
+    }
+
+    /// As [`ImpedanceController::new`], with the JEP input policy `policy`.
+    pub fn with_policy(model: &RobotModel, gains: ImpedanceGains, policy: JepPolicy) -> Result<Self, ImpedanceError> {
         gains.validate()?;
+        policy.validate().map_err(|(field, value)| ImpedanceError::BadPolicy { field, value })?;
         let arm = robot_model::epc_arm_chain(model)?;
         let names = arm.joint_names();
         if names != ARM_JOINTS {
@@ -161,7 +185,19 @@ impl ImpedanceController {
         }
         let lower: [f64; 7] = std::array::from_fn(|i| arm.lower_limits()[i]);
         let upper: [f64; 7] = std::array::from_fn(|i| arm.upper_limits()[i]);
-        Ok(Self { arm, gains, lower, upper, jep: None })
+        Ok(Self { arm, gains, policy, lower, upper, jep: None, slew: JepSlew::new(&policy) })
+    }
+
+    /// The JEP input policy.
+    pub fn policy(&self) -> &JepPolicy {
+        &self.policy
+    }
+
+    /// Replace the JEP policy (validated first; on error the old one stays).
+    pub fn set_policy(&mut self, policy: JepPolicy) -> Result<(), ImpedanceError> {
+        policy.validate().map_err(|(field, value)| ImpedanceError::BadPolicy { field, value })?;
+        self.policy = policy;
+        Ok(())
     }
 
     pub fn arm(&self) -> &SerialChain {
@@ -179,18 +215,31 @@ impl ImpedanceController {
         Ok(())
     }
 
+    /// The requested JEP.
     pub fn jep(&self) -> Option<&JointEquilibrium> {
         self.jep.as_ref()
+    }
+
+    /// The applied JEP (rad): the requested one within the policy's slew limit (after the first
+    /// command).
+    pub fn applied_jep(&self) -> Option<&[f64; 7]> {
+        self.slew.applied()
+    }
+
+    /// Control periods in which the slew limit held some joint back.
+    pub fn slew_limited_periods(&self) -> u64 {
+        self.slew.limited_periods()
     }
 
     /// Forget the JEP: the next `command` holds the position it is given.
     pub fn clear_jep(&mut self) {
         self.jep = None;
+        self.slew.reset(&self.policy);
     }
 
     /// Set the JEP from named joints (any order, a subset allowed: unnamed joints keep the
     /// previous JEP, or the current position `q_now` if there is none). Rejects non-finite values,
-    /// unknown joints, mismatched lengths and scales outside [0, 2]; clamps to the joint limits.
+    /// unknown joints, mismatched lengths and scales outside [0, 2]; then [`Self::set_jep`].
     pub fn set_jep_named(
         &mut self,
         names: &[String],
@@ -226,7 +275,9 @@ impl ImpedanceController {
         self.set_jep(next)
     }
 
-    /// Set the JEP (all joints). Non-finite values are rejected; positions are clamped.
+    /// Set the JEP (all joints). Non-finite values and stiffness scales outside [0, 2] are
+    /// rejected; an angle beyond its joint limit by more than the policy's margin is rejected,
+    /// within the margin clamped and reported. A rejected JEP changes nothing.
     pub fn set_jep(&mut self, mut jep: JointEquilibrium) -> Result<JepReport, ImpedanceError> {
         for (i, &v) in jep.position_rad.iter().enumerate() {
             if !v.is_finite() {
@@ -238,10 +289,15 @@ impl ImpedanceController {
                 return Err(ImpedanceError::BadScale { joint: ARM_JOINTS[i].into(), value: s });
             }
         }
+        let margin = self.policy.limit_margin_rad;
         let mut report = JepReport::default();
         for i in 0..7 {
             let v = jep.position_rad[i];
-            let c = v.clamp(self.lower[i], self.upper[i]);
+            let (lower, upper) = (self.lower[i], self.upper[i]);
+            if v < lower - margin || v > upper + margin {
+                return Err(ImpedanceError::BeyondLimit { joint: ARM_JOINTS[i].into(), value: v, lower, upper, margin });
+            }
+            let c = v.clamp(lower, upper);
             if c != v {
                 report.clamped.push((i, v, c));
                 jep.position_rad[i] = c;
@@ -251,24 +307,26 @@ impl ImpedanceController {
         Ok(report)
     }
 
-    /// One control step from the measured joint state. With no JEP yet, the current position
-    /// becomes the JEP (hold with gravity compensation). Non-finite state -> `None` (the
+    /// One control step (one control period) from the measured joint state. With no JEP yet, the
+    /// current position becomes the JEP (hold with gravity compensation). The applied JEP moves
+    /// towards the requested one within the policy's slew limit. Non-finite state -> `None` (the
     /// caller sends its safe command instead).
     pub fn command(&mut self, q: &[f64; 7], qd: &[f64; 7]) -> Option<ImpedanceCommand> {
         if q.iter().chain(qd).any(|v| !v.is_finite()) {
             return None;
         }
         let jep = *self.jep.get_or_insert(JointEquilibrium { position_rad: *q, stiffness_scale: [1.0; 5] });
+        let q_eq = self.slew.step(&jep.position_rad, q, &self.policy);
         let g = self.arm.gravity_torques(q, &GRAVITY_Z_UP_M_PER_S2).ok()?;
         let mut cmd = ImpedanceCommand {
             effort_nm: [0.0; 5],
-            position_rad: [jep.position_rad[5], jep.position_rad[6]],
+            position_rad: [q_eq[5], q_eq[6]],
             saturated: [false; 5],
             gravity_nm: [0.0; 5],
         };
         for i in 0..IMPEDANCE_JOINTS {
             let kp = self.gains.stiffness_nm_per_rad[i] * jep.stiffness_scale[i];
-            let tau = -g[i] - kp * (q[i] - jep.position_rad[i]) - self.gains.damping_nms_per_rad[i] * qd[i];
+            let tau = -g[i] - kp * (q[i] - q_eq[i]) - self.gains.damping_nms_per_rad[i] * qd[i];
             let limit = self.gains.torque_limit_nm[i];
             cmd.effort_nm[i] = tau.clamp(-limit, limit);
             cmd.saturated[i] = tau.abs() > limit;

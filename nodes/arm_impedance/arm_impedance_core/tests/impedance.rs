@@ -58,24 +58,52 @@ fn with_no_jep_the_controller_holds_the_current_position_with_gravity_compensati
 }
 
 #[test]
-fn out_of_limit_jep_is_clamped_and_reported_and_non_finite_is_rejected() {
+fn a_jep_within_the_margin_of_a_limit_is_clamped_and_reported_beyond_it_rejected_as_is_non_finite() {
     let mut c = controller();
+    // J0's upper limit is 120 deg, J3's lower 0 deg; the margin is 0.05 rad (2.9 deg).
     let report = c
-        .set_jep(JointEquilibrium {
-            position_rad: deg([200.0, 0.0, 0.0, -10.0, 0.0, 0.0, 0.0]),
-            stiffness_scale: [1.0; 5],
-        })
+        .set_jep(JointEquilibrium { position_rad: deg([121.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0]), stiffness_scale: [1.0; 5] })
         .unwrap();
     let joints: Vec<usize> = report.clamped.iter().map(|c| c.0).collect();
     assert_eq!(joints, vec![0, 3]);
     assert!((c.jep().unwrap().position_rad[0] - 120f64.to_radians()).abs() < 1e-9);
     assert_eq!(c.jep().unwrap().position_rad[3], 0.0);
     let before = *c.jep().unwrap();
+    for far in [deg([200.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0]), [1e9, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0]] {
+        let e = c.set_jep(JointEquilibrium { position_rad: far, stiffness_scale: [1.0; 5] }).unwrap_err();
+        assert!(matches!(e, ImpedanceError::BeyondLimit { .. }), "{e}");
+        assert!(e.to_string().contains("arm_j0") && e.to_string().contains("beyond the joint limits"), "{e}");
+    }
     let e = c
         .set_jep(JointEquilibrium { position_rad: [f64::NAN, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0], stiffness_scale: [1.0; 5] })
         .unwrap_err();
     assert!(matches!(e, ImpedanceError::NonFinite { .. }), "{e}");
     assert_eq!(*c.jep().unwrap(), before, "a rejected JEP must not change the JEP");
+}
+
+#[test]
+fn the_applied_jep_follows_a_far_jep_at_the_slew_limit_and_a_near_one_at_once() {
+    let mut c = controller();
+    let q = deg([0.0, 20.0, 0.0, 60.0, 0.0, 0.0, 0.0]);
+    c.command(&q, &[0.0; 7]).unwrap();
+    let mut near = q;
+    near[1] += 0.2;
+    c.set_jep(JointEquilibrium { position_rad: near, stiffness_scale: [1.0; 5] }).unwrap();
+    c.command(&q, &[0.0; 7]).unwrap();
+    assert_eq!(*c.applied_jep().unwrap(), near, "0.2 rad: applied in the period it arrives");
+    let mut far = near;
+    far[0] = 2.0;
+    c.set_jep(JointEquilibrium { position_rad: far, stiffness_scale: [1.0; 5] }).unwrap();
+    let cmd = c.command(&q, &[0.0; 7]).unwrap();
+    let applied = c.applied_jep().unwrap()[0];
+    assert!((applied - 0.3).abs() < 1e-12, "at most 0.3 rad at once: {applied}");
+    let g = c.arm().gravity_torques(&q, &GRAVITY_Z_UP_M_PER_S2).unwrap();
+    assert!((cmd.effort_nm[0] - (-g[0] + PAPER_STIFFNESS_NM_PER_RAD[0] * 0.3)).abs() < 1e-9, "the law uses the applied JEP");
+    for _ in 0..100 {
+        c.command(&q, &[0.0; 7]).unwrap();
+    }
+    assert!((c.applied_jep().unwrap()[0] - 0.6).abs() < 1e-9, "then 3 rad/s: {}", c.applied_jep().unwrap()[0]);
+    assert!(c.slew_limited_periods() >= 100);
 }
 
 #[test]
@@ -107,7 +135,12 @@ fn efforts_saturate_at_the_torque_limits_and_bad_state_gives_no_command() {
         stiffness_scale: [1.0; 5],
     })
     .unwrap();
-    let cmd = c.command(&deg([-40.0, -15.0, 0.0, 140.0, -70.0, 0.0, 0.0]), &[0.0; 7]).unwrap();
+    let q = deg([-40.0, -15.0, 0.0, 140.0, -70.0, 0.0, 0.0]);
+    // The applied JEP reaches the far JEP at the slew limit (3 rad/s: under a second).
+    for _ in 0..1000 {
+        c.command(&q, &[0.0; 7]).unwrap();
+    }
+    let cmd = c.command(&q, &[0.0; 7]).unwrap();
     for i in 0..5 {
         assert!(cmd.effort_nm[i].abs() <= DEFAULT_TORQUE_LIMIT_NM[i] + 1e-12);
     }

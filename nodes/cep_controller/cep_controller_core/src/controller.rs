@@ -1,19 +1,21 @@
 //! [`CepController`]: the 10 Hz CEP update of paper sec. V (eqs. (2)-(8)) as a tick API with
-//! all state explicit and time passed in (see the crate docs for frames and signs).
+//! all state explicit and time passed in (see the crate docs for frames and signs). A tick is
+//! the sequence of its steps, each its own function: the input check, the estimate latch and
+//! task frame, the force threshold and stop conditions ([`crate::stops`]), the next CEP (2)(5)(6)
+//! and the JEP by IK (3)(4).
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use robot_model::{frames, HookOrientation, IkBudget, IkMode, IkSolver, RobotModel, SerialChain};
+use robot_model::{frames, HookOrientation, IkBudget, IkMode, IkSolver, MechanismKind, RobotKinematics, RobotModel};
 
 use crate::config::CepConfig;
 use crate::error::CepError;
 use crate::seed_table::{SeedGrid, SeedTable};
+use crate::stops::StopMonitor;
 use crate::task::{
-    approach_yaw_rad, force_threshold_n, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW,
-    TaskFrame, TaskFrameSource,
+    approach_yaw_rad, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW, TaskFrame,
+    TaskFrameSource,
 };
-use crate::types::{
-    CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput, ARM_DOF,
-};
+use crate::types::{CepMode, Inputs, MechanismEstimate, PullGoal, Stop, StopReason, TickOutput, ARM_DOF};
 
 /// Why an IK attempt gave no acceptable JEP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,7 +31,7 @@ enum IkMiss {
 pub struct CepController {
     cfg: CepConfig,
     arm_ik: IkSolver,
-    torso_chain: SerialChain,
+    robot: RobotKinematics,
     active: Option<Active>,
 }
 
@@ -45,8 +47,7 @@ struct Active {
     yaw_rad: f64,
     jep: [f64; ARM_DOF],
     prev_tan_w: Vector3<f64>,
-    force_at_t_mv_n: Option<f64>,
-    low_force_since_s: Option<f64>,
+    stops: StopMonitor,
     last_good_time_s: f64,
     non_finite_ticks: u32,
     ik_failures: u32,
@@ -64,6 +65,23 @@ struct Measured {
     torso_from_w: Isometry3<f64>,
 }
 
+/// The wrist force split along the task frame (N).
+struct Forces {
+    magnitude_n: f64,
+    radial_n: f64,
+    tangential_n: f64,
+}
+
+impl Forces {
+    fn new(force_w: &Vector3<f64>, frame: &TaskFrame) -> Self {
+        Self {
+            magnitude_n: force_w.norm(),
+            radial_n: frame.v_rad_w.map_or(0.0, |v| force_w.dot(&v)),
+            tangential_n: force_w.dot(&frame.v_tan_w),
+        }
+    }
+}
+
 fn arr7(q: &[f64]) -> [f64; ARM_DOF] {
     let mut a = [0.0; ARM_DOF];
     a.copy_from_slice(&q[..ARM_DOF]);
@@ -75,21 +93,10 @@ impl CepController {
     /// (validated).
     pub fn new(model: &RobotModel, cfg: CepConfig) -> Result<Self, CepError> {
         cfg.validate()?;
-        let arm = robot_model::epc_arm_chain(model)?;
-        if arm.dof() != ARM_DOF {
-            return Err(CepError::BadStartPose {
-                reason: format!("the arm chain has {} joints, expected 7", arm.dof()),
-            });
-        }
-        arm.fk_link(&[0.0; ARM_DOF], frames::FT_SENSOR)?;
-        let torso_chain = model.chain(frames::BASE, frames::TORSO)?;
-        if torso_chain.dof() != 1 {
-            return Err(CepError::BadStartPose {
-                reason: format!("base_link -> torso_link has {} joints, expected 1", torso_chain.dof()),
-            });
-        }
-        let arm_ik = IkSolver::new(arm, cfg.ik)?;
-        Ok(Self { cfg, arm_ik, torso_chain, active: None })
+        let robot = RobotKinematics::new(model)?;
+        robot.arm().fk_link(&[0.0; ARM_DOF], frames::FT_SENSOR)?;
+        let arm_ik = IkSolver::new(robot.arm().clone(), cfg.ik)?;
+        Ok(Self { cfg, arm_ik, robot, active: None })
     }
 
     /// The configuration.
@@ -123,62 +130,26 @@ impl CepController {
     }
 
     fn torso_from_odom(&self, inputs: &Inputs) -> Result<Isometry3<f64>, CepError> {
-        let base_from_torso = self.torso_chain.fk(&[inputs.torso_m])?;
-        Ok((inputs.odom_from_base * base_from_torso).inverse())
+        Ok(self.robot.odom_from_torso(&inputs.odom_from_base, inputs.torso_m)?.inverse())
     }
 
-    /// Start pulling: define frame w from the current hook tip (contract: origin = hook tip,
-    /// x_w = horizontal projection of its approach axis, z_w up), take the measured posture as
-    /// the first JEP, build the IK seed table. Refuses non-finite or negative goal values
-    /// ([`CepError::InvalidGoal`]) and non-finite inputs.
+    /// Start pulling: define frame w from the current hook tip (origin = hook tip, x_w =
+    /// horizontal projection of its approach axis, z_w up), take the measured posture as the
+    /// first JEP, build the IK seed table. Refuses non-finite or negative goal values
+    /// ([`CepError::InvalidGoal`]), non-finite inputs, and a hook orientation the arm does not
+    /// hold ([`CepError::BadStartPose`]).
     pub fn start(&mut self, goal: PullGoal, inputs: &Inputs) -> Result<(), CepError> {
-        for (name, v) in [("goal_angle_rad", goal.goal_angle_rad), ("goal_distance_m", goal.goal_distance_m)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(CepError::InvalidGoal {
-                    reason: format!("{name} = {v}: must be finite and >= 0 (0 = none)"),
-                });
-            }
-        }
+        check_goal(&goal)?;
         if let Some(what) = inputs.first_non_finite() {
             return Err(CepError::NonFiniteInput { what: what.to_string() });
         }
         let mut q0 = inputs.q_arm;
         self.arm_ik.chain().clamp_to_limits(&mut q0);
-        let torso_from_odom = self.torso_from_odom(inputs)?;
-        let odom_from_torso = torso_from_odom.inverse();
+        let odom_from_torso = self.torso_from_odom(inputs)?.inverse();
         let torso_from_hook = self.arm_ik.chain().fk(&q0)?;
         let odom_from_hook = odom_from_torso * torso_from_hook;
-        let approach = odom_from_hook.rotation * Vector3::x();
-        let x_h = Vector3::new(approach.x, approach.y, 0.0);
-        if x_h.norm() < 0.3 {
-            return Err(CepError::BadStartPose {
-                reason: format!(
-                    "the hook's approach axis {:.2?} is within 72 deg of vertical: no horizontal x_w",
-                    approach.as_slice()
-                ),
-            });
-        }
-        // The goal's hook orientation must be the one the arm holds: its finger up (Up) or
-        // sideways (Left). A wrong one would pick the wrong radial rule and press the handle
-        // out of the hook.
-        let finger = odom_from_hook.rotation * Vector3::z();
-        let finger_up = finger.z > 0.7;
-        let finger_level = finger.z.abs() < 0.7;
-        let matches = match goal.hook {
-            HookOrientation::Up => finger_up,
-            HookOrientation::Left => finger_level,
-        };
-        if !matches {
-            return Err(CepError::BadStartPose {
-                reason: format!(
-                    "the goal says hook {} but the hook's finger points ({:.2}, {:.2}, {:.2}) in odom",
-                    goal.hook, finger.x, finger.y, finger.z
-                ),
-            });
-        }
-        let x_w = x_h.normalize();
-        let rot_odom_w = UnitQuaternion::from_basis_unchecked(&[x_w, Vector3::z().cross(&x_w), Vector3::z()]);
-        let odom_from_w = Isometry3::from_parts(Translation3::from(odom_from_hook.translation.vector), rot_odom_w);
+        let odom_from_w = frame_w(&odom_from_hook)?;
+        check_hook_matches(goal.hook, &odom_from_hook)?;
         let w_from_hook = odom_from_w.inverse() * odom_from_hook;
         let grid = SeedGrid {
             step_m: self.cfg.seed_table_step_m,
@@ -186,37 +157,10 @@ impl CepController {
             y_m: self.cfg.seed_table_y_m,
             z_m: torso_from_hook.translation.z,
         };
-        let seed_table = SeedTable::build(
-            &self.arm_ik,
-            &torso_from_hook.rotation,
-            grid,
-            [torso_from_hook.translation.x, torso_from_hook.translation.y],
-            &q0,
-        );
+        let xy = [torso_from_hook.translation.x, torso_from_hook.translation.y];
+        let seed_table = SeedTable::build(&self.arm_ik, &torso_from_hook.rotation, grid, xy, &q0);
         let hook_tip_w = Point3::from(w_from_hook.translation.vector);
-        let last = TickOutput {
-            time_s: inputs.time_s,
-            mode: CepMode::Hold,
-            cep_w: w_from_hook,
-            cep_odom: odom_from_hook,
-            jep: q0,
-            force_w_n: Vector3::zeros(),
-            force_magnitude_n: 0.0,
-            force_threshold_n: self.cfg.max_force_n,
-            force_radial_n: 0.0,
-            force_tangential_n: 0.0,
-            v_tan_w: -Vector3::x(),
-            v_rad_w: Vector3::zeros(),
-            hook_yaw_rad: 0.0,
-            hook_tip_w,
-            hook_tip_odom: Point3::from(odom_from_hook.translation.vector),
-            kind: MechanismKind::Unknown,
-            opening: 0.0,
-            estimate: None,
-            ik_failures: 0,
-            non_finite_ticks: 0,
-            stop: None,
-        };
+        let last = self.start_output(inputs.time_s, &w_from_hook, &odom_from_hook, q0);
         self.active = Some(Active {
             goal,
             start_time_s: inputs.time_s,
@@ -227,8 +171,7 @@ impl CepController {
             yaw_rad: 0.0,
             jep: q0,
             prev_tan_w: -Vector3::x(),
-            force_at_t_mv_n: None,
-            low_force_since_s: None,
+            stops: StopMonitor::default(),
             last_good_time_s: inputs.time_s,
             non_finite_ticks: 0,
             ik_failures: 0,
@@ -238,6 +181,40 @@ impl CepController {
             last,
         });
         Ok(())
+    }
+
+    /// The output a pull holds with before its first tick: the start posture as the JEP, the
+    /// CEP at the hook.
+    fn start_output(
+        &self,
+        time_s: f64,
+        w_from_hook: &Isometry3<f64>,
+        odom_from_hook: &Isometry3<f64>,
+        q0: [f64; ARM_DOF],
+    ) -> TickOutput {
+        TickOutput {
+            time_s,
+            mode: CepMode::Hold,
+            cep_w: *w_from_hook,
+            cep_odom: *odom_from_hook,
+            jep: q0,
+            force_w_n: Vector3::zeros(),
+            force_magnitude_n: 0.0,
+            force_threshold_n: self.cfg.max_force_n,
+            force_radial_n: 0.0,
+            force_tangential_n: 0.0,
+            v_tan_w: -Vector3::x(),
+            v_rad_w: Vector3::zeros(),
+            hook_yaw_rad: 0.0,
+            hook_tip_w: Point3::from(w_from_hook.translation.vector),
+            hook_tip_odom: Point3::from(odom_from_hook.translation.vector),
+            kind: None,
+            opening: 0.0,
+            estimate: None,
+            ik_failures: 0,
+            non_finite_ticks: 0,
+            stop: None,
+        }
     }
 
     /// Stop moving the CEP and hold the current JEP (further ticks return it with
@@ -264,43 +241,37 @@ impl CepController {
         let Some(a) = self.active.as_ref() else {
             return false;
         };
-        let Some(e) = a.estimate.as_ref() else {
+        let Some((e, kind)) = a.estimate.as_ref().and_then(|e| Some((e, e.kind?))) else {
             return false;
         };
-        match e.kind {
-            MechanismKind::Rotary => {
-                let g = if a.goal.goal_angle_rad > 0.0 { a.goal.goal_angle_rad } else { self.cfg.success_angle_rad };
-                e.opening >= g
-            }
-            MechanismKind::Prismatic => {
-                let g = if a.goal.goal_distance_m > 0.0 { a.goal.goal_distance_m } else { self.cfg.success_distance_m };
-                e.opening >= g
-            }
-            MechanismKind::Unknown => false,
-        }
+        let goal = a.goal.opening_goal(kind);
+        let default = match kind {
+            MechanismKind::Rotary => self.cfg.success_angle_rad,
+            MechanismKind::Prismatic => self.cfg.success_distance_m,
+        };
+        e.opening >= if goal > 0.0 { goal } else { default }
     }
 
     fn usable(&self, e: &MechanismEstimate, start_time_s: f64) -> bool {
         e.is_finite()
-            && e.stamp_s >= start_time_s
+            && e.stamp_s() >= start_time_s
             && e.num_points >= self.cfg.min_estimate_points
             && match e.kind {
-                MechanismKind::Rotary => e.radius_m > 0.0,
-                MechanismKind::Prismatic => e.axis_odom.norm() > 0.5,
-                MechanismKind::Unknown => false,
+                Some(MechanismKind::Rotary) => e.radius_m > 0.0,
+                Some(MechanismKind::Prismatic) => e.axis_odom.norm() > 0.5,
+                None => false,
             }
     }
 
+    /// The hook tip and the wrist force in w, and the torso frame, from one tick's inputs.
     fn measure(&self, a: &Active, inputs: &Inputs) -> Result<Measured, CepError> {
-        let torso_from_odom = self.torso_from_odom(inputs)?;
-        let torso_from_w = torso_from_odom * a.odom_from_w;
+        let torso_from_w = self.torso_from_odom(inputs)? * a.odom_from_w;
         let w_from_torso = torso_from_w.inverse();
-        let chain = self.arm_ik.chain();
-        let torso_from_hook = chain.fk(&inputs.q_arm)?;
-        let torso_from_ft = chain.fk_link(&inputs.q_arm, frames::FT_SENSOR)?;
-        let hook_tip_w = w_from_torso * Point3::from(torso_from_hook.translation.vector);
+        let torso_from_ft = self.arm_ik.chain().fk_link(&inputs.q_arm, frames::FT_SENSOR)?;
+        let hook_tip_odom = self.robot.hook_tip_in_odom(&inputs.odom_from_base, inputs.torso_m, &inputs.q_arm)?;
+        let hook_tip_w = a.odom_from_w.inverse() * hook_tip_odom;
         let force_w = w_from_torso.rotation * (torso_from_ft.rotation * inputs.wrench_ft.force_n);
-        Ok(Measured { hook_tip_w, hook_tip_odom: a.odom_from_w * hook_tip_w, force_w, torso_from_w })
+        Ok(Measured { hook_tip_w, hook_tip_odom, force_w, torso_from_w })
     }
 
     /// Desired hook orientation in w for a yaw about z_w.
@@ -361,43 +332,68 @@ impl CepController {
         }
     }
 
+    /// The steps of a tick, in order (crate docs, "Stop conditions").
     fn tick_active(&self, a: &mut Active, inputs: &Inputs) -> TickOutput {
+        let m = match self.check_inputs(a, inputs) {
+            Ok(m) => m,
+            Err(held) => return held,
+        };
+        let t = inputs.time_s;
+        let frame = self.latch_estimate(a, inputs, &m);
+        let forces = Forces::new(&m.force_w, &frame);
+        let f_th = a.stops.threshold((m.hook_tip_w - a.hook_tip_start_w).norm(), forces.magnitude_n, &self.cfg);
+        let out = Self::observation(a, &m, &frame, &forces, f_th, t);
+        if a.stop.is_some() {
+            return Self::hold(a, out);
+        }
+        if let Some((reason, message)) =
+            a.stops.check(t, forces.magnitude_n, f_th, a.estimate.as_ref(), &a.goal, &self.cfg)
+        {
+            Self::stop_with(a, reason, message, t);
+            return Self::hold(a, out);
+        }
+        let (cep_new, yaw_cmd) = self.next_cep(a, &frame, forces.radial_n);
+        self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd)
+    }
+
+    /// Step 1: non-finite input holds (the CEP does not move), is counted, and ends the pull with
+    /// [`StopReason::SensorTimeout`] after `sensor_timeout_s`; otherwise the measured quantities.
+    fn check_inputs(&self, a: &mut Active, inputs: &Inputs) -> Result<Measured, TickOutput> {
         let cfg = &self.cfg;
-        // 1. Non-finite input: hold (the CEP does not move), count, time out.
         let measured = match inputs.first_non_finite() {
             Some(what) => Err(what.to_string()),
             None => self.measure(a, inputs).map_err(|e| e.to_string()),
         };
-        let m = match measured {
-            Ok(m) => m,
-            Err(what) => {
-                a.non_finite_ticks += 1;
-                let elapsed = if inputs.time_s.is_finite() {
-                    inputs.time_s - a.last_good_time_s
-                } else {
-                    a.non_finite_ticks as f64 * cfg.tick_period_s
-                };
-                if elapsed > cfg.sensor_timeout_s {
-                    let t = if inputs.time_s.is_finite() { inputs.time_s } else { a.last.time_s };
-                    Self::stop_with(
-                        a,
-                        StopReason::SensorTimeout,
-                        format!("input `{what}` not finite for {elapsed:.2} s (> {:.2} s)", cfg.sensor_timeout_s),
-                        t,
-                    );
-                }
-                let mut out = a.last.clone();
-                if inputs.time_s.is_finite() {
-                    out.time_s = inputs.time_s;
-                }
-                return Self::hold(a, out);
+        let what = match measured {
+            Ok(m) => {
+                a.non_finite_ticks = 0;
+                a.last_good_time_s = inputs.time_s;
+                return Ok(m);
             }
+            Err(what) => what,
         };
-        a.non_finite_ticks = 0;
-        a.last_good_time_s = inputs.time_s;
-        let t = inputs.time_s;
+        a.non_finite_ticks += 1;
+        let time_finite = inputs.time_s.is_finite();
+        let elapsed = if time_finite {
+            inputs.time_s - a.last_good_time_s
+        } else {
+            a.non_finite_ticks as f64 * cfg.tick_period_s
+        };
+        if elapsed > cfg.sensor_timeout_s {
+            let t = if time_finite { inputs.time_s } else { a.last.time_s };
+            let message = format!("input `{what}` not finite for {elapsed:.2} s (> {:.2} s)", cfg.sensor_timeout_s);
+            Self::stop_with(a, StopReason::SensorTimeout, message, t);
+        }
+        let mut out = a.last.clone();
+        if time_finite {
+            out.time_s = inputs.time_s;
+        }
+        Err(Self::hold(a, out))
+    }
 
-        // 2. The estimate (latched: the last usable one stays in use).
+    /// Step 2: latch a usable estimate (the last usable one stays in use) and build the task
+    /// frame at the measured hook tip.
+    fn latch_estimate(&self, a: &mut Active, inputs: &Inputs, m: &Measured) -> TaskFrame {
         if let Some(e) = inputs.estimate.as_ref() {
             if self.usable(e, a.start_time_s) {
                 a.estimate = Some(*e);
@@ -405,35 +401,32 @@ impl CepController {
         }
         let w_from_odom = a.odom_from_w.inverse();
         let geometry = a.estimate.as_ref().map(|e| match e.kind {
-            MechanismKind::Rotary => EstimateGeometryW::Rotary {
+            Some(MechanismKind::Rotary) => EstimateGeometryW::Rotary {
                 center_w: w_from_odom * e.center_odom_m,
                 axis_w: w_from_odom.rotation * e.axis_odom,
             },
             _ => EstimateGeometryW::Prismatic { direction_w: w_from_odom.rotation * e.axis_odom },
         });
         let finger_w = Self::hook_rotation_w(a, a.yaw_rad) * Vector3::z();
-        let frame: TaskFrame = task_frame(geometry.as_ref(), &m.hook_tip_w, &a.prev_tan_w, a.goal.hook, &finger_w);
-        let f_mag = m.force_w.norm();
-        let f_rad = frame.v_rad_w.map_or(0.0, |v| m.force_w.dot(&v));
-        let f_tan = m.force_w.dot(&frame.v_tan_w);
+        task_frame(geometry.as_ref(), &m.hook_tip_w, &a.prev_tan_w, a.goal.hook, &finger_w)
+    }
 
-        // 3. Force threshold (7)(8): latch |F| at t_mv.
-        if a.force_at_t_mv_n.is_none() && (m.hook_tip_w - a.hook_tip_start_w).norm() >= cfg.moved_distance_m {
-            a.force_at_t_mv_n = Some(f_mag);
-        }
-        let f_th = force_threshold_n(a.force_at_t_mv_n, cfg);
-        let (kind, opening) = a.estimate.as_ref().map_or((MechanismKind::Unknown, 0.0), |e| (e.kind, e.opening));
-        let mut out = TickOutput {
+    /// What this tick observed, with the CEP and JEP where they are (a hold unless the CEP
+    /// moves).
+    fn observation(a: &Active, m: &Measured, frame: &TaskFrame, forces: &Forces, f_th: f64, t: f64) -> TickOutput {
+        let (kind, opening) = a.estimate.as_ref().map_or((None, 0.0), |e| (e.kind, e.opening));
+        let cep_w = Isometry3::from_parts(Translation3::from(a.cep_w.coords), Self::hook_rotation_w(a, a.yaw_rad));
+        TickOutput {
             time_s: t,
             mode: CepMode::Hold,
-            cep_w: Isometry3::from_parts(Translation3::from(a.cep_w.coords), Self::hook_rotation_w(a, a.yaw_rad)),
-            cep_odom: Isometry3::identity(),
+            cep_w,
+            cep_odom: a.odom_from_w * cep_w,
             jep: a.jep,
             force_w_n: m.force_w,
-            force_magnitude_n: f_mag,
+            force_magnitude_n: forces.magnitude_n,
             force_threshold_n: f_th,
-            force_radial_n: f_rad,
-            force_tangential_n: f_tan,
+            force_radial_n: forces.radial_n,
+            force_tangential_n: forces.tangential_n,
             v_tan_w: frame.v_tan_w,
             v_rad_w: frame.v_rad_w.unwrap_or_else(Vector3::zeros),
             hook_yaw_rad: a.yaw_rad,
@@ -445,82 +438,42 @@ impl CepController {
             ik_failures: a.ik_failures,
             non_finite_ticks: 0,
             stop: None,
-        };
-        out.cep_odom = a.odom_from_w * out.cep_w;
-        if a.stop.is_some() {
-            return Self::hold(a, out);
         }
+    }
 
-        // 4. Stop conditions.
-        if f_mag > f_th {
-            let after = match a.force_at_t_mv_n {
-                Some(f) => format!("after t_mv (|F(t_mv)| = {f:.1} N)"),
-                None => "before t_mv".to_string(),
-            };
-            Self::stop_with(
-                a,
-                StopReason::ForceThreshold,
-                format!("|F| = {f_mag:.1} N > F_th = {f_th:.1} N ({after})"),
-                t,
-            );
-            return Self::hold(a, out);
-        }
-        if f_mag < cfg.slip_force_n {
-            let since = *a.low_force_since_s.get_or_insert(t);
-            if t - since > cfg.slip_duration_s {
-                Self::stop_with(
-                    a,
-                    StopReason::HookSlipped,
-                    format!("|F| < {:.1} N for {:.2} s: the hook slipped off", cfg.slip_force_n, t - since),
-                    t,
-                );
-                return Self::hold(a, out);
-            }
-        } else {
-            a.low_force_since_s = None;
-        }
-        if let Some(e) = a.estimate.as_ref() {
-            let reached = match e.kind {
-                MechanismKind::Rotary => a.goal.goal_angle_rad > 0.0 && e.opening >= a.goal.goal_angle_rad,
-                MechanismKind::Prismatic => a.goal.goal_distance_m > 0.0 && e.opening >= a.goal.goal_distance_m,
-                MechanismKind::Unknown => false,
-            };
-            if reached {
-                let (goal, unit) = match e.kind {
-                    MechanismKind::Rotary => (a.goal.goal_angle_rad, "rad"),
-                    _ => (a.goal.goal_distance_m, "m"),
-                };
-                Self::stop_with(
-                    a,
-                    StopReason::GoalReached,
-                    format!("opened {:.3} {unit} >= goal {goal:.3} {unit}", e.opening),
-                    t,
-                );
-                return Self::hold(a, out);
-            }
-        }
-
-        // 5. Eq. (2): x_eq[t] = x_eq[t-1] + m + h (horizontal: z_w stays at the start height).
-        let step = tangential_step(&frame, cfg) + radial_step(&frame, f_rad, cfg);
+    /// Step 4, eqs. (2)(5)(6): x_eq[t] = x_eq[t-1] + m + h, horizontal (z_w stays at the start
+    /// height), and the hook yaw turned towards -v_tan within its rate and range limits.
+    fn next_cep(&self, a: &Active, frame: &TaskFrame, f_rad: f64) -> (Point3<f64>, f64) {
+        let cfg = &self.cfg;
+        let step = tangential_step(frame, cfg) + radial_step(frame, f_rad, cfg);
         let mut cep_new = a.cep_w + step;
         cep_new.z = 0.0;
-        let yaw_goal = approach_yaw_rad(&frame);
-        let yaw_cmd = (a.yaw_rad
-            + wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad))
-        .clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad);
-        // Eqs. (3)(4): into the torso frame, IK in Pose mode; if the rotated hook is not
-        // reachable, keep the previous rotation, then halve it, then none.
+        let yaw_goal = approach_yaw_rad(frame);
+        let turn = wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad);
+        (cep_new, (a.yaw_rad + turn).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad))
+    }
+
+    /// Step 5, eqs. (3)(4): the JEP for the new CEP by Pose IK in the torso frame; if the turned
+    /// hook is not reachable, the previous yaw, then half of it, then none. Continuity first:
+    /// every yaw seeded with the previous JEP before any seed-table solution (a table seed is
+    /// another IK branch: a jump of the compliant arm). `Err(jump_needed)` when none is
+    /// acceptable.
+    fn solve_jep(
+        &self,
+        a: &Active,
+        torso_from_w: &Isometry3<f64>,
+        cep_new: &Point3<f64>,
+        yaw_cmd: f64,
+    ) -> Result<(f64, [f64; ARM_DOF]), bool> {
         let mut candidates = vec![yaw_cmd];
         for y in [a.yaw_rad, 0.5 * a.yaw_rad, 0.0] {
             if candidates.iter().all(|c: &f64| (c - y).abs() > 1e-6) {
                 candidates.push(y);
             }
         }
-        // Continuity first: every yaw seeded with the previous JEP before any seed-table
-        // solution (a table seed is another IK branch: a jump of the compliant arm).
         let mut jump_needed = false;
         let solved = [false, true].iter().find_map(|&table| {
-            candidates.iter().find_map(|&y| match self.solve(a, &m.torso_from_w, &cep_new, y, table) {
+            candidates.iter().find_map(|&y| match self.solve(a, torso_from_w, cep_new, y, table) {
                 Ok(q) => Some((y, q)),
                 Err(miss) => {
                     jump_needed |= miss == IkMiss::BranchJump;
@@ -528,8 +481,24 @@ impl CepController {
                 }
             })
         });
-        match solved {
-            Some((yaw, q)) => {
+        solved.ok_or(jump_needed)
+    }
+
+    /// Step 5 applied: the CEP and JEP move, or the tick holds and counts an IK failure
+    /// (`ik_fail_limit` in a row: [`StopReason::LeftWorkspace`], or [`StopReason::IkFailed`] when
+    /// only another IK branch reaches the CEP).
+    fn apply_jep(
+        &self,
+        a: &mut Active,
+        mut out: TickOutput,
+        m: &Measured,
+        frame: &TaskFrame,
+        cep_new: Point3<f64>,
+        yaw_cmd: f64,
+    ) -> TickOutput {
+        let cfg = &self.cfg;
+        match self.solve_jep(a, &m.torso_from_w, &cep_new, yaw_cmd) {
+            Ok((yaw, q)) => {
                 a.cep_w = cep_new;
                 a.yaw_rad = yaw;
                 a.jep = q;
@@ -544,32 +513,71 @@ impl CepController {
                 out.ik_failures = 0;
                 out
             }
-            None => {
+            Err(jump_needed) => {
                 a.ik_failures += 1;
                 if a.ik_failures >= cfg.ik_fail_limit {
                     let (reason, why) = if jump_needed {
-                        (
-                            StopReason::IkFailed,
-                            format!(
-                                "the arm reaches it only on another IK branch (a joint would move > {:.2} rad): stopped rather than jump the compliant arm",
-                                cfg.max_jep_step_rad
-                            ),
-                        )
+                        let why = format!(
+                            "the arm reaches it only on another IK branch (a joint would move > {:.2} rad): stopped rather than jump the compliant arm",
+                            cfg.max_jep_step_rad
+                        );
+                        (StopReason::IkFailed, why)
                     } else {
                         (StopReason::LeftWorkspace, "it left the arm's workspace".to_string())
                     };
-                    Self::stop_with(
-                        a,
-                        reason,
-                        format!(
-                            "no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {} ticks: {why}",
-                            cep_new.x, cep_new.y, cep_new.z, a.ik_failures
-                        ),
-                        t,
-                    );
+                    let (p, n) = (cep_new, a.ik_failures);
+                    let message = format!("no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {n} ticks: {why}", p.x, p.y, p.z);
+                    Self::stop_with(a, reason, message, out.time_s);
                 }
                 Self::hold(a, out)
             }
         }
     }
+}
+
+/// A goal with a non-finite or negative goal angle or distance is refused.
+fn check_goal(goal: &PullGoal) -> Result<(), CepError> {
+    for (name, v) in [("goal_angle_rad", goal.goal_angle_rad), ("goal_distance_m", goal.goal_distance_m)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(CepError::InvalidGoal { reason: format!("{name} = {v}: must be finite and >= 0 (0 = none)") });
+        }
+    }
+    Ok(())
+}
+
+/// Frame w from the hook at the start: origin at the hook tip, x_w the horizontal projection of
+/// its approach axis, z_w up; refused when the approach axis is within 72 deg of vertical.
+fn frame_w(odom_from_hook: &Isometry3<f64>) -> Result<Isometry3<f64>, CepError> {
+    let approach = odom_from_hook.rotation * Vector3::x();
+    let x_h = Vector3::new(approach.x, approach.y, 0.0);
+    if x_h.norm() < 0.3 {
+        return Err(CepError::BadStartPose {
+            reason: format!(
+                "the hook's approach axis {:.2?} is within 72 deg of vertical: no horizontal x_w",
+                approach.as_slice()
+            ),
+        });
+    }
+    let x_w = x_h.normalize();
+    let rot_odom_w = UnitQuaternion::from_basis_unchecked(&[x_w, Vector3::z().cross(&x_w), Vector3::z()]);
+    Ok(Isometry3::from_parts(Translation3::from(odom_from_hook.translation.vector), rot_odom_w))
+}
+
+/// The goal's hook orientation must be the one the arm holds: its finger up (Up) or sideways
+/// (Left). A wrong one would pick the wrong radial rule and press the handle out of the hook.
+fn check_hook_matches(hook: HookOrientation, odom_from_hook: &Isometry3<f64>) -> Result<(), CepError> {
+    let finger = odom_from_hook.rotation * Vector3::z();
+    let matches = match hook {
+        HookOrientation::Up => finger.z > 0.7,
+        HookOrientation::Left => finger.z.abs() < 0.7,
+    };
+    if matches {
+        return Ok(());
+    }
+    Err(CepError::BadStartPose {
+        reason: format!(
+            "the goal says hook {hook} but the hook's finger points ({:.2}, {:.2}, {:.2}) in odom",
+            finger.x, finger.y, finger.z
+        ),
+    })
 }

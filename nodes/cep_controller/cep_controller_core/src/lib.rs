@@ -106,6 +106,7 @@ pub mod config;
 pub mod controller;
 pub mod error;
 pub mod seed_table;
+pub mod stops;
 pub mod task;
 pub mod types;
 
@@ -114,6 +115,7 @@ pub use controller::CepController;
 pub use error::CepError;
 pub use robot_model::HookOrientation;
 pub use seed_table::{SeedGrid, SeedTable};
+pub use stops::StopMonitor;
 pub use task::{TaskFrame, TaskFrameSource};
 pub use types::{
     CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput, Wrench, ARM_DOF,

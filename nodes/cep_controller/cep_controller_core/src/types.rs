@@ -1,12 +1,10 @@
 //! Plain input and output types of the controller (math types only; the node converts messages
 //! to and from them in one place).
 
-pub use kinematics_estimator_core::Kind as MechanismKind;
+pub use kinematics_estimator_core::MechanismEstimate;
 use nalgebra::{Isometry3, Point3, Vector3};
+pub use robot_model::{MechanismKind, Wrench, ARM_DOF};
 use robot_model::HookOrientation;
-
-/// Number of arm joints (J0..J6).
-pub const ARM_DOF: usize = 7;
 
 /// What to open (the pulling part of epc_msgs/action/OpenMechanism's goal).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,69 +17,14 @@ pub struct PullGoal {
     pub goal_distance_m: f64,
 }
 
-/// Force and torque the environment exerts on the hook, about the sensor origin, in
-/// `ft_sensor_link` (geometry_msgs/WrenchStamped of `ft/wrench`, tared).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Wrench {
-    /// Force (N).
-    pub force_n: Vector3<f64>,
-    /// Torque (Nm).
-    pub torque_nm: Vector3<f64>,
-}
-
-impl Wrench {
-    /// No load.
-    pub fn zero() -> Self {
-        Self { force_n: Vector3::zeros(), torque_nm: Vector3::zeros() }
-    }
-}
-
-/// The mechanism estimate (mirrors epc_msgs/MechanismKinematics), expressed in `odom`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MechanismEstimate {
-    /// Time of the newest point used (s, ROS clock; header.stamp). Estimates older than the
-    /// goal start are ignored (they belong to the previous goal).
-    pub stamp_s: f64,
-    /// Rotary, prismatic or unknown.
-    pub kind: MechanismKind,
-    /// Centre of rotation (ROTARY) in odom (m).
-    pub center_odom_m: Point3<f64>,
-    /// ROTARY: rotation axis, right-handed with the sense of opening; PRISMATIC: direction of
-    /// motion; in odom (unit; zero when UNKNOWN).
-    pub axis_odom: Vector3<f64>,
-    /// Hinge-to-handle radius (m; ROTARY).
-    pub radius_m: f64,
-    /// RMS distance of the points from the fit (m).
-    pub fit_residual_m: f64,
-    /// Points used in the fit.
-    pub num_points: u32,
-    /// How far the mechanism has moved since the first point (rad or m, per `kind`).
-    pub opening: f64,
-}
-
-impl MechanismEstimate {
-    /// An UNKNOWN estimate (no evidence).
-    pub fn unknown(stamp_s: f64) -> Self {
-        Self {
-            stamp_s,
-            kind: MechanismKind::Unknown,
-            center_odom_m: Point3::origin(),
-            axis_odom: Vector3::zeros(),
-            radius_m: 0.0,
-            fit_residual_m: 0.0,
-            num_points: 0,
-            opening: 0.0,
+impl PullGoal {
+    /// The goal opening for a mechanism of `kind`: `goal_angle_rad` (rad) or `goal_distance_m`
+    /// (m); 0 = none.
+    pub fn opening_goal(&self, kind: MechanismKind) -> f64 {
+        match kind {
+            MechanismKind::Rotary => self.goal_angle_rad,
+            MechanismKind::Prismatic => self.goal_distance_m,
         }
-    }
-
-    /// True if every number is finite.
-    pub fn is_finite(&self) -> bool {
-        self.stamp_s.is_finite()
-            && self.center_odom_m.coords.iter().all(|v| v.is_finite())
-            && self.axis_odom.iter().all(|v| v.is_finite())
-            && self.radius_m.is_finite()
-            && self.fit_residual_m.is_finite()
-            && self.opening.is_finite()
     }
 }
 
@@ -235,8 +178,8 @@ pub struct TickOutput {
     pub hook_tip_w: Point3<f64>,
     /// Measured hook tip in odom (m).
     pub hook_tip_odom: Point3<f64>,
-    /// Kind of the estimate in use (Unknown before a usable one).
-    pub kind: MechanismKind,
+    /// Kind of the estimate in use (`None` before a usable one).
+    pub kind: Option<MechanismKind>,
     /// Opening of the estimate in use (rad or m per `kind`; 0 when Unknown).
     pub opening: f64,
     /// The estimate in use (odom), if any.

@@ -101,7 +101,7 @@ fn pulls_straight_towards_the_robot_until_the_estimate_is_usable() {
         let stale = rotary_estimate(ow, hinge(), Vector3::z(), 0.0, -1.0);
         let mut nan = rotary_estimate(ow, hinge(), Vector3::z(), 0.0, 0.05);
         nan.radius_m = f64::NAN;
-        vec![None, Some(MechanismEstimate::unknown(0.05)), Some(few), Some(stale), Some(nan)]
+        vec![None, Some(MechanismEstimate::unknown(50_000_000)), Some(few), Some(stale), Some(nan)]
     };
     for i in 0..5 {
         let mut ctl = rig.controller();
@@ -117,7 +117,7 @@ fn pulls_straight_towards_the_robot_until_the_estimate_is_usable() {
             let d = out.cep_w.translation.vector - prev;
             assert!((d - Vector3::new(-0.01, 0.0, 0.0)).norm() < 1e-9, "case {i} tick {k}: {d:?}");
             prev = out.cep_w.translation.vector;
-            assert_eq!(out.kind, MechanismKind::Unknown);
+            assert_eq!(out.kind, None);
         }
     }
 }

@@ -49,7 +49,14 @@
 //! 1 cm the issue asks for needs a few hundred independent points.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
+pub use robot_model::MechanismKind;
 use serde::Deserialize;
+
+mod published;
+mod track;
+
+pub use published::MechanismEstimate;
+pub use track::{Pushed, Track, Tracker, JUMP_RESET_M};
 
 /// The released code's radius guess for its two one-sided starting centres (m).
 pub const TWO_SIDED_START_RADIUS_M: f64 = 0.5;
@@ -156,17 +163,6 @@ impl EstimatorConfig {
     }
 }
 
-/// The kind of joint (MechanismKinematics.KIND_*).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// Not enough evidence yet.
-    Unknown,
-    /// Revolute joint: a door.
-    Rotary,
-    /// Prismatic joint: a drawer.
-    Prismatic,
-}
-
 /// Why the estimate is what it is (for logs; UNKNOWN has one of the guard reasons).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reason {
@@ -187,7 +183,8 @@ pub enum Reason {
 /// The estimated kinematics, in the world frame w (XY plane).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
-    pub kind: Kind,
+    /// Rotary or prismatic; `None` while there is not enough evidence (UNKNOWN).
+    pub kind: Option<MechanismKind>,
     pub reason: Reason,
     /// [m] Centre of rotation (ROTARY); the first point otherwise (zero if there is none).
     pub center_m: Vector2<f64>,
@@ -221,7 +218,7 @@ pub struct Estimate {
 impl Estimate {
     fn unknown(reason: Reason, first: Option<Vector2<f64>>, num_points: usize) -> Self {
         Self {
-            kind: Kind::Unknown,
+            kind: None,
             reason,
             center_m: first.unwrap_or_else(Vector2::zeros),
             radius_m: 0.0,
@@ -490,7 +487,7 @@ pub fn estimate(points_xy_m: &[Vector2<f64>], cfg: &EstimatorConfig) -> Estimate
     if (p_last - p0).dot(&dir) < 0.0 {
         dir = -dir;
     }
-    out.kind = Kind::Prismatic;
+    out.kind = Some(MechanismKind::Prismatic);
     out.reason = Reason::Fitted;
     out.axis = Vector3::new(dir.x, dir.y, 0.0);
     out.opening = (p_last - p0).dot(&dir);
@@ -516,7 +513,7 @@ fn rotary(mut out: Estimate, pts: &[Vector2<f64>], c: CircleFit) -> Estimate {
     let radial = if last.norm() > 0.0 { last / last.norm() } else { Vector2::x() };
     // tangent = axis x radial (right-handed: counter-clockwise motion has axis +Z).
     let tangent = sense * Vector2::new(-radial.y, radial.x);
-    out.kind = Kind::Rotary;
+    out.kind = Some(MechanismKind::Rotary);
     out.reason = Reason::Fitted;
     out.center_m = c.center_m;
     out.radius_m = c.radius_m;

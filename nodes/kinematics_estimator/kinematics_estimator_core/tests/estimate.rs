@@ -31,7 +31,7 @@ fn hinge_radius_within_1cm_after_30deg_of_arc_for_both_senses() {
             for seed in 1..=4 {
                 let pts = door.arc(deg(30.0), 1000, SIGMA_M, &mut Rng::new(seed));
                 let e = estimate(&pts, &cfg());
-                assert_eq!(e.kind, Kind::Rotary, "r {radius} side {} seed {seed}: {e:?}", door.side);
+                assert_eq!(e.kind, Some(MechanismKind::Rotary), "r {radius} side {} seed {seed}: {e:?}", door.side);
                 let err = (e.radius_m - radius).abs();
                 println!(
                     "r {radius} side {:+} seed {seed}: radius {:.4} m, error {:.1} mm, rms {:.2} mm, opening {:.2} deg",
@@ -58,7 +58,7 @@ fn radius_error_is_at_the_cramer_rao_bound_on_a_30deg_arc() {
     for seed in 0..trials {
         let door = Door { radius_m: radius, side: if seed % 2 == 0 { 1.0 } else { -1.0 } };
         let e = estimate(&door.arc(deg(30.0), n, SIGMA_M, &mut Rng::new(100 + seed)), &cfg());
-        assert_eq!(e.kind, Kind::Rotary);
+        assert_eq!(e.kind, Some(MechanismKind::Rotary));
         sq += (e.radius_m - radius).powi(2);
     }
     let rmse = (sq / trials as f64).sqrt();
@@ -73,7 +73,7 @@ fn hinge_centre_within_1cm_after_60deg_of_arc() {
         for door in doors(radius) {
             let pts = door.arc(deg(60.0), 300, SIGMA_M, &mut Rng::new(7));
             let e = estimate(&pts, &cfg());
-            assert_eq!(e.kind, Kind::Rotary);
+            assert_eq!(e.kind, Some(MechanismKind::Rotary));
             let err = (e.center_m - door.center()).norm();
             println!(
                 "r {radius} side {:+}: centre error {:.1} mm, radius error {:.1} mm",
@@ -91,7 +91,7 @@ fn tangent_at_the_last_point_points_along_the_motion_and_radial_points_out() {
     for door in doors(0.45) {
         let theta = deg(40.0);
         let e = estimate(&door.arc(theta, 200, SIGMA_M, &mut Rng::new(3)), &cfg());
-        assert_eq!(e.kind, Kind::Rotary);
+        assert_eq!(e.kind, Some(MechanismKind::Rotary));
         let motion = (door.handle(theta + 1e-4) - door.handle(theta)).normalize();
         let radial = (door.handle(theta) - door.center()).normalize();
         println!(
@@ -121,7 +121,7 @@ fn straight_30cm_pull_is_prismatic_along_the_motion() {
             e.bic_prismatic,
             e.bic_rotary
         );
-        assert_eq!(e.kind, Kind::Prismatic, "{e:?}");
+        assert_eq!(e.kind, Some(MechanismKind::Prismatic), "{e:?}");
         assert!(e.axis.xy().dot(&dir) > 0.9999 && e.axis.z == 0.0);
         assert!(e.tangent_xy.dot(&dir) > 0.9999);
         assert!((e.opening - 0.30).abs() < 0.005);
@@ -138,7 +138,7 @@ fn straight_lines_are_prismatic_for_many_seeds() {
                 &cfg(),
             )
             .kind
-                == Kind::Prismatic
+                == Some(MechanismKind::Prismatic)
         })
         .count();
     println!("prismatic in {prismatic}/40");
@@ -149,14 +149,14 @@ fn straight_lines_are_prismatic_for_many_seeds() {
 fn circle_much_larger_than_the_cap_over_a_short_arc_is_prismatic_not_a_wild_radius() {
     let door = Door { radius_m: 8.0, side: 1.0 };
     let e = estimate(&door.arc(0.30 / 8.0, 150, SIGMA_M, &mut Rng::new(9)), &cfg());
-    assert_eq!(e.kind, Kind::Prismatic, "{e:?}");
+    assert_eq!(e.kind, Some(MechanismKind::Prismatic), "{e:?}");
 }
 
 #[test]
 fn one_cm_of_travel_stays_unknown() {
     for door in doors(0.5) {
         let e = estimate(&door.arc(0.01 / 0.5, 100, SIGMA_M, &mut Rng::new(4)), &cfg());
-        assert_eq!((e.kind, e.reason), (Kind::Unknown, Reason::TooShort));
+        assert_eq!((e.kind, e.reason), (None, Reason::TooShort));
         assert_eq!(e.axis.norm() + e.tangent_xy.norm() + e.radius_m, 0.0);
     }
 }
@@ -165,18 +165,18 @@ fn one_cm_of_travel_stays_unknown() {
 fn noise_only_stays_unknown() {
     let mut rng = Rng::new(5);
     let still: Vec<_> = (0..300).map(|_| rng.noise(SIGMA_M)).collect();
-    assert_eq!(estimate(&still, &cfg()).kind, Kind::Unknown);
+    assert_eq!(estimate(&still, &cfg()).kind, None);
     // 1 cm noise on a 5 cm path: too noisy to tell anything.
     let noisy = line(Vector2::zeros(), Vector2::new(-1.0, 0.0), 0.05, 200, 0.01, &mut Rng::new(6));
     let e = estimate(&noisy, &cfg());
     println!("noisy 5 cm: {:?} rms {:.1} mm", e.reason, e.rms_residual_m * 1e3);
-    assert_eq!(e.kind, Kind::Unknown);
+    assert_eq!(e.kind, None);
 }
 
 #[test]
 fn tight_curve_is_unknown_not_a_door() {
     let e = estimate(&Door { radius_m: 0.04, side: 1.0 }.arc(deg(120.0), 200, 0.0002, &mut Rng::new(8)), &cfg());
-    assert_eq!((e.kind, e.reason), (Kind::Unknown, Reason::TooTightCurve));
+    assert_eq!((e.kind, e.reason), (None, Reason::TooTightCurve));
 }
 
 #[test]
@@ -196,7 +196,7 @@ fn degenerate_inputs_never_panic_and_give_unknown() {
     ];
     for (name, pts) in cases {
         let e = estimate(&pts, &cfg());
-        assert_eq!(e.kind, Kind::Unknown, "{name}: {e:?}");
+        assert_eq!(e.kind, None, "{name}: {e:?}");
         assert!(e.num_points <= pts.len() && e.center_m.iter().all(|v| v.is_finite()), "{name}");
     }
     // Finite points spanning many orders of magnitude, collinear, etc. never panic.
@@ -214,7 +214,7 @@ fn nan_points_are_rejected_and_do_not_change_the_fit() {
     dirty.insert(100, Vector2::new(f64::NAN, 0.3));
     dirty.push(Vector2::new(0.0, f64::NEG_INFINITY));
     let (a, b) = (estimate(&clean, &cfg()), estimate(&dirty, &cfg()));
-    assert_eq!(a.kind, Kind::Rotary);
+    assert_eq!(a.kind, Some(MechanismKind::Rotary));
     assert_eq!(a, b);
     assert_eq!(b.num_points, 300);
 }
@@ -225,7 +225,7 @@ fn invalid_config_gives_unknown_and_a_reason() {
     assert!(matches!(bad.validate(), Err(EstimatorError::BadConfig { field: "max_radius_m", .. })));
     let door = Door { radius_m: 0.5, side: 1.0 };
     let e = estimate(&door.arc(deg(45.0), 100, SIGMA_M, &mut Rng::new(1)), &bad);
-    assert_eq!((e.kind, e.reason), (Kind::Unknown, Reason::BadConfig));
+    assert_eq!((e.kind, e.reason), (None, Reason::BadConfig));
 }
 
 #[test]

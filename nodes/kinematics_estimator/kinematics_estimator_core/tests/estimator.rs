@@ -19,7 +19,7 @@ fn stationary_hook_does_not_pile_up_points() {
     }
     println!("2000 stationary samples -> {} points", est.points().len());
     assert!(est.points().len() <= 3);
-    assert_eq!(est.estimate().kind, Kind::Unknown);
+    assert_eq!(est.estimate().kind, None);
 }
 
 #[test]
@@ -42,7 +42,7 @@ fn streamed_door_gives_radius_within_1cm_after_30deg() {
             (e.radius_m - radius).abs() * 1e3,
             e.rms_residual_m * 1e3
         );
-        assert_eq!(e.kind, Kind::Rotary);
+        assert_eq!(e.kind, Some(MechanismKind::Rotary));
         assert!((e.radius_m - radius).abs() < 0.01);
         assert_eq!(e.axis, Vector3::new(0.0, 0.0, door.axis_z()));
     }
@@ -55,11 +55,11 @@ fn reset_forgets_every_point() {
     for p in door.arc(1.0, 300, 0.0005, &mut Rng::new(2)) {
         est.push_world(&Vector3::new(p.x, p.y, 0.9));
     }
-    assert_eq!(est.estimate().kind, Kind::Rotary);
+    assert_eq!(est.estimate().kind, Some(MechanismKind::Rotary));
     assert!((est.mean_z_m() - 0.9).abs() < 1e-12);
     est.reset();
     assert!(est.points().is_empty());
-    assert_eq!(est.estimate().kind, Kind::Unknown);
+    assert_eq!(est.estimate().kind, None);
     assert_eq!(est.mean_z_m(), 0.0);
 }
 
@@ -83,7 +83,7 @@ fn long_streams_are_thinned_to_max_points() {
     let e = est.estimate();
     println!("{} points, radius {:.4}", e.num_points, e.radius_m);
     assert!(e.num_points <= 101);
-    assert_eq!(e.kind, Kind::Rotary);
+    assert_eq!(e.kind, Some(MechanismKind::Rotary));
     assert!((e.radius_m - 0.5).abs() < 0.01);
 }
 

@@ -5,10 +5,7 @@ use serde::Deserialize;
 
 use crate::error::{Result, SimError};
 
-/// Number of arm joints (J0..J6).
-pub const ARM_DOF: usize = 7;
-/// Number of torque-controlled arm joints (J0..J4); J5, J6 are position-controlled.
-pub const TORQUE_DOF: usize = 5;
+pub use robot_model::{ARM_DOF, TORQUE_DOF};
 
 /// Parameters of one series elastic actuator (motor -> torsional spring -> joint), all on the
 /// joint side of the gearbox (reflected through the gear ratio).

@@ -90,6 +90,7 @@
 
 pub mod config;
 pub mod error;
+pub mod ft;
 pub mod mechanism;
 pub mod scenario;
 pub mod sea;
@@ -98,7 +99,8 @@ pub mod world;
 
 pub use config::{BaseMode, SeaParams, SimConfig, ARM_DOF, DEFAULT_SEA, TORQUE_DOF};
 pub use error::{Result, SimError};
+pub use ft::FtAverager;
 pub use mechanism::{MechanismKind, MechanismSpec, PlacedMechanism};
-pub use scenario::{hooked_start, HookedStart, TargetPosition};
-pub use sim::{ArmCommand, ArmCommandMode, ArmState, GroundTruth, MechanismTruth, Simulation};
+pub use scenario::{hooked_simulation, hooked_start, load_mechanism, HookedStart, TargetPosition};
+pub use sim::{ArmCommand, ArmCommandMode, ArmState, GroundTruth, MechanismTruth, Simulation, TORSO_LIMIT_MARGIN_M};
 pub use world::{ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP};

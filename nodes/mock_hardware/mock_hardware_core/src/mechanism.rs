@@ -37,6 +37,7 @@ use std::path::Path;
 
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
 use rapier3d_f64::prelude::*;
+pub use robot_model::MechanismKind;
 use robot_model::{HookOrientation, JointKind, RobotModel};
 use serde::Deserialize;
 
@@ -46,17 +47,11 @@ use crate::world::{
     ROBOT_COLLISION_GROUP,
 };
 
+/// The repository's mechanism files (`urdf/mechanisms/`): the paper's ten doors and drawers.
+pub const REPOSITORY_MECHANISM_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms");
+
 /// Friction coefficient of the mechanisms' colliders (painted wood, metal handles).
 pub const MECHANISM_FRICTION: f64 = 0.5;
-
-/// Rotary (door) or prismatic (drawer).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MechanismKind {
-    /// A door on a hinge: opening in rad.
-    Rotary,
-    /// A drawer on a slide: opening in m.
-    Prismatic,
-}
 
 #[derive(Debug, Deserialize)]
 struct ExtensionFile {

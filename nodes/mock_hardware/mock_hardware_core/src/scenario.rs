@@ -19,7 +19,8 @@ use robot_model::{epc_arm_chain, frames, HookOrientation, IkBudget, IkConfig, Ik
 
 use crate::config::{SimConfig, ARM_DOF};
 use crate::error::{Result, SimError};
-use crate::mechanism::{MechanismSpec, PlacedMechanism};
+use crate::mechanism::{MechanismSpec, PlacedMechanism, REPOSITORY_MECHANISM_DIR};
+use crate::sim::Simulation;
 
 /// Half-thickness of the hook's shank along the finger direction (m): the crook's corner is this
 /// far from `hook_tip` along its z (urdf/epc_robot.urdf, `hook_link` collision `hook_shank`).
@@ -117,4 +118,29 @@ pub fn hooked_start(
         Isometry3::from_parts(Translation3::from(bar_centre), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw));
     let placed = PlacedMechanism::with_grasp_at(spec, world_from_grasp)?;
     Ok(HookedStart { q_arm, torso_m, placed, world_from_hook_tip: world_from_tip, hook })
+}
+
+/// A mechanism by name, a file of the repository's `urdf/mechanisms` (e.g. `right_door_1`), or
+/// by path (a name with a `/` or ending in `.urdf`).
+pub fn load_mechanism(name_or_path: &str) -> Result<MechanismSpec> {
+    if name_or_path.ends_with(".urdf") || name_or_path.contains('/') {
+        MechanismSpec::from_file(name_or_path)
+    } else {
+        MechanismSpec::from_file(format!("{REPOSITORY_MECHANISM_DIR}/{name_or_path}.urdf"))
+    }
+}
+
+/// The simulation started hooked on `spec` with `hook` at `target` ([`hooked_start`]): built
+/// from `cfg` with the hooked posture, the mechanism placed and closed.
+pub fn hooked_simulation(
+    model: &RobotModel,
+    cfg: &SimConfig,
+    spec: MechanismSpec,
+    hook: HookOrientation,
+    target: &TargetPosition,
+) -> Result<(Simulation, HookedStart)> {
+    let start = hooked_start(model, cfg, spec, hook, target)?;
+    let mut sim = Simulation::new(start.sim_config(cfg))?;
+    sim.set_mechanism(Some(start.placed.clone()), 0.0)?;
+    Ok((sim, start))
 }

@@ -28,6 +28,9 @@ use crate::mechanism::{self, MechanismBodies, MechanismKind, PlacedMechanism};
 use crate::sea::{self, MotorState, TorqueLoopGains};
 use crate::world::{to_glam, to_isometry, to_na, RobotWorld};
 
+/// How far beyond its limits a torso target is clamped rather than refused (m).
+pub const TORSO_LIMIT_MARGIN_M: f64 = 0.01;
+
 /// What the arm command asks of the actuators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ArmCommandMode {
@@ -515,13 +518,20 @@ impl Simulation {
         (f, t, n)
     }
 
-    /// Set the torso lift target (m); clamped to the joint limits. The torso moves towards it at
-    /// most at `torso_speed_limit_m_per_s` and then holds (kinematic DoF: holds any load).
+    /// Set the torso lift target (m). Within [`TORSO_LIMIT_MARGIN_M`] of the joint limits it is
+    /// clamped to them; further out (or non-finite) it is refused and the previous target kept,
+    /// as a lift controller refuses a target it cannot reach. The torso moves towards it at most
+    /// at `torso_speed_limit_m_per_s` and then holds.
     pub fn set_torso_target(&mut self, position_m: f64) -> Result<()> {
         if !position_m.is_finite() {
             return Err(SimError::NonFinite { what: "torso target".into() });
         }
-        self.torso_target_m = position_m.clamp(self.torso_limits.0, self.torso_limits.1);
+        let (lo, hi) = self.torso_limits;
+        if position_m < lo - TORSO_LIMIT_MARGIN_M || position_m > hi + TORSO_LIMIT_MARGIN_M {
+            let joint = frames::TORSO_LIFT_JOINT.to_string();
+            return Err(SimError::OutOfLimit { joint, value: position_m, min: lo, max: hi });
+        }
+        self.torso_target_m = position_m.clamp(lo, hi);
         Ok(())
     }
 

@@ -5,7 +5,7 @@ use mock_hardware_core::{hooked_start, ArmCommand, MechanismKind, SimConfig, Sim
 use nalgebra::{DVector, Vector3};
 use robot_model::epc_arm_chain;
 
-const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms");
+const DIR: &str = mock_hardware_core::mechanism::REPOSITORY_MECHANISM_DIR;
 
 fn spec(name: &str) -> MechanismSpec {
     MechanismSpec::from_file(format!("{DIR}/{name}.urdf")).unwrap()

@@ -52,11 +52,15 @@ fn torso_reaches_target_no_earlier_than_the_speed_limit_allows() {
 }
 
 #[test]
-fn torso_target_is_clamped_and_nan_refused() {
+fn a_torso_target_just_beyond_a_limit_is_clamped_and_far_beyond_or_nan_refused_keeping_the_last() {
     let mut sim = Simulation::new(SimConfig::default()).unwrap();
-    sim.set_torso_target(5.0).unwrap();
+    sim.set_torso_target(0.805).unwrap();
     assert_eq!(sim.ground_truth().torso_target_m, 0.8);
-    sim.set_torso_target(-1.0).unwrap();
+    sim.set_torso_target(-0.005).unwrap();
     assert_eq!(sim.ground_truth().torso_target_m, 0.0);
+    sim.set_torso_target(0.3).unwrap();
+    assert!(matches!(sim.set_torso_target(5.0), Err(SimError::OutOfLimit { .. })));
+    assert!(matches!(sim.set_torso_target(-1.0), Err(SimError::OutOfLimit { .. })));
     assert!(matches!(sim.set_torso_target(f64::NAN), Err(SimError::NonFinite { .. })));
+    assert_eq!(sim.ground_truth().torso_target_m, 0.3, "a refused target keeps the last one");
 }

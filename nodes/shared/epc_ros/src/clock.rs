@@ -10,21 +10,9 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use tokio::sync::watch;
 
-/// Nanoseconds since the epoch of the active clock (wall: Unix epoch; sim: simulator's zero).
-pub type TimeNs = i64;
-
-pub fn time_to_ns(t: &epc_msgs::builtin_interfaces::msg::Time) -> TimeNs {
-    t.sec as i64 * 1_000_000_000 + t.nanosec as i64
-}
-
-pub fn ns_to_time(ns: TimeNs) -> epc_msgs::builtin_interfaces::msg::Time {
-    let sec = ns.div_euclid(1_000_000_000);
-    epc_msgs::builtin_interfaces::msg::Time { sec: sec as i32, nanosec: ns.rem_euclid(1_000_000_000) as u32 }
-}
-
-pub fn duration_to_msg(d: Duration) -> epc_msgs::builtin_interfaces::msg::Duration {
-    epc_msgs::builtin_interfaces::msg::Duration { sec: d.as_secs() as i32, nanosec: d.subsec_nanos() }
-}
+/// Nanoseconds since the epoch of the active clock (wall: Unix epoch; sim: simulator's zero);
+/// the conversions to and from `builtin_interfaces/Time` live with the other message conversions.
+pub use msg_conversions::time::{duration_to_msg, ns_to_time, time_to_ns, TimeNs};
 
 struct Inner {
     use_sim_time: watch::Receiver<bool>,

@@ -1,44 +1,13 @@
-//! Input guards. Every message a node accepts passes [`InputGuard::check`] first: a non-finite
-//! float anywhere in the message (found by walking it through `serde`, so it works for every
-//! generated type) or a field outside its range rejects the message, and the rejection is
-//! reported with the topic and the field's path, rate limited so a bad stream cannot flood the
-//! log. The node then keeps its last good input or degrades to its safe state.
+//! Input guards: every message a node accepts goes through the one conversion rule of its type
+//! ([`msg_conversions`]: non-finite used fields, lengths, frames, ranges, each a typed
+//! [`InputError`] naming the field); an [`InputGuard`] per topic counts the rejections and
+//! reports them with the topic, at most once a second, so a bad stream cannot flood the log. The
+//! node keeps its last good input (or degrades to its safe state) and says why.
 
 use std::time::{Duration, Instant};
 
-use serde::ser::{self, Serialize};
-
-/// Why an input was rejected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum InputError {
-    #[error("{topic}: field `{field}` is {value} (not finite)")]
-    NonFinite { topic: String, field: String, value: f64 },
-    #[error("{topic}: field `{field}` = {value} is outside [{min}, {max}]")]
-    OutOfRange { topic: String, field: String, value: f64, min: f64, max: f64 },
-    #[error("{topic}: {reason}")]
-    Malformed { topic: String, reason: String },
-}
-
-/// The path of the first non-finite float in `msg` (e.g. `pose.position.x`, `position[3]`)
-/// and its value, or None if all are finite.
-pub fn first_non_finite<M: Serialize>(msg: &M) -> Option<(String, f64)> {
-    let mut finder = Finder { path: Vec::new(), found: None };
-    // The finder never fails; errors are only used to stop early.
-    let _ = msg.serialize(&mut finder);
-    finder.found
-}
-
-/// Fails if `value` is not within `[min, max]` (NaN fails).
-pub fn check_range(topic: &str, field: &str, value: f64, min: f64, max: f64) -> Result<f64, InputError> {
-    if !value.is_finite() {
-        return Err(InputError::NonFinite { topic: topic.into(), field: field.into(), value });
-    }
-    if value >= min && value <= max {
-        Ok(value)
-    } else {
-        Err(InputError::OutOfRange { topic: topic.into(), field: field.into(), value, min, max })
-    }
-}
+pub use msg_conversions::{check_range, first_non_finite, InputError};
+use serde::Serialize;
 
 /// Allows one event per period; counts the ones it suppressed.
 #[derive(Debug, Clone)]
@@ -49,6 +18,7 @@ pub struct RateLimiter {
 }
 
 impl RateLimiter {
+    /// One event per `period`.
     pub fn new(period: Duration) -> Self {
         Self { period, last: None, suppressed: 0 }
     }
@@ -69,7 +39,7 @@ impl RateLimiter {
     }
 }
 
-/// Checks the messages of one topic and reports rejections, rate limited.
+/// Counts and reports the rejected messages of one topic, rate limited.
 pub struct InputGuard {
     topic: String,
     limiter: RateLimiter,
@@ -77,10 +47,12 @@ pub struct InputGuard {
 }
 
 impl InputGuard {
+    /// A guard for `topic` (its resolved name, as the reports show it).
     pub fn new(topic: &str) -> Self {
         Self { topic: topic.into(), limiter: RateLimiter::new(Duration::from_secs(1)), rejected: 0 }
     }
 
+    /// The topic.
     pub fn topic(&self) -> &str {
         &self.topic
     }
@@ -90,250 +62,49 @@ impl InputGuard {
         self.rejected
     }
 
-    /// Ok if every float in `msg` is finite and `extra` (field-specific checks) passes;
-    /// otherwise the error, reported through `report` at most once per second.
+    /// The converted (or otherwise validated) value, or `None` after counting the rejection and
+    /// reporting it through `report` (`rejected input: <topic>: <reason>`), at most once per
+    /// second.
+    pub fn admit<T, E: std::fmt::Display>(&mut self, converted: Result<T, E>, report: impl FnOnce(&str)) -> Option<T> {
+        match converted {
+            Ok(v) => Some(v),
+            Err(e) => {
+                self.reject(&e, report);
+                None
+            }
+        }
+    }
+
+    /// For messages whose every field is used: Ok if every float in `msg` is finite and `extra`
+    /// (field-specific checks) passes; otherwise the error, counted and reported as by
+    /// [`InputGuard::admit`].
     pub fn check<M: Serialize>(
         &mut self,
         msg: &M,
         extra: impl FnOnce(&M) -> Result<(), InputError>,
         report: impl FnOnce(&str),
     ) -> Result<(), InputError> {
-        let result = match first_non_finite(msg) {
-            Some((field, value)) => Err(InputError::NonFinite { topic: self.topic.clone(), field, value }),
-            None => extra(msg),
-        };
+        let result = msg_conversions::all_finite(msg).and_then(|()| extra(msg));
         if let Err(e) = &result {
-            self.rejected += 1;
-            if let Some(suppressed) = self.limiter.allow(Instant::now()) {
-                let more = if suppressed > 0 {
-                    format!(" ({suppressed} more rejected since the last report)")
-                } else {
-                    String::new()
-                };
-                report(&format!("rejected input: {e}{more}"));
-            }
+            self.reject(e, report);
         }
         result
     }
-}
 
-#[derive(Debug)]
-struct Stop;
-impl std::fmt::Display for Stop {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("stop")
-    }
-}
-impl std::error::Error for Stop {}
-impl ser::Error for Stop {
-    fn custom<T: std::fmt::Display>(_: T) -> Self {
-        Stop
-    }
-}
-
-enum Seg {
-    Field(&'static str),
-    Index(usize),
-}
-
-struct Finder {
-    path: Vec<Seg>,
-    found: Option<(String, f64)>,
-}
-
-impl Finder {
-    fn float(&mut self, v: f64) -> Result<(), Stop> {
-        if v.is_finite() {
-            return Ok(());
+    fn reject(&mut self, e: &dyn std::fmt::Display, report: impl FnOnce(&str)) {
+        self.rejected += 1;
+        if let Some(suppressed) = self.limiter.allow(Instant::now()) {
+            let more =
+                if suppressed > 0 { format!(" ({suppressed} more rejected since the last report)") } else { String::new() };
+            report(&format!("rejected input: {}: {e}{more}", self.topic));
         }
-        let mut s = String::new();
-        for seg in &self.path {
-            match seg {
-                Seg::Field(f) => {
-                    if !s.is_empty() {
-                        s.push('.');
-                    }
-                    s.push_str(f);
-                }
-                Seg::Index(i) => s.push_str(&format!("[{i}]")),
-            }
-        }
-        self.found = Some((s, v));
-        Err(Stop)
     }
 }
-
-macro_rules! ignore {
-    ($($f:ident: $t:ty),*) => { $(fn $f(self, _: $t) -> Result<(), Stop> { Ok(()) })* };
-}
-
-impl<'a> ser::Serializer for &'a mut Finder {
-    type Ok = ();
-    type Error = Stop;
-    type SerializeSeq = Items<'a>;
-    type SerializeTuple = Items<'a>;
-    type SerializeTupleStruct = Items<'a>;
-    type SerializeTupleVariant = Items<'a>;
-    type SerializeMap = Items<'a>;
-    type SerializeStruct = Fields<'a>;
-    type SerializeStructVariant = Fields<'a>;
-
-    ignore!(serialize_bool: bool, serialize_i8: i8, serialize_i16: i16, serialize_i32: i32, serialize_i64: i64,
-            serialize_u8: u8, serialize_u16: u16, serialize_u32: u32, serialize_u64: u64, serialize_char: char,
-            serialize_str: &str, serialize_bytes: &[u8]);
-    fn serialize_f32(self, v: f32) -> Result<(), Stop> {
-        self.float(v as f64)
-    }
-    fn serialize_f64(self, v: f64) -> Result<(), Stop> {
-        self.float(v)
-    }
-    fn serialize_none(self) -> Result<(), Stop> {
-        Ok(())
-    }
-    fn serialize_some<T: ?Sized + Serialize>(self, v: &T) -> Result<(), Stop> {
-        v.serialize(self)
-    }
-    fn serialize_unit(self) -> Result<(), Stop> {
-        Ok(())
-    }
-    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Stop> {
-        Ok(())
-    }
-    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Stop> {
-        Ok(())
-    }
-    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, v: &T) -> Result<(), Stop> {
-        v.serialize(self)
-    }
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        v: &T,
-    ) -> Result<(), Stop> {
-        v.serialize(self)
-    }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
-        Ok(Items { f: self, i: 0 })
-    }
-    fn serialize_tuple(self, _: usize) -> Result<Items<'a>, Stop> {
-        Ok(Items { f: self, i: 0 })
-    }
-    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Items<'a>, Stop> {
-        Ok(Items { f: self, i: 0 })
-    }
-    fn serialize_tuple_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Items<'a>, Stop> {
-        Ok(Items { f: self, i: 0 })
-    }
-    fn serialize_map(self, _: Option<usize>) -> Result<Items<'a>, Stop> {
-        Ok(Items { f: self, i: 0 })
-    }
-    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Fields<'a>, Stop> {
-        Ok(Fields { f: self })
-    }
-    fn serialize_struct_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Fields<'a>, Stop> {
-        Ok(Fields { f: self })
-    }
-}
-
-struct Items<'a> {
-    f: &'a mut Finder,
-    i: usize,
-}
-
-impl Items<'_> {
-    fn item<T: ?Sized + Serialize>(&mut self, v: &T) -> Result<(), Stop> {
-        self.f.path.push(Seg::Index(self.i));
-        self.i += 1;
-        let r = v.serialize(&mut *self.f);
-        self.f.path.pop();
-        r
-    }
-}
-
-macro_rules! items {
-    ($($tr:ident :: $m:ident),*) => {$(
-        impl ser::$tr for Items<'_> {
-            type Ok = ();
-            type Error = Stop;
-            fn $m<T: ?Sized + Serialize>(&mut self, v: &T) -> Result<(), Stop> { self.item(v) }
-            fn end(self) -> Result<(), Stop> { Ok(()) }
-        }
-    )*};
-}
-items!(
-    SerializeSeq::serialize_element,
-    SerializeTuple::serialize_element,
-    SerializeTupleStruct::serialize_field,
-    SerializeTupleVariant::serialize_field
-);
-
-impl ser::SerializeMap for Items<'_> {
-    type Ok = ();
-    type Error = Stop;
-    fn serialize_key<T: ?Sized + Serialize>(&mut self, _: &T) -> Result<(), Stop> {
-        Ok(())
-    }
-    fn serialize_value<T: ?Sized + Serialize>(&mut self, v: &T) -> Result<(), Stop> {
-        self.item(v)
-    }
-    fn end(self) -> Result<(), Stop> {
-        Ok(())
-    }
-}
-
-struct Fields<'a> {
-    f: &'a mut Finder,
-}
-
-impl Fields<'_> {
-    fn field<T: ?Sized + Serialize>(&mut self, name: &'static str, v: &T) -> Result<(), Stop> {
-        self.f.path.push(Seg::Field(name));
-        let r = v.serialize(&mut *self.f);
-        self.f.path.pop();
-        r
-    }
-}
-
-macro_rules! fields {
-    ($($tr:ident),*) => {$(
-        impl ser::$tr for Fields<'_> {
-            type Ok = ();
-            type Error = Stop;
-            fn serialize_field<T: ?Sized + Serialize>(&mut self, name: &'static str, v: &T) -> Result<(), Stop> { self.field(name, v) }
-            fn end(self) -> Result<(), Stop> { Ok(()) }
-        }
-    )*};
-}
-fields!(SerializeStruct, SerializeStructVariant);
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use epc_msgs::geometry_msgs::msg::PoseStamped;
     use epc_msgs::sensor_msgs::msg::JointState;
-
-    #[test]
-    fn finds_the_path_of_a_nan_in_a_nested_message() {
-        let mut pose = PoseStamped::default();
-        assert_eq!(first_non_finite(&pose), None);
-        pose.pose.orientation.z = f64::NAN;
-        let (path, v) = first_non_finite(&pose).unwrap();
-        assert_eq!(path, "pose.orientation.z");
-        assert!(v.is_nan());
-    }
-
-    #[test]
-    fn finds_infinities_in_arrays_with_their_index() {
-        let js = JointState { position: vec![0.0, 1.0, f64::INFINITY], ..Default::default() };
-        assert_eq!(first_non_finite(&js), Some(("position[2]".to_string(), f64::INFINITY)));
-        let cov = epc_msgs::geometry_msgs::msg::PoseWithCovariance {
-            covariance: std::array::from_fn(|i| if i == 35 { f64::NEG_INFINITY } else { 0.0 }),
-            ..Default::default()
-        };
-        assert_eq!(first_non_finite(&cov).unwrap().0, "covariance[35]");
-    }
 
     #[test]
     fn guard_rejects_and_reports_at_most_once_per_second() {
@@ -348,10 +119,10 @@ mod tests {
         assert_eq!(reports.len(), 1);
         assert!(reports[0].contains("/jep") && reports[0].contains("position[0]"), "{}", reports[0]);
         let good = JointState { position: vec![0.5], ..Default::default() };
-        let range = |m: &JointState| check_range("/jep", "position[0]", m.position[0], -1.0, 1.0).map(|_| ());
+        let range = |m: &JointState| check_range("position[0]", m.position[0], -1.0, 1.0).map(|_| ());
         assert!(guard.check(&good, range, |_| ()).is_ok());
         let far = JointState { position: vec![3.0], ..Default::default() };
-        let range = |m: &JointState| check_range("/jep", "position[0]", m.position[0], -1.0, 1.0).map(|_| ());
+        let range = |m: &JointState| check_range("position[0]", m.position[0], -1.0, 1.0).map(|_| ());
         assert!(matches!(guard.check(&far, range, |_| ()), Err(InputError::OutOfRange { .. })));
     }
 

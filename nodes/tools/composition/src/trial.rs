@@ -1,16 +1,20 @@
 //! One fixed-base pulling trial in one process (paper sec. IX, the authors' earlier fixed-base
 //! set-up): the simulated robot starts hooked on a mechanism's handle at target position 2
-//! ([`mock_hardware_core::scenario`]) and pulls it open with the CEP controller ([`cep_controller_core`], sec. V, VII)
-//! while the mechanism kinematics estimator ([`kinematics_estimator_core`], sec. V-B) fits the hook-tip
-//! track, on the simulated clock, with the same code and rates as the nodes over DDS:
+//! ([`mock_hardware_core::scenario`]) and pulls it open with the CEP controller
+//! ([`cep_controller_core`], sec. V, VII) while the mechanism kinematics estimator
+//! ([`kinematics_estimator_core`], sec. V-B) fits the hook-tip track, on the simulated clock,
+//! with the nodes' own code and rates:
 //!
-//! | part | rate | node over DDS |
+//! | part | rate | the node's code it runs |
 //! |---|---|---|
 //! | [`ArmLoop`]: simulation + arm impedance | 1 kHz | `mock_hardware` + `arm_impedance` (lock step) |
-//! | hook tip (FK of the measured joints + base pose) into the estimator | 100 Hz | `kinematics_estimator` on `/joint_states` |
-//! | F/T: mean of the 1 kHz samples of the last 10 ms | 100 Hz | `mock_hardware` `ft/wrench` |
-//! | estimate | 5 Hz | `kinematics_estimator` `mechanism/kinematics` |
-//! | CEP tick -> JEP | 10 Hz | `cep_controller` `arm/jep` |
+//! | [`Tracker::push_joints`]: the hook tip into the track | 100 Hz | `kinematics_estimator` on `/joint_states` |
+//! | [`FtAverager`]: the mean of the last 10 ms of F/T samples | 100 Hz | `mock_hardware` `ft/wrench` |
+//! | [`MechanismEstimate::from_track`] | 5 Hz | `kinematics_estimator` `mechanism/kinematics` |
+//! | [`CepController::tick`] -> JEP | 10 Hz | `cep_controller` `arm/jep` |
+//!
+//! What the nodes add is transport and their input policy (stale streams, the estimator's
+//! `min_publish_travel_m`).
 //!
 //! The base is fixed: the base pose input is the simulation's true `base_link` pose (the
 //! `ground_truth/odom` the nodes are wired to). Everything is deterministic for a seed.
@@ -19,15 +23,13 @@
 //! the true radius is the horizontal distance from the hinge axis to the hook tip at the start
 //! (the circle the estimator fits is the hook tip's, which sits ~1 cm off the bar centre).
 
-use arm_impedance_core::ImpedanceGains;
-use cep_controller_core::{
-    CepConfig, CepController, Inputs, MechanismEstimate, PullGoal, StopReason, TickOutput, Wrench,
-};
-use kinematics_estimator_core::{Estimator, EstimatorConfig, Kind};
+use arm_impedance_core::{ImpedanceController, ImpedanceGains};
+use cep_controller_core::{CepConfig, CepController, Inputs, PullGoal, StopReason, TickOutput};
+use kinematics_estimator_core::{estimate, EstimatorConfig, MechanismEstimate, Tracker};
 use mock_hardware_core::mechanism::MechanismSpec;
-use mock_hardware_core::{hooked_start, MechanismKind, SimConfig, TargetPosition};
-use nalgebra::{Point3, Vector3};
-use robot_model::{epc_arm_chain, frames, HookOrientation, RobotModel, SerialChain};
+use mock_hardware_core::{hooked_simulation, FtAverager, MechanismTruth, SimConfig, TargetPosition};
+use nalgebra::{Isometry3, Point3, Vector3};
+use robot_model::{HookOrientation, MechanismKind, RobotKinematics, RobotModel, Wrench};
 
 use crate::{ArmLoop, CompositionError, Result};
 
@@ -116,8 +118,8 @@ pub struct TrialResult {
     pub opening_true: f64,
     /// Estimated opening at the stop (rad or m; 0 without an estimate).
     pub opening_estimated: f64,
-    /// What the estimator concluded at the end.
-    pub estimated_kind: Kind,
+    /// What the estimator concluded at the end (`None`: UNKNOWN).
+    pub estimated_kind: Option<MechanismKind>,
     /// Estimated radius (m; rotary estimates).
     pub radius_estimated_m: f64,
     /// True radius (m; rotary mechanisms): hinge axis to the hook tip at the start.
@@ -135,6 +137,9 @@ pub struct TrialResult {
     pub cep_tick_us: Vec<f64>,
     /// Wall time of each estimate (the fit over the whole track) (us).
     pub estimate_us: Vec<f64>,
+    /// Control periods in which the impedance controller's JEP slew limit held a joint back
+    /// (0: every JEP the CEP controller sent was applied in the period it arrived).
+    pub jep_slew_limited_periods: u64,
     /// Final estimated centre (world, m; rotary).
     pub center_estimated_m: Option<Point3<f64>>,
     /// True hinge axis point (world, m; rotary).
@@ -142,6 +147,34 @@ pub struct TrialResult {
 }
 
 impl TrialResult {
+    /// A 64-bit FNV-1a digest of the trial's trajectory (the bits of every number of every
+    /// sample, then the results): equal digests mean bit-identical runs, so a change that must not
+    /// alter behaviour can be checked to the last bit.
+    pub fn digest(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        for s in &self.samples {
+            let p = [s.hook_tip_m, s.cep_m];
+            for v in [s.t_s, p[0].x, p[0].y, p[0].z, p[1].x, p[1].y, p[1].z, s.force_n, s.force_threshold_n] {
+                eat(v);
+            }
+            for v in [s.force_radial_n, s.opening_true, s.radius_estimated_m, s.hook_yaw_true_rad] {
+                eat(v);
+            }
+            eat(s.hook_contact_points as f64);
+            s.jep_rad.iter().for_each(|v| eat(*v));
+        }
+        for v in [self.opening_true, self.opening_estimated, self.radius_estimated_m, self.radius_true_m, self.duration_s] {
+            eat(v);
+        }
+        h
+    }
+
     /// Opening in display units: deg for doors, m for drawers.
     pub fn opening_display(&self) -> (f64, &'static str) {
         match self.kind {
@@ -151,152 +184,201 @@ impl TrialResult {
     }
 }
 
-/// The estimator's result as the controller's input (the same mapping as the
-/// `kinematics_estimator` node's MechanismKinematics message: centre at the track's mean height).
-pub fn to_mechanism_estimate(
-    e: &kinematics_estimator_core::Estimate,
-    mean_z_m: f64,
-    stamp_s: f64,
-) -> MechanismEstimate {
-    let mut m = MechanismEstimate::unknown(stamp_s);
-    m.kind = e.kind;
-    m.num_points = e.num_points.min(u32::MAX as usize) as u32;
-    m.fit_residual_m = if e.rms_residual_m.is_finite() { e.rms_residual_m } else { 0.0 };
-    match e.kind {
-        Kind::Rotary => {
-            m.center_odom_m = Point3::new(e.center_m.x, e.center_m.y, mean_z_m);
-            m.axis_odom = e.axis;
-            m.radius_m = e.radius_m;
-            m.opening = e.opening;
-        }
-        Kind::Prismatic => {
-            m.axis_odom = e.axis;
-            m.opening = e.opening;
-        }
-        Kind::Unknown => {}
+/// Simulation steps (1 ms) between the events of a trial: F/T mean and hook-tip sample (100 Hz),
+/// estimate (5 Hz), CEP tick (10 Hz).
+const SAMPLE_EVERY: u64 = 10;
+const ESTIMATE_EVERY: u64 = 200;
+const TICK_EVERY: u64 = 100;
+
+/// A trial in progress: the parts of the stack and what they last produced.
+struct Trial {
+    arm_loop: ArmLoop,
+    robot: RobotKinematics,
+    tracker: Tracker,
+    ft: FtAverager,
+    cep: CepController,
+    estimator: EstimatorConfig,
+    wrench: Wrench,
+    estimate: Option<MechanismEstimate>,
+    /// Pull start (s, simulated).
+    t0: f64,
+    /// The hook tip's true pose at the start.
+    world_from_tip0: Isometry3<f64>,
+    mech0: MechanismTruth,
+}
+
+impl Trial {
+    /// Hooked at `cfg.target`, settled, frame w defined: the pull starts.
+    fn start(spec: MechanismSpec, hook: HookOrientation, cfg: &TrialConfig) -> Result<Self> {
+        let model = RobotModel::epc_robot().map_err(|e| CompositionError::Sim(e.into()))?;
+        let (sim, start) = hooked_simulation(&model, &cfg.sim, spec, hook, &cfg.target)?;
+        let controller = ImpedanceController::new(sim.model(), ImpedanceGains::default())?;
+        let mut arm_loop = ArmLoop::from_parts(sim, controller);
+        arm_loop.set_jep_position(start.q_arm)?;
+        arm_loop.run_for(cfg.settle_s)?;
+        let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
+        let robot = RobotKinematics::new(&model).map_err(|e| CompositionError::Sim(e.into()))?;
+        let tracker = Tracker::new(cfg.estimator.clone()).map_err(|e| component(&e))?;
+        let cep = CepController::new(&model, cfg.cep.clone()).map_err(|e| component(&e))?;
+        let truth0 = arm_loop.ground_truth();
+        let mech0 = truth0.mechanism.clone().ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
+        let goal = PullGoal { hook, goal_angle_rad: cfg.goal_angle_rad, goal_distance_m: cfg.goal_distance_m };
+        let mut trial = Self {
+            arm_loop,
+            robot,
+            tracker,
+            ft: FtAverager::default(),
+            cep,
+            estimator: cfg.estimator.clone(),
+            wrench: Wrench::zero(),
+            estimate: None,
+            t0: 0.0,
+            world_from_tip0: truth0.world_from_hook_tip,
+            mech0,
+        };
+        trial.t0 = trial.arm_loop.time_s();
+        let inputs = trial.inputs(trial.t0);
+        trial.cep.start(goal, &inputs).map_err(|e| component(&e))?;
+        Ok(trial)
     }
-    m
-}
 
-fn hook_tip_world(arm: &SerialChain, lift: &SerialChain, loop_: &ArmLoop) -> Result<Vector3<f64>> {
-    let s = loop_.state();
-    let base = loop_.ground_truth().world_from_base_link;
-    let torso = lift.fk(&[s.torso_position_m]).map_err(|e| CompositionError::Sim(e.into()))?;
-    let tip = arm.fk(&s.position_rad).map_err(|e| CompositionError::Sim(e.into()))?;
-    Ok((base * torso * tip).translation.vector)
-}
-
-/// Run one trial of `spec` (see the module docs).
-pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> {
-    let model = RobotModel::epc_robot().map_err(|e| CompositionError::Sim(e.into()))?;
-    let hook = cfg.hook.unwrap_or(spec.hook);
-    let (name, paper_name, kind) = (spec.name.clone(), spec.paper_name.clone(), spec.kind);
-    let start = hooked_start(&model, &cfg.sim, spec, hook, &cfg.target)?;
-    let placed = start.placed.clone();
-    let mut arm_loop = ArmLoop::new(start.sim_config(&cfg.sim), ImpedanceGains::default())?;
-    arm_loop.sim_mut().set_mechanism(Some(placed), 0.0)?;
-    arm_loop.set_jep_position(start.q_arm)?;
-    arm_loop.run_for(cfg.settle_s)?;
-
-    let arm = epc_arm_chain(&model).map_err(|e| CompositionError::Sim(e.into()))?;
-    let lift = model.chain(frames::BASE, frames::TORSO).map_err(|e| CompositionError::Sim(e.into()))?;
-    let mut estimator =
-        Estimator::new(cfg.estimator.clone()).map_err(|e| CompositionError::Component(e.to_string()))?;
-    let mut cep =
-        CepController::new(&model, cfg.cep.clone()).map_err(|e| CompositionError::Component(e.to_string()))?;
-    let truth0 = arm_loop.ground_truth();
-    let mech0 = truth0.mechanism.clone().ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
-    let tip0 = truth0.world_from_hook_tip.translation.vector;
-    let radius_true_m = match kind {
-        MechanismKind::Rotary => (tip0 - mech0.axis_point_world_m).xy().norm(),
-        MechanismKind::Prismatic => 0.0,
-    };
-
-    let ft_window = 10usize;
-    let mut ft_sum = [0.0; 6];
-    let mut ft_n = 0usize;
-    let mut wrench = Wrench::zero();
-    let mut estimate: Option<MechanismEstimate> = None;
-    let inputs = |loop_: &ArmLoop, time_s: f64, wrench: Wrench, estimate: Option<MechanismEstimate>| {
-        let s = loop_.state();
+    /// The controller's inputs now: the measured joints, the true base pose (the fixed base's
+    /// `ground_truth/odom`), the last F/T mean and estimate.
+    fn inputs(&self, time_s: f64) -> Inputs {
+        let s = self.arm_loop.state();
         Inputs {
             time_s,
             q_arm: s.position_rad,
             torso_m: s.torso_position_m,
-            odom_from_base: loop_.ground_truth().world_from_base_link,
-            wrench_ft: wrench,
-            estimate,
+            odom_from_base: self.arm_loop.ground_truth().world_from_base_link,
+            wrench_ft: self.wrench,
+            estimate: self.estimate,
         }
-    };
-    let t0 = arm_loop.time_s();
-    let goal = PullGoal { hook, goal_angle_rad: cfg.goal_angle_rad, goal_distance_m: cfg.goal_distance_m };
-    cep.start(goal, &inputs(&arm_loop, t0, wrench, None)).map_err(|e| CompositionError::Component(e.to_string()))?;
-    let mut samples = Vec::new();
-    let mut last: Option<TickOutput> = None;
-    let (mut cep_tick_us, mut estimate_us) = (Vec::new(), Vec::new());
-    let steps = arm_loop.steps_for(cfg.max_duration_s)?;
+    }
+
+    /// The 100 Hz events: the F/T mean of the last 10 ms, one hook-tip sample into the track.
+    fn sample(&mut self, now_s: f64) {
+        if let Some(w) = self.ft.take_mean() {
+            self.wrench = w;
+        }
+        let s = self.arm_loop.state();
+        let base = self.arm_loop.ground_truth().world_from_base_link;
+        self.tracker.push_joints(&self.robot, &base, s.torso_position_m, &s.position_rad, to_ns(now_s));
+    }
+
+    /// The 5 Hz estimate, as the estimator node publishes it; returns its wall time (us).
+    fn estimate(&mut self, now_s: f64) -> f64 {
+        let started = std::time::Instant::now();
+        let track = self.tracker.snapshot();
+        let e = estimate(&track.points_xy_m, &self.estimator);
+        let wall_us = started.elapsed().as_secs_f64() * 1e6;
+        self.estimate = Some(MechanismEstimate::from_track(&track, Some(&e), to_ns(now_s)));
+        wall_us
+    }
+
+    /// The 10 Hz CEP tick; the JEP goes to the impedance controller. Returns the output and the
+    /// tick's wall time (us).
+    fn tick(&mut self, now_s: f64) -> Result<(TickOutput, f64)> {
+        let started = std::time::Instant::now();
+        let out = self.cep.tick(&self.inputs(now_s)).map_err(|e| CompositionError::Component(e.to_string()))?;
+        let wall_us = started.elapsed().as_secs_f64() * 1e6;
+        self.arm_loop.set_jep_position(out.jep)?;
+        Ok((out, wall_us))
+    }
+
+    /// The 10 Hz record of the tick that produced `out`.
+    fn record(&self, out: &TickOutput, now_s: f64) -> TrialSample {
+        let truth = self.arm_loop.ground_truth();
+        let x = truth.world_from_hook_tip.rotation * Vector3::x();
+        let x0 = self.world_from_tip0.rotation * Vector3::x();
+        TrialSample {
+            t_s: now_s - self.t0,
+            hook_tip_m: Point3::from(truth.world_from_hook_tip.translation.vector),
+            cep_m: Point3::from(out.cep_odom.translation.vector),
+            force_n: out.force_magnitude_n,
+            force_threshold_n: out.force_threshold_n,
+            force_radial_n: out.force_radial_n,
+            opening_true: truth.mechanism.as_ref().map_or(0.0, |m| m.opening),
+            jep_rad: out.jep,
+            radius_estimated_m: self
+                .estimate
+                .filter(|e| e.kind == Some(MechanismKind::Rotary))
+                .map_or(0.0, |e| e.radius_m),
+            hook_contact_points: truth.hook_contact_points,
+            hook_yaw_true_rad: (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y),
+        }
+    }
+}
+
+/// Simulated seconds as the nanosecond stamps the nodes use.
+fn to_ns(time_s: f64) -> i64 {
+    (time_s * 1e9).round() as i64
+}
+
+/// What the pull loop gathered.
+#[derive(Default)]
+struct Record {
+    samples: Vec<TrialSample>,
+    last: Option<TickOutput>,
+    cep_tick_us: Vec<f64>,
+    estimate_us: Vec<f64>,
+}
+
+/// Run one trial of `spec` (see the module docs).
+pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> {
+    let hook = cfg.hook.unwrap_or(spec.hook);
+    let (name, paper_name, kind) = (spec.name.clone(), spec.paper_name.clone(), spec.kind);
+    let mut trial = Trial::start(spec, hook, cfg)?;
+    let mut rec = Record::default();
+    let steps = trial.arm_loop.steps_for(cfg.max_duration_s)?;
     for k in 1..=steps {
-        let s = arm_loop.step();
-        for i in 0..3 {
-            ft_sum[i] += s.ft_force_n[i];
-            ft_sum[i + 3] += s.ft_torque_nm[i];
+        let s = trial.arm_loop.step();
+        trial.ft.push(&s);
+        let now = trial.arm_loop.time_s();
+        if k % SAMPLE_EVERY == 0 {
+            trial.sample(now);
         }
-        ft_n += 1;
-        let now = arm_loop.time_s();
-        if k % ft_window as u64 == 0 {
-            let m = |i: usize| ft_sum[i] / ft_n as f64;
-            wrench = Wrench { force_n: Vector3::new(m(0), m(1), m(2)), torque_nm: Vector3::new(m(3), m(4), m(5)) };
-            ft_sum = [0.0; 6];
-            ft_n = 0;
-            estimator.push_world(&hook_tip_world(&arm, &lift, &arm_loop)?);
+        if k % ESTIMATE_EVERY == 0 {
+            rec.estimate_us.push(trial.estimate(now));
         }
-        if k % 200 == 0 {
-            let started = std::time::Instant::now();
-            let e = estimator.estimate();
-            estimate_us.push(started.elapsed().as_secs_f64() * 1e6);
-            estimate = Some(to_mechanism_estimate(&e, estimator.mean_z_m(), now));
-        }
-        if k % 100 == 0 {
-            let started = std::time::Instant::now();
-            let out = cep
-                .tick(&inputs(&arm_loop, now, wrench, estimate))
-                .map_err(|e| CompositionError::Component(e.to_string()))?;
-            cep_tick_us.push(started.elapsed().as_secs_f64() * 1e6);
-            arm_loop.set_jep_position(out.jep)?;
-            let truth = arm_loop.ground_truth();
-            samples.push(TrialSample {
-                t_s: now - t0,
-                hook_tip_m: Point3::from(truth.world_from_hook_tip.translation.vector),
-                cep_m: Point3::from(out.cep_odom.translation.vector),
-                force_n: out.force_magnitude_n,
-                force_threshold_n: out.force_threshold_n,
-                force_radial_n: out.force_radial_n,
-                opening_true: truth.mechanism.as_ref().map_or(0.0, |m| m.opening),
-                jep_rad: out.jep,
-                radius_estimated_m: estimate.filter(|e| e.kind == Kind::Rotary).map_or(0.0, |e| e.radius_m),
-                hook_contact_points: truth.hook_contact_points,
-                hook_yaw_true_rad: {
-                    let x = truth.world_from_hook_tip.rotation * Vector3::x();
-                    let x0 = truth0.world_from_hook_tip.rotation * Vector3::x();
-                    (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y)
-                },
-            });
+        if k % TICK_EVERY == 0 {
+            let (out, wall_us) = trial.tick(now)?;
+            rec.cep_tick_us.push(wall_us);
+            rec.samples.push(trial.record(&out, now));
             let stopped = out.stop.is_some();
-            last = Some(out);
+            rec.last = Some(out);
             if stopped {
                 break;
             }
         }
     }
-    let truth = arm_loop.ground_truth();
+    Ok(finish(trial, rec, name, paper_name, kind, hook, cfg))
+}
+
+/// The trial's result against the simulation's ground truth.
+fn finish(
+    trial: Trial,
+    rec: Record,
+    name: String,
+    paper_name: String,
+    kind: MechanismKind,
+    hook: HookOrientation,
+    cfg: &TrialConfig,
+) -> TrialResult {
+    let truth = trial.arm_loop.ground_truth();
     let opening_true = truth.mechanism.as_ref().map_or(0.0, |m| m.opening);
-    let final_est = estimator.estimate();
-    let stop = last.as_ref().and_then(|o| o.stop.clone());
-    let success = match kind {
-        MechanismKind::Rotary => opening_true > cfg.cep.success_angle_rad,
-        MechanismKind::Prismatic => opening_true > cfg.cep.success_distance_m,
+    let track = trial.tracker.snapshot();
+    let final_est = estimate(&track.points_xy_m, &cfg.estimator);
+    let rotary_estimate = final_est.kind == Some(MechanismKind::Rotary);
+    let stop = rec.last.as_ref().and_then(|o| o.stop.clone());
+    let tip0 = trial.world_from_tip0.translation.vector;
+    let (radius_true_m, success) = match kind {
+        MechanismKind::Rotary => {
+            ((tip0 - trial.mech0.axis_point_world_m).xy().norm(), opening_true > cfg.cep.success_angle_rad)
+        }
+        MechanismKind::Prismatic => (0.0, opening_true > cfg.cep.success_distance_m),
     };
-    Ok(TrialResult {
+    TrialResult {
         name,
         paper_name,
         kind,
@@ -306,16 +388,17 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         opening_true,
         opening_estimated: final_est.opening,
         estimated_kind: final_est.kind,
-        radius_estimated_m: if final_est.kind == Kind::Rotary { final_est.radius_m } else { 0.0 },
+        radius_estimated_m: if rotary_estimate { final_est.radius_m } else { 0.0 },
         radius_true_m,
         success,
         hooked_at_stop: truth.hook_contact_points > 0,
-        duration_s: arm_loop.time_s() - t0,
-        samples,
-        cep_tick_us,
-        estimate_us,
-        center_estimated_m: (final_est.kind == Kind::Rotary)
-            .then(|| Point3::new(final_est.center_m.x, final_est.center_m.y, estimator.mean_z_m())),
-        hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(mech0.axis_point_world_m)),
-    })
+        duration_s: trial.arm_loop.time_s() - trial.t0,
+        samples: rec.samples,
+        cep_tick_us: rec.cep_tick_us,
+        estimate_us: rec.estimate_us,
+        jep_slew_limited_periods: trial.arm_loop.controller().slew_limited_periods(),
+        center_estimated_m: rotary_estimate
+            .then(|| Point3::new(final_est.center_m.x, final_est.center_m.y, track.mean_z_m)),
+        hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(trial.mech0.axis_point_world_m)),
+    }
 }

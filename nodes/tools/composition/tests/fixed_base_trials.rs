@@ -4,10 +4,10 @@
 
 use cep_controller_core::StopReason;
 use composition::trial::{run_trial, TrialConfig};
-use kinematics_estimator_core::Kind;
+use robot_model::MechanismKind;
 use mock_hardware_core::mechanism::MechanismSpec;
 
-const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms");
+const DIR: &str = mock_hardware_core::mechanism::REPOSITORY_MECHANISM_DIR;
 
 fn run(name: &str) -> composition::trial::TrialResult {
     let spec = MechanismSpec::from_file(format!("{DIR}/{name}.urdf")).unwrap();
@@ -20,7 +20,7 @@ fn a_right_door_opens_until_the_reach_ends_and_its_radius_is_estimated() {
     let deg = r.opening_true.to_degrees();
     assert!(deg > 60.0 && r.success, "opened {deg:.1} deg: {}", r.message);
     assert_eq!(r.stop, Some(StopReason::LeftWorkspace), "{}", r.message);
-    assert_eq!(r.estimated_kind, Kind::Rotary);
+    assert_eq!(r.estimated_kind, Some(MechanismKind::Rotary));
     // Once the door has swung 30 deg the estimate never strays more than 7 cm (no wild radius),
     // and the final one is within 3 cm.
     let true_r = r.radius_true_m;
@@ -52,7 +52,7 @@ fn a_drawer_opens_past_the_papers_30_cm_and_is_classified_prismatic() {
     let r = run("drawer_1");
     assert!(r.opening_true > 0.30, "opened {:.3} m: {}", r.opening_true, r.message);
     assert!(r.success);
-    assert_eq!(r.estimated_kind, Kind::Prismatic);
+    assert_eq!(r.estimated_kind, Some(MechanismKind::Prismatic));
 }
 
 #[test]

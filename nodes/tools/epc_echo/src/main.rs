@@ -24,7 +24,7 @@ use epc_msgs::std_msgs::msg::{Float64, Header, String as StringMsg};
 use epc_msgs::std_srvs::srv::{SetBool, SetBoolResponse, Trigger, TriggerResponse};
 use epc_msgs::RosMessage;
 use epc_ros::action::{GoalContext, GoalOutcome};
-use epc_ros::guard::{InputError, InputGuard};
+use epc_ros::guard::{check_range, InputError, InputGuard};
 use epc_ros::{qos, EpcNode, NodeParams, ParamSpec, ParamValues, Rate, RosClock};
 use futures::StreamExt;
 
@@ -70,7 +70,7 @@ fn spawn_echo<M: RosMessage>(
     input: &str,
     output: &str,
     counters: Arc<Counters>,
-    check: fn(&str, &M) -> Result<(), InputError>,
+    check: fn(&M) -> Result<(), InputError>,
     transform: impl Fn(M, &EchoParams) -> M + Send + 'static,
 ) -> anyhow::Result<()> {
     let sub = node.subscription::<M>(input, qos::reliable())?;
@@ -89,8 +89,7 @@ fn spawn_echo<M: RosMessage>(
                     continue;
                 }
             };
-            let t = topic.clone();
-            if guard.check(&msg, |m| check(&t, m), |text| logger.warn(text)).is_err() {
+            if guard.check(&msg, check, |text| logger.warn(text)).is_err() {
                 counters.rejected.fetch_add(1, Ordering::Relaxed);
                 continue;
             }
@@ -108,35 +107,19 @@ fn spawn_echo<M: RosMessage>(
     Ok(())
 }
 
-fn no_check<M>(_: &str, _: &M) -> Result<(), InputError> {
+fn no_check<M>(_: &M) -> Result<(), InputError> {
     Ok(())
 }
 
-fn check_kinematics(topic: &str, m: &MechanismKinematics) -> Result<(), InputError> {
-    if m.kind > MechanismKinematics::KIND_PRISMATIC {
-        return Err(InputError::Malformed {
-            topic: topic.into(),
-            reason: format!("field `kind` = {} is not a known kind", m.kind),
-        });
-    }
-    epc_ros::guard::check_range(topic, "radius", m.radius, 0.0, 1e3).map(|_| ())
+/// The message rule of MechanismKinematics (in whatever frame it is echoed), and a plausible radius.
+fn check_kinematics(m: &MechanismKinematics) -> Result<(), InputError> {
+    msg_conversions::mechanism_estimate(m, &m.header.frame_id)?;
+    check_range("radius", m.radius, 0.0, 1e3).map(|_| ())
 }
 
-fn check_jep(topic: &str, m: &JointEquilibriumPoint) -> Result<(), InputError> {
-    if m.name.len() != m.position.len()
-        || !(m.stiffness_scale.is_empty() || m.stiffness_scale.len() == m.position.len())
-    {
-        return Err(InputError::Malformed {
-            topic: topic.into(),
-            reason: format!(
-                "{} names, {} positions, {} stiffness scales: lengths must match",
-                m.name.len(),
-                m.position.len(),
-                m.stiffness_scale.len()
-            ),
-        });
-    }
-    Ok(())
+/// The message rule of JointEquilibriumPoint.
+fn check_jep(m: &JointEquilibriumPoint) -> Result<(), InputError> {
+    msg_conversions::JepRequest::from_msg(m).map(|_| ())
 }
 
 fn check_self_test(goal: &SelfTestGoal) -> Result<(), String> {

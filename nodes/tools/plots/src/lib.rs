@@ -12,6 +12,17 @@ pub mod workspace;
 
 use std::path::PathBuf;
 
+use robot_model::MechanismKind;
+
+/// An estimate's kind as tables and figures name it: `Rotary`, `Prismatic`, `Unknown`.
+pub fn estimate_name(kind: Option<MechanismKind>) -> &'static str {
+    match kind {
+        Some(MechanismKind::Rotary) => "Rotary",
+        Some(MechanismKind::Prismatic) => "Prismatic",
+        None => "Unknown",
+    }
+}
+
 /// Why a figure could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {

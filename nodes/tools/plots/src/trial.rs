@@ -104,7 +104,7 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
     let radius = if r.radius_estimated_m > 0.0 {
         format!("EST. RADIUS {:.3} M, TRUE {:.3} M", r.radius_estimated_m, r.radius_true_m)
     } else {
-        format!("ESTIMATE: {:?}", r.estimated_kind).to_uppercase()
+        format!("ESTIMATE: {}", crate::estimate_name(r.estimated_kind)).to_uppercase()
     };
     c.text(110, 736, &radius, 2, BLACK);
 

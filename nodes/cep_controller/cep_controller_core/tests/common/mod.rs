@@ -109,8 +109,8 @@ pub fn rotary_estimate(
     stamp_s: f64,
 ) -> MechanismEstimate {
     MechanismEstimate {
-        stamp_s,
-        kind: MechanismKind::Rotary,
+        stamp_ns: (stamp_s * 1e9).round() as i64,
+        kind: Some(MechanismKind::Rotary),
         center_odom_m: odom_from_w * center_w,
         axis_odom: odom_from_w.rotation * axis_w,
         radius_m: center_w.coords.xy().norm(),
@@ -128,8 +128,8 @@ pub fn prismatic_estimate(
     stamp_s: f64,
 ) -> MechanismEstimate {
     MechanismEstimate {
-        stamp_s,
-        kind: MechanismKind::Prismatic,
+        stamp_ns: (stamp_s * 1e9).round() as i64,
+        kind: Some(MechanismKind::Prismatic),
         center_odom_m: odom_from_w * Point3::origin(),
         axis_odom: odom_from_w.rotation * direction_w.normalize(),
         radius_m: 0.0,

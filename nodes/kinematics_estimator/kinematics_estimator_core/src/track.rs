@@ -1,13 +1,15 @@
-//! The hook-tip track of one goal: every accepted hook-tip sample (in `odom`) goes into an
-//! [`kinematics_estimator_core::Estimator`] (which bins samples closer than `min_spacing_m` into one fitted
-//! point and keeps the mean height, see its docs); this module adds what the node needs around
-//! it: the first sample, the travel (largest distance of a sample from the first), the stamp
-//! of the newest sample, and the jump reset (a sample more than [`JUMP_RESET_M`] from the
-//! previous one is a teleport or a simulator reset, not a mechanism: the track restarts
-//! there). Pure: no ROS.
+//! The hook-tip track of one pull (paper sec. V-B: the estimator "tracks the hook tip in the
+//! world frame"): every hook-tip sample in `odom` goes into an [`Estimator`] (which bins samples
+//! closer than `min_spacing_m` into one fitted point and keeps the mean height); around it the
+//! track keeps the first sample, the travel (largest distance of a sample from the first), the
+//! stamp of the newest sample, and the jump reset (a sample more than [`JUMP_RESET_M`] from the
+//! previous one is a teleport or a simulator reset, not a mechanism: the track restarts there).
+//! The `kinematics_estimator` node and the in-process composition feed the same [`Tracker`].
 
-use kinematics_estimator_core::{Estimator, EstimatorConfig, EstimatorError};
 use nalgebra::{Vector2, Vector3};
+use robot_model::RobotKinematics;
+
+use crate::{Estimator, EstimatorConfig, EstimatorError};
 
 /// [m] A hook-tip sample this far from the previous accepted one restarts the track. At 100 Hz
 /// that is 50 m/s: no hook pulls a handle that fast; a base teleport or a simulator reset does.
@@ -81,6 +83,24 @@ impl Tracker {
         self.newest_stamp_ns = None;
         self.samples = 0;
         dropped
+    }
+
+    /// Adds the hook tip of one joint sample: `robot`'s forward kinematics of the arm angles
+    /// `q_arm` (rad) and torso lift `torso_m` (m) moved by the base pose `odom_from_base`
+    /// ([`RobotKinematics::hook_tip_in_odom`]), stamped `stamp_ns`. A sample the kinematics cannot
+    /// evaluate (wrong length, non-finite) is [`Pushed::Rejected`].
+    pub fn push_joints(
+        &mut self,
+        robot: &RobotKinematics,
+        odom_from_base: &nalgebra::Isometry3<f64>,
+        torso_m: f64,
+        q_arm: &[f64],
+        stamp_ns: i64,
+    ) -> Pushed {
+        match robot.hook_tip_in_odom(odom_from_base, torso_m, q_arm) {
+            Ok(p) => self.push(p.coords, stamp_ns),
+            Err(_) => Pushed::Rejected,
+        }
     }
 
     /// Adds the hook-tip sample `p_m` [m, odom] stamped `stamp_ns` (node clock).

@@ -1,0 +1,373 @@
+//! `cep_controller`: pulls a hooked door or drawer open with equilibrium point control (paper
+//! sec. V; the algorithm is `cep_controller_core`), serving the `open_mechanism` action. At
+//! `rate_hz` (10 Hz) on the node clock it moves the Cartesian equilibrium point in frame w
+//! (eqs. (2), (5), (6)), solves IK for a joint equilibrium point (eqs. (3), (4)) and checks the
+//! stop conditions (eqs. (7), (8)). Interfaces, parameters and behaviour:
+//! `docs/nodes/cep_controller.md`.
+//!
+//! Safe states: every required stream (`/joint_states`, `ft/wrench`, `odom`) must have delivered
+//! within `sensor_timeout_s` of the node clock, at goal start and at every tick; otherwise the CEP
+//! holds and the goal ends with STOP_SENSOR_TIMEOUT. A refused message (the conversion rule of its
+//! type) is reported and ages like a missing one. A ROS clock that stops for `clock_timeout_s` of
+//! wall time ends the goal. Cancel: the CEP stops, the last JEP is published once more and held.
+//! After a goal nothing more is published: the impedance node keeps the last JEP.
+
+pub mod params;
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use cep_controller_core::{CepController, CepError, Inputs, PullGoal, StopReason, TickOutput};
+use epc_msgs::epc_msgs::action::{OpenMechanism, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult};
+use epc_msgs::epc_msgs::msg::{CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics};
+use epc_msgs::nav_msgs::msg::Odometry;
+use epc_msgs::std_srvs::srv::{Trigger, TriggerRequest, TriggerResponse};
+use epc_msgs::RosMessage;
+use epc_ros::action::{GoalContext, GoalOutcome};
+use epc_ros::guard::InputGuard;
+use epc_ros::log::Logger;
+use epc_ros::params::ParamStore;
+use epc_ros::{qos, EpcNode, Rate, RosClock};
+use futures::StreamExt;
+use msg_conversions::time::header;
+use msg_conversions::{
+    hook_orientation, jep_msg, mechanism_estimate, mechanism_kinematics_msg, odom_from_base, pose_from_isometry,
+    wrench_from_msg, ArmJoints, InputError, MechanismEstimate,
+};
+use nalgebra::Isometry3;
+use robot_model::{frames, RobotModel, Wrench};
+
+pub use params::Params;
+
+/// The frame fixed to the floor: `odom` and `mechanism/kinematics` are in it, `cep` is published
+/// in it.
+pub const ODOM_FRAME: &str = "odom";
+
+/// A sample with the node-clock time it arrived.
+#[derive(Debug, Clone, Copy)]
+struct Received<T> {
+    value: T,
+    rx_ns: i64,
+}
+
+/// The latest accepted input of every stream.
+#[derive(Default)]
+struct Latest {
+    joints: Option<Received<ArmJoints>>,
+    wrench: Option<Received<Wrench>>,
+    odom: Option<Received<Isometry3<f64>>>,
+    estimate: Option<MechanismEstimate>,
+}
+
+impl Latest {
+    /// Inputs at `now_ns`, or what is missing or older than `timeout_s`.
+    fn inputs(&self, now_ns: i64, timeout_s: f64) -> Result<Inputs, String> {
+        let age = |rx_ns: i64| (now_ns - rx_ns) as f64 * 1e-9;
+        let fresh = |name: &str, rx: Option<i64>| match rx {
+            None => Err(format!("no {name} received")),
+            Some(t) if age(t) > timeout_s => {
+                Err(format!("{name}: last sample {:.2} s ago (> sensor_timeout_s = {timeout_s} s)", age(t)))
+            }
+            Some(_) => Ok(()),
+        };
+        fresh("/joint_states", self.joints.map(|r| r.rx_ns))?;
+        fresh("ft/wrench", self.wrench.map(|r| r.rx_ns))?;
+        fresh("odom", self.odom.map(|r| r.rx_ns))?;
+        let (Some(j), Some(w), Some(o)) = (self.joints, self.wrench, self.odom) else {
+            return Err("inputs missing".into());
+        };
+        Ok(Inputs {
+            time_s: now_ns as f64 * 1e-9,
+            q_arm: j.value.arm_rad,
+            torso_m: j.value.torso_m,
+            odom_from_base: o.value,
+            wrench_ft: w.value,
+            estimate: self.estimate,
+        })
+    }
+}
+
+/// What a goal's task needs.
+struct Ctx {
+    latest: Arc<Mutex<Latest>>,
+    jep_pub: ros2_client::Publisher<JointEquilibriumPoint>,
+    cep_pub: ros2_client::Publisher<CartesianEquilibriumPoint>,
+    reset: ros2_client::Client<TriggerRequest, TriggerResponse>,
+    clock: RosClock,
+    logger: Logger,
+    store: Arc<ParamStore<Params>>,
+    model: RobotModel,
+}
+
+fn lock(m: &Mutex<Latest>) -> std::sync::MutexGuard<'_, Latest> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Subscribes `topic`: each message through its conversion rule (`convert`), the accepted value
+/// stored with `store` and the node-clock time it arrived.
+fn spawn_input<M: RosMessage, T: Send + 'static>(
+    node: &mut EpcNode<Params>,
+    topic: &str,
+    latest: Arc<Mutex<Latest>>,
+    convert: impl Fn(&M) -> Result<T, InputError> + Send + 'static,
+    store: impl Fn(&mut Latest, T, i64) + Send + 'static,
+) -> anyhow::Result<()> {
+    let sub = node.subscription::<M>(topic, qos::reliable())?;
+    let mut guard = InputGuard::new(&node.resolve(topic)?.to_string());
+    let (clock, logger) = (node.clock(), node.logger());
+    tokio::spawn(async move {
+        let mut stream = Box::pin(sub.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled(guard.topic(), &format!("{}: cannot read sample", guard.topic()));
+                continue;
+            };
+            if let Some(value) = guard.admit(convert(&msg), |t| logger.warn(t)) {
+                store(&mut lock(&latest), value, clock.now_ns());
+            }
+        }
+    });
+    Ok(())
+}
+
+fn spawn_inputs(node: &mut EpcNode<Params>, latest: &Arc<Mutex<Latest>>) -> anyhow::Result<()> {
+    spawn_input(node, "/joint_states", latest.clone(), ArmJoints::from_msg, |l, value, rx_ns| {
+        l.joints = Some(Received { value, rx_ns })
+    })?;
+    spawn_input(node, "ft/wrench", latest.clone(), wrench_from_msg, |l, value, rx_ns: i64| {
+        l.wrench = Some(Received { value, rx_ns })
+    })?;
+    spawn_input(node, "odom", latest.clone(), |m: &Odometry| odom_from_base(m, ODOM_FRAME, frames::BASE), |l, value, rx_ns| {
+        l.odom = Some(Received { value, rx_ns })
+    })?;
+    spawn_input(
+        node,
+        "mechanism/kinematics",
+        latest.clone(),
+        |m: &MechanismKinematics| mechanism_estimate(m, ODOM_FRAME),
+        |l, value, _| l.estimate = Some(value),
+    )
+}
+
+/// Goal-level check: a malformed goal is rejected (with the reason in the log).
+pub fn check_goal(goal: &OpenMechanismGoal) -> Result<(), String> {
+    hook_orientation(goal).map_err(|e| e.to_string())?;
+    for (name, v) in [("goal_angle", goal.goal_angle), ("goal_distance", goal.goal_distance)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("{name} = {v}: must be finite and >= 0 (0 = no goal)"));
+        }
+    }
+    Ok(())
+}
+
+fn result(stop_reason: u8, message: String, success: bool, out: Option<&TickOutput>) -> OpenMechanismResult {
+    let estimate = out.and_then(|o| o.estimate).unwrap_or_else(|| MechanismEstimate::unknown(0));
+    OpenMechanismResult {
+        success,
+        stop_reason,
+        message,
+        final_opening: out.map_or(0.0, |o| o.opening),
+        final_kinematics: mechanism_kinematics_msg(&estimate, ODOM_FRAME),
+    }
+}
+
+fn aborted(stop_reason: u8, message: String, logger: &Logger) -> GoalOutcome<OpenMechanismResult> {
+    logger.warn(&format!("open_mechanism: {message}"));
+    GoalOutcome::Aborted(result(stop_reason, message, false, None))
+}
+
+async fn publish(ctx: &Ctx, out: &TickOutput) {
+    let stamp_ns = (out.time_s * 1e9) as i64;
+    if let Err(e) = ctx.jep_pub.async_publish(jep_msg(stamp_ns, &out.jep)).await {
+        ctx.logger.warn_throttled("jep_pub", &format!("cannot publish arm/jep: {e:?}"));
+    }
+    let cep = CartesianEquilibriumPoint {
+        header: header(stamp_ns, ODOM_FRAME),
+        pose: pose_from_isometry(&out.cep_odom),
+        mode: out.mode.as_u8(),
+    };
+    if let Err(e) = ctx.cep_pub.async_publish(cep).await {
+        ctx.logger.warn_throttled("cep_pub", &format!("cannot publish cep: {e:?}"));
+    }
+}
+
+/// Clears the estimator's track for the new goal. An estimator that keeps the previous goal's
+/// track would fit both mechanisms into one circle, so a failed reset ends the goal (Err).
+async fn call_reset(ctx: &Ctx, timeout_s: f64) -> Result<(), String> {
+    let call = ctx.reset.async_call_service(TriggerRequest::default());
+    match tokio::time::timeout(Duration::from_secs_f64(timeout_s), call).await {
+        Ok(Ok(r)) if r.success => {
+            ctx.logger.info(&format!("kinematics_estimator/reset: {}", r.message));
+            Ok(())
+        }
+        Ok(Ok(r)) => Err(format!("kinematics_estimator/reset refused: {}", r.message)),
+        Ok(Err(e)) => Err(format!("kinematics_estimator/reset failed: {e:?}")),
+        Err(_) => Err(format!(
+            "kinematics_estimator/reset did not answer within {timeout_s} s (is kinematics_estimator running?)"
+        )),
+    }
+}
+
+/// Fresh inputs to start from, waiting up to `sensor_timeout_s` of wall time for them.
+async fn start_inputs(ctx: &Ctx, params: &Params) -> Result<Inputs, String> {
+    let wait_until = tokio::time::Instant::now() + Duration::from_secs_f64(params.sensor_timeout_s);
+    loop {
+        let ready = lock(&ctx.latest).inputs(ctx.clock.now_ns(), params.sensor_timeout_s);
+        match ready {
+            Ok(i) => return Ok(i),
+            Err(e) if tokio::time::Instant::now() >= wait_until => return Err(e),
+            Err(_) => tokio::time::sleep(Duration::from_millis(20)).await,
+        }
+    }
+}
+
+/// The goal's start: the estimator reset, fresh inputs, the controller started (frame w, first
+/// JEP, seed table). A goal that cannot start ends here with its stop reason.
+async fn begin(ctx: &Ctx, goal: &OpenMechanismGoal, params: &Params) -> Result<(CepController, Inputs), GoalOutcome<OpenMechanismResult>> {
+    let logger = &ctx.logger;
+    if !goal.start_hooked {
+        return Err(aborted(
+            OpenMechanismResult::STOP_INVALID_GOAL,
+            "start_hooked = false: this node only pulls a mechanism that is already hooked (approach and hooking come with roadmap step 5)".into(),
+            logger,
+        ));
+    }
+    let hook = hook_orientation(goal)
+        .map_err(|e| aborted(OpenMechanismResult::STOP_INVALID_GOAL, e.to_string(), logger))?;
+    if let Err(e) = call_reset(ctx, params.reset_timeout_s).await {
+        return Err(aborted(OpenMechanismResult::STOP_FAULT, format!("cannot start: {e}"), logger));
+    }
+    lock(&ctx.latest).estimate = None;
+    let inputs = start_inputs(ctx, params)
+        .await
+        .map_err(|e| aborted(OpenMechanismResult::STOP_SENSOR_TIMEOUT, format!("cannot start: {e}"), logger))?;
+    let mut ctl = CepController::new(&ctx.model, params.cep.clone())
+        .map_err(|e| aborted(OpenMechanismResult::STOP_FAULT, format!("controller: {e}"), logger))?;
+    let pull = PullGoal { hook, goal_angle_rad: goal.goal_angle, goal_distance_m: goal.goal_distance };
+    if let Err(e) = ctl.start(pull, &inputs) {
+        let reason = match e {
+            CepError::InvalidGoal { .. } | CepError::BadStartPose { .. } => OpenMechanismResult::STOP_INVALID_GOAL,
+            CepError::NonFiniteInput { .. } => OpenMechanismResult::STOP_SENSOR_TIMEOUT,
+            _ => OpenMechanismResult::STOP_FAULT,
+        };
+        return Err(aborted(reason, format!("cannot start: {e}"), logger));
+    }
+    logger.info(&format!(
+        "open_mechanism: pulling (hook {hook}, goal {:.3} rad / {:.3} m)",
+        goal.goal_angle, goal.goal_distance
+    ));
+    Ok((ctl, inputs))
+}
+
+/// How a pull's stop becomes the action's end.
+fn finish(ctl: &CepController, out: &TickOutput, logger: &Logger) -> Option<GoalOutcome<OpenMechanismResult>> {
+    let stop = out.stop.clone()?;
+    let success = ctl.opened_enough();
+    let r = result(stop.reason.as_u8(), stop.message.clone(), success, Some(out));
+    logger.info(&format!(
+        "open_mechanism: stopped ({:?}): {}; opening {:.3}, success {success}",
+        stop.reason, stop.message, out.opening
+    ));
+    Some(match stop.reason {
+        StopReason::Canceled => GoalOutcome::Canceled(r),
+        _ if success => GoalOutcome::Succeeded(r),
+        _ => GoalOutcome::Aborted(r),
+    })
+}
+
+async fn execute(
+    ctx: Arc<Ctx>,
+    goal: OpenMechanismGoal,
+    mut gctx: GoalContext<OpenMechanismFeedback>,
+) -> GoalOutcome<OpenMechanismResult> {
+    let params = ctx.store.snapshot();
+    let (mut ctl, mut last_inputs) = match begin(&ctx, &goal, &params).await {
+        Ok(started) => started,
+        Err(outcome) => return outcome,
+    };
+    let mut rate = Rate::hz(ctx.clock.clone(), params.rate_hz);
+    // The ROS clock must advance: under use_sim_time a stopped /clock (the simulator died)
+    // would otherwise never tick again and the goal would hang.
+    let clock_timeout = Duration::from_secs_f64(params.clock_timeout_s);
+    loop {
+        let now_ns = tokio::select! {
+            t = rate.tick() => t.now_ns,
+            _ = gctx.cancelled(), if ctl.stop().is_none() => {
+                ctl.cancel();
+                ctx.clock.now_ns()
+            }
+            _ = tokio::time::sleep(clock_timeout) => {
+                ctl.halt(
+                    StopReason::SensorTimeout,
+                    format!("the ROS clock did not reach the next tick within {:.1} s of wall time (/clock stopped?)", params.clock_timeout_s),
+                );
+                ctx.clock.now_ns().max((last_inputs.time_s * 1e9) as i64)
+            }
+        };
+        if gctx.is_cancel_requested() {
+            ctl.cancel();
+        }
+        let ready = lock(&ctx.latest).inputs(now_ns, params.sensor_timeout_s);
+        match ready {
+            Ok(inputs) => last_inputs = inputs,
+            Err(e) => {
+                ctl.halt(StopReason::SensorTimeout, e);
+                last_inputs.time_s = now_ns as f64 * 1e-9;
+            }
+        }
+        let out = match ctl.tick(&last_inputs) {
+            Ok(o) => o,
+            Err(e) => return aborted(OpenMechanismResult::STOP_FAULT, format!("controller: {e}"), &ctx.logger),
+        };
+        publish(&ctx, &out).await;
+        let estimate = out.estimate.unwrap_or_else(|| MechanismEstimate::unknown(0));
+        gctx.feedback(OpenMechanismFeedback {
+            phase: OpenMechanismFeedback::PHASE_PULL,
+            opening: out.opening,
+            force_magnitude: out.force_magnitude_n,
+            force_threshold: out.force_threshold_n,
+            estimate: mechanism_kinematics_msg(&estimate, ODOM_FRAME),
+        });
+        if let Some(outcome) = finish(&ctl, &out, &ctx.logger) {
+            return outcome;
+        }
+    }
+}
+
+/// Runs the node until SIGINT or SIGTERM.
+pub async fn run() -> anyhow::Result<()> {
+    let mut node = EpcNode::<Params>::from_env("cep_controller")?;
+    let logger = node.logger();
+    let model = RobotModel::epc_robot()?;
+    // Fail at start, not at the first goal, if the model or the parameters do not fit.
+    CepController::new(&model, node.params().cep.clone())?;
+    let latest = Arc::new(Mutex::new(Latest::default()));
+    spawn_inputs(&mut node, &latest)?;
+    let ctx = Arc::new(Ctx {
+        latest,
+        jep_pub: node.publisher::<JointEquilibriumPoint>("arm/jep", qos::reliable())?,
+        cep_pub: node.publisher::<CartesianEquilibriumPoint>("cep", qos::reliable())?,
+        reset: node.service_client::<Trigger>("kinematics_estimator/reset")?,
+        clock: node.clock(),
+        logger: logger.clone(),
+        store: node.param_store(),
+        model,
+    });
+    let server = node.action_server::<OpenMechanism>("open_mechanism")?;
+    tokio::spawn(epc_ros::action::serve::<OpenMechanism, _, _, _>(
+        server,
+        logger.clone(),
+        node.shutdown(),
+        check_goal,
+        move |goal, gctx| execute(Arc::clone(&ctx), goal, gctx),
+    ));
+    logger.info(&format!(
+        "ready: {} (rate {} Hz, use_sim_time={})",
+        node.fully_qualified_name(),
+        node.params().rate_hz,
+        node.clock().is_sim()
+    ));
+    node.shutdown().wait().await;
+    logger.info("shutting down");
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! The node's parameters, declared once: the reference table in `docs/nodes/cep_controller.md`
+//! is generated from [`Params::declare`]. Most are `cep_controller_core::CepConfig` fields, same
+//! names, units and defaults.
+
+use cep_controller_core::CepConfig;
+use epc_ros::{NodeParams, ParamSpec, ParamValues};
+
+/// The parameters of `cep_controller` (read at goal start).
+#[derive(Debug, Clone)]
+pub struct Params {
+    /// The controller's constants (`CepConfig`, its defaults the paper's).
+    pub cep: CepConfig,
+    /// Control rate on the node clock (Hz).
+    pub rate_hz: f64,
+    /// Age of a required stream that ends the goal (s, node clock).
+    pub sensor_timeout_s: f64,
+    /// Wait for `kinematics_estimator/reset` at goal start (s, wall clock).
+    pub reset_timeout_s: f64,
+    /// Wall time without a control tick (the ROS clock stopped) that ends a goal (s).
+    pub clock_timeout_s: f64,
+}
+
+impl NodeParams for Params {
+    fn declare() -> Vec<ParamSpec> {
+        let d = CepConfig::default();
+        vec![
+            ParamSpec::double("rate_hz", 10.0, "Hz", "CEP update rate on the node clock (paper: 10 Hz).").range(1.0, 100.0),
+            ParamSpec::double("sensor_timeout_s", d.sensor_timeout_s, "s", "A required stream (/joint_states, ft/wrench, odom) older than this ends the goal with STOP_SENSOR_TIMEOUT.").range(0.05, 10.0),
+            ParamSpec::double("reset_timeout_s", 1.0, "s", "Wait this long for kinematics_estimator/reset at goal start; no answer ends the goal with STOP_FAULT.").range(0.0, 10.0),
+            ParamSpec::double("clock_timeout_s", 5.0, "s", "Wall time without a control tick (the ROS clock stopped, e.g. /clock) that ends a goal with STOP_SENSOR_TIMEOUT.").range(0.5, 600.0),
+            ParamSpec::double("step_m", d.step_m, "m", "Eq. (5): CEP step along v_tan per tick.").range(0.001, 0.05),
+            ParamSpec::double("radial_force_target_n", d.radial_force_target_n, "N", "Eq. (6): radial force kept on the handle.").range(0.0, 40.0),
+            ParamSpec::double("radial_gain_push_m_per_n", d.radial_gain_push_m_per_n, "m/N", "Eq. (6) gain when F_rad exceeds the target (paper 0.1 cm/N).").range(1e-5, 0.01),
+            ParamSpec::double("radial_gain_slack_m_per_n", d.radial_gain_slack_m_per_n, "m/N", "Eq. (6) gain when F_rad is below the target (released code 0.2 cm/N).").range(1e-5, 0.01),
+            ParamSpec::double("max_radial_step_m", d.max_radial_step_m, "m", "Cap on |h| of eq. (6) per tick (not in the paper).").range(0.001, 0.1),
+            ParamSpec::double("max_force_n", d.max_force_n, "N", "Eq. (7): force threshold before t_mv and its upper bound after.").range(1.0, 300.0),
+            ParamSpec::double("force_margin_n", d.force_margin_n, "N", "Eq. (7): threshold margin over |F(t_mv)|.").range(0.0, 300.0),
+            ParamSpec::double("moved_distance_m", d.moved_distance_m, "m", "Eq. (8): hook-tip travel that defines t_mv.").range(0.005, 1.0),
+            ParamSpec::double("slip_force_n", d.slip_force_n, "N", "|F| below this for slip_duration_s: the hook slipped.").range(0.0, 50.0),
+            ParamSpec::double("slip_duration_s", d.slip_duration_s, "s", "How long |F| must stay below slip_force_n.").range(0.05, 30.0),
+            ParamSpec::integer("ik_fail_limit", d.ik_fail_limit as i64, "ticks", "Consecutive ticks without a JEP for the CEP: it left the workspace.").range(1.0, 100.0),
+            ParamSpec::integer("min_estimate_points", d.min_estimate_points as i64, "points", "A rotary/prismatic estimate is used once fitted to this many points.").range(3.0, 100000.0),
+            ParamSpec::double("max_hook_yaw_rad", d.max_hook_yaw_rad, "rad", "Largest turn of the hook about z_w to follow the task frame.").range(0.0, std::f64::consts::PI),
+            ParamSpec::double("max_hook_yaw_step_rad", d.max_hook_yaw_step_rad, "rad", "Largest change of that turn per tick.").range(0.001, 0.5),
+            ParamSpec::double("max_jep_step_rad", d.max_jep_step_rad, "rad", "Largest change of any joint between JEPs (refuses IK branch jumps).").range(0.01, 1.0),
+            ParamSpec::double("success_angle_rad", d.success_angle_rad, "rad", "Without an angle goal, a rotary mechanism past this is a success (paper: 60 deg).").range(0.01, 3.2),
+            ParamSpec::double("success_distance_m", d.success_distance_m, "m", "Without a distance goal, a prismatic mechanism past this is a success (paper: 0.30 m).").range(0.01, 2.0),
+        ]
+    }
+
+    fn from_values(v: &ParamValues) -> Result<Self, String> {
+        let rate_hz = v.f64("rate_hz")?;
+        let sensor_timeout_s = v.f64("sensor_timeout_s")?;
+        let cep = CepConfig {
+            step_m: v.f64("step_m")?,
+            radial_force_target_n: v.f64("radial_force_target_n")?,
+            radial_gain_push_m_per_n: v.f64("radial_gain_push_m_per_n")?,
+            radial_gain_slack_m_per_n: v.f64("radial_gain_slack_m_per_n")?,
+            max_radial_step_m: v.f64("max_radial_step_m")?,
+            max_force_n: v.f64("max_force_n")?,
+            force_margin_n: v.f64("force_margin_n")?,
+            moved_distance_m: v.f64("moved_distance_m")?,
+            slip_force_n: v.f64("slip_force_n")?,
+            slip_duration_s: v.f64("slip_duration_s")?,
+            ik_fail_limit: v.i64("ik_fail_limit")? as u32,
+            sensor_timeout_s,
+            tick_period_s: 1.0 / rate_hz,
+            min_estimate_points: v.i64("min_estimate_points")? as u32,
+            max_hook_yaw_rad: v.f64("max_hook_yaw_rad")?,
+            max_hook_yaw_step_rad: v.f64("max_hook_yaw_step_rad")?,
+            max_jep_step_rad: v.f64("max_jep_step_rad")?,
+            success_angle_rad: v.f64("success_angle_rad")?,
+            success_distance_m: v.f64("success_distance_m")?,
+            ..CepConfig::default()
+        };
+        cep.validate().map_err(|e| e.to_string())?;
+        Ok(Self {
+            cep,
+            rate_hz,
+            sensor_timeout_s,
+            reset_timeout_s: v.f64("reset_timeout_s")?,
+            clock_timeout_s: v.f64("clock_timeout_s")?,
+        })
+    }
+}
+

@@ -1,0 +1,476 @@
+//! `mock_hardware`: the simulated robot (`mock_hardware_core`: the rapier multibody arm on the
+//! torso lift on the base, series elastic actuators, the wrist F/T sensor, doors and drawers) as
+//! the robot's hardware node. Interfaces, parameters and the simulation model:
+//! `docs/nodes/mock_hardware.md` and `docs/simulation.md`.
+//!
+//! Modes (`mode` parameter):
+//! - `lockstep` (default): after publishing the state of step k, the simulation waits for the
+//!   `arm/command` whose `step` is k, at most `command_timeout_s` of wall time; on timeout it
+//!   applies the last command and counts a missed deadline. Results do not depend on host timing:
+//!   the same seed and commands give the same trajectory.
+//! - `realtime`: the simulation is paced by the wall clock (the physics thread sleeps to each 1 ms
+//!   deadline), commands are zero-order held, and the loop's lateness is reported.
+//!
+//! Time: `/clock` and every stamp are simulated time, monotonic across resets (a reset does not
+//! send time backwards); `step` numbers are monotonic too, so a late command from before a reset
+//! can never be taken for a new one. The physics runs in its own thread; services and
+//! subscriptions hand it requests between steps. A refused command (the conversion rule of
+//! epc_msgs/ArmCommand) still answers its step, as MODE_HOLD: the lock step must not stall.
+
+pub mod params;
+pub mod services;
+
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use epc_msgs::epc_msgs::msg::{ArmCommand as ArmCommandMsg, ArmState as ArmStateMsg};
+use epc_msgs::epc_msgs::srv::{ApplyWrench, ApplyWrenchResponse, ResetSimulation, ResetSimulationResponse};
+use epc_msgs::geometry_msgs::msg::{PointStamped, PoseStamped, WrenchStamped};
+use epc_msgs::nav_msgs::msg::Odometry;
+use epc_msgs::rosgraph_msgs::msg::Clock;
+use epc_msgs::sensor_msgs::msg::JointState;
+use epc_msgs::std_msgs::msg::Float64;
+use epc_msgs::std_srvs::srv::{Trigger, TriggerResponse};
+use epc_msgs::RosService;
+use epc_ros::guard::InputGuard;
+use epc_ros::log::Logger;
+use epc_ros::{qos, EpcNode};
+use futures::StreamExt;
+use mock_hardware_core::{ArmCommand, FtAverager, GroundTruth, Simulation};
+use msg_conversions::time::{header, ns_to_time};
+use msg_conversions::{
+    arm_state_msg, joint_state_msg, odometry_msg, point_msg, pose_from_isometry, torso_command_m, wrench_msg,
+    ArmCommandRequest,
+};
+use nalgebra::Point3;
+use robot_model::frames;
+use tokio::sync::oneshot;
+
+pub use params::{Mode, Params};
+
+/// The simulation's ground-truth frame.
+const WORLD_FRAME: &str = "world";
+
+/// A service reply: the message, or why the request was refused.
+type Reply = oneshot::Sender<Result<String, String>>;
+
+/// Requests from services and subscriptions, served by the physics thread between steps.
+enum Request {
+    Reset { req: epc_msgs::epc_msgs::srv::ResetSimulationRequest, reply: Reply },
+    Wrench { req: epc_msgs::epc_msgs::srv::ApplyWrenchRequest, reply: Reply },
+    Tare { reply: Reply },
+    Torso(f64),
+}
+
+struct Outputs {
+    state: ros2_client::Publisher<ArmStateMsg>,
+    joint_states: ros2_client::Publisher<JointState>,
+    clock: ros2_client::Publisher<Clock>,
+    truth_joints: ros2_client::Publisher<JointState>,
+    truth_hook: ros2_client::Publisher<PoseStamped>,
+    ft: ros2_client::Publisher<WrenchStamped>,
+    truth_odom: ros2_client::Publisher<Odometry>,
+    truth_mechanism: ros2_client::Publisher<JointState>,
+    truth_axis: ros2_client::Publisher<PointStamped>,
+}
+
+impl Outputs {
+    fn new(node: &mut EpcNode<Params>) -> anyhow::Result<Self> {
+        Ok(Self {
+            state: node.publisher("arm/state", qos::reliable_depth(100))?,
+            joint_states: node.publisher("/joint_states", qos::reliable())?,
+            clock: node.publisher("/clock", qos::clock_publisher())?,
+            truth_joints: node.publisher("ground_truth/joint_states", qos::reliable())?,
+            truth_hook: node.publisher("ground_truth/hook_tip", qos::reliable())?,
+            ft: node.publisher("ft/wrench", qos::reliable())?,
+            truth_odom: node.publisher("ground_truth/odom", qos::reliable())?,
+            truth_mechanism: node.publisher("ground_truth/mechanism", qos::reliable())?,
+            truth_axis: node.publisher("ground_truth/mechanism_axis", qos::reliable())?,
+        })
+    }
+
+    /// The ground truth at `stamp_ns`: joints, hook tip, base, and the mechanism if there is one.
+    fn publish_truth(&self, stamp_ns: i64, t: &GroundTruth) {
+        let _ = self.truth_joints.publish(joint_state_msg(
+            stamp_ns,
+            &t.position_rad,
+            &t.velocity_rad_per_s,
+            &t.spring_torque_nm,
+            t.torso_position_m,
+        ));
+        let hook = PoseStamped { header: header(stamp_ns, WORLD_FRAME), pose: pose_from_isometry(&t.world_from_hook_tip) };
+        let _ = self.truth_hook.publish(hook);
+        // The base is fixed: `odom` is `world`.
+        let _ = self.truth_odom.publish(odometry_msg(stamp_ns, "odom", frames::BASE, &t.world_from_base_link));
+        if let Some(m) = &t.mechanism {
+            let _ = self.truth_mechanism.publish(JointState {
+                header: header(stamp_ns, ""),
+                name: vec![m.joint.clone()],
+                position: vec![m.opening],
+                velocity: vec![m.opening_rate],
+                effort: vec![],
+            });
+            let axis = PointStamped {
+                header: header(stamp_ns, WORLD_FRAME),
+                point: point_msg(&Point3::from(m.axis_point_world_m)),
+            };
+            let _ = self.truth_axis.publish(axis);
+        }
+    }
+}
+
+fn to_sim_command(request: ArmCommandRequest) -> ArmCommand {
+    match request {
+        ArmCommandRequest::Effort { effort_nm, position_rad } => ArmCommand::effort(effort_nm, position_rad),
+        ArmCommandRequest::Hold => ArmCommand::hold(),
+    }
+}
+
+/// Lateness statistics of the realtime loop, command round trips of the lock step, and missed
+/// deadlines of either mode.
+#[derive(Default)]
+struct Timing {
+    lateness_us: Vec<f64>,
+    /// Lock step: wall time from publishing the state of step k to receiving its command (us).
+    round_trip_us: Vec<f64>,
+    missed: u64,
+    steps: u64,
+}
+
+/// `, <what> p50 .. us p99 .. us max .. us` of the samples (emptied), or nothing without samples.
+fn distribution(what: &str, samples: &mut Vec<f64>) -> String {
+    let mut v = std::mem::take(samples);
+    if v.is_empty() {
+        return String::new();
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((v.len() - 1) as f64 * p) as usize];
+    format!(", {what} p50 {:.0} us p99 {:.0} us max {:.0} us", q(0.5), q(0.99), v[v.len() - 1])
+}
+
+impl Timing {
+    fn report(&mut self, logger: &Logger, mode: &Mode, elapsed_s: f64) {
+        let lateness = distribution("wake lateness", &mut self.lateness_us);
+        let round_trip = distribution("command round trip", &mut self.round_trip_us);
+        logger.info(&format!(
+            "{mode:?}: {} steps in {elapsed_s:.1} s wall ({:.2}x real time), {} missed deadlines{round_trip}{lateness}",
+            self.steps,
+            self.steps as f64 * 0.001 / elapsed_s.max(1e-9),
+            self.missed
+        ));
+        self.steps = 0;
+        self.missed = 0;
+    }
+}
+
+/// A command as the subscription hands it to the physics thread: the step it answers, what it
+/// asks, and the wall time it was read (for the lock step's round trip).
+struct Command {
+    step: u64,
+    request: ArmCommandRequest,
+    received: Instant,
+}
+
+/// The physics thread: the simulation stepped in lock step or paced by the wall clock, its
+/// sensors published.
+struct Physics {
+    sim: Simulation,
+    params: Params,
+    outputs: Outputs,
+    commands: mpsc::Receiver<Command>,
+    requests: mpsc::Receiver<Request>,
+    shutdown: epc_ros::Shutdown,
+    logger: Logger,
+    /// Time and step numbering before the last reset, so both stay monotonic.
+    base_ns: i64,
+    base_step: u64,
+    last_cmd: ArmCommand,
+    ft: FtAverager,
+    timing: Timing,
+    /// Realtime mode: the wall-clock start and the steps paced since.
+    start: Instant,
+    rt_step: u64,
+}
+
+impl Physics {
+    fn dt_ns(&self) -> i64 {
+        (self.params.sim.dt_s * 1e9).round() as i64
+    }
+
+    /// Until shutdown: requests, state out, the step's command, one physics step.
+    fn run(mut self) {
+        let report_period = Duration::from_secs_f64(self.params.report_period_s);
+        let (mut last_report, mut report_at) = (Instant::now(), Instant::now() + report_period);
+        while !self.shutdown.is_requested() {
+            self.serve_requests();
+            let (step, published) = self.publish_state();
+            let connected = match self.params.mode {
+                Mode::Lockstep => self.await_command(step, published),
+                Mode::Realtime => self.pace_realtime(),
+            };
+            if !connected {
+                return;
+            }
+            self.sim.step(&self.last_cmd);
+            self.timing.steps += 1;
+            if Instant::now() >= report_at {
+                let now = Instant::now();
+                self.timing.report(&self.logger, &self.params.mode, now.duration_since(last_report).as_secs_f64());
+                (last_report, report_at) = (now, now + report_period);
+            }
+        }
+        self.timing.report(&self.logger, &self.params.mode, Instant::now().duration_since(last_report).as_secs_f64());
+    }
+
+    /// The services' and the torso's requests, between two steps.
+    fn serve_requests(&mut self) {
+        while let Ok(r) = self.requests.try_recv() {
+            match r {
+                Request::Torso(m) => {
+                    if let Err(e) = self.sim.set_torso_target(m) {
+                        self.logger.warn(&format!("torso/command {m} m refused (keeping the last target): {e}"));
+                    }
+                }
+                Request::Wrench { req, reply } => {
+                    let _ = reply.send(services::apply_wrench(&mut self.sim, &req));
+                }
+                Request::Tare { reply } => {
+                    self.sim.tare_ft();
+                    let _ = reply.send(Ok("F/T sensor tared".into()));
+                }
+                Request::Reset { req, reply } => {
+                    let before_ns = self.base_ns + (self.sim.time_s() * 1e9).round() as i64;
+                    let before_step = self.base_step + self.sim.step_count();
+                    let result = services::reset(&mut self.sim, &self.params, &req);
+                    self.ft.clear();
+                    if result.is_ok() {
+                        (self.base_ns, self.base_step) = (before_ns, before_step);
+                        self.last_cmd = ArmCommand::hold();
+                        while self.commands.try_recv().is_ok() {}
+                    }
+                    let _ = reply.send(result);
+                }
+            }
+        }
+    }
+
+    /// `/clock` and `arm/state` of the current step, and at `joint_states_rate_hz` the other
+    /// sensors and the ground truth. Returns the step number and when its state went out.
+    fn publish_state(&mut self) -> (u64, Instant) {
+        let s = self.sim.state();
+        let step = self.base_step + s.step;
+        let now_ns = self.base_ns + (s.time_s * 1e9).round() as i64;
+        let _ = self.outputs.clock.publish(Clock { clock: ns_to_time(now_ns) });
+        let msg =
+            arm_state_msg(now_ns, step, &s.position_rad, &s.velocity_rad_per_s, &s.effort_nm, s.torso_position_m);
+        let published = Instant::now();
+        if let Err(e) = self.outputs.state.publish(msg) {
+            self.logger.warn_throttled("state_pub", &format!("cannot publish arm/state: {e:?}"));
+        }
+        self.ft.push(&s);
+        let every = ((1.0 / self.params.joint_states_rate_hz) / self.params.sim.dt_s).round().max(1.0) as u64;
+        if s.step % every == 0 {
+            if let Some(w) = self.ft.take_mean() {
+                let _ = self.outputs.ft.publish(wrench_msg(now_ns, &w));
+            }
+            let js = joint_state_msg(now_ns, &s.position_rad, &s.velocity_rad_per_s, &s.effort_nm, s.torso_position_m);
+            let _ = self.outputs.joint_states.publish(js);
+            self.outputs.publish_truth(now_ns, &self.sim.ground_truth());
+        }
+        (step, published)
+    }
+
+    /// Lock step: the command answering `step`, waited for at most `command_timeout_s` (then the
+    /// last one again, and a missed deadline). False when the subscription is gone.
+    fn await_command(&mut self, step: u64, published: Instant) -> bool {
+        let deadline = Instant::now() + Duration::from_secs_f64(self.params.command_timeout_s);
+        loop {
+            match self.commands.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+                Ok(c) if c.step == step => {
+                    self.last_cmd = to_sim_command(c.request);
+                    self.timing.round_trip_us.push(c.received.saturating_duration_since(published).as_secs_f64() * 1e6);
+                    return true;
+                }
+                Ok(c) if c.step > step => {
+                    // From the future cannot happen; take it rather than stall.
+                    self.last_cmd = to_sim_command(c.request);
+                    return true;
+                }
+                Ok(_) => continue, // an answer to an earlier step, arrived late
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    self.timing.missed += 1;
+                    return true;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => return false,
+            }
+        }
+    }
+
+    /// Realtime: the newest command (zero-order hold), then sleep to this step's 1 ms deadline.
+    fn pace_realtime(&mut self) -> bool {
+        while let Ok(c) = self.commands.try_recv() {
+            self.last_cmd = to_sim_command(c.request);
+        }
+        self.rt_step += 1;
+        let dt_ns = self.dt_ns();
+        let target = self.start + Duration::from_nanos((self.rt_step as i64 * dt_ns) as u64);
+        let now = Instant::now();
+        if target > now {
+            std::thread::sleep(target - now);
+        }
+        let late = Instant::now().saturating_duration_since(target);
+        self.timing.lateness_us.push(late.as_secs_f64() * 1e6);
+        if late > Duration::from_nanos(dt_ns as u64) {
+            self.timing.missed += 1;
+        }
+        true
+    }
+}
+
+/// `arm/command`: each command through its conversion rule; a refused one answers its step as
+/// MODE_HOLD (the safe state; the lock step must not stall).
+fn spawn_commands(node: &mut EpcNode<Params>, tx: mpsc::Sender<Command>) -> anyhow::Result<()> {
+    let commands = node.subscription::<ArmCommandMsg>("arm/command", qos::reliable_depth(100))?;
+    let mut guard = InputGuard::new(&node.resolve("arm/command")?.to_string());
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(commands.async_stream());
+        while let Some(sample) = stream.next().await {
+            let msg = match sample {
+                Ok((msg, _)) => msg,
+                Err(e) => {
+                    logger.warn_throttled("cmd_rx", &format!("arm/command: cannot read sample: {e:?}"));
+                    continue;
+                }
+            };
+            let request = guard
+                .admit(ArmCommandRequest::from_msg(&msg), |t| logger.warn(&format!("{t}; holding")))
+                .unwrap_or(ArmCommandRequest::Hold);
+            if tx.send(Command { step: msg.step, request, received: Instant::now() }).is_err() {
+                return;
+            }
+        }
+    });
+    Ok(())
+}
+
+/// `torso/command`: a finite target goes to the simulation (which refuses one out of reach).
+fn spawn_torso(node: &mut EpcNode<Params>, tx: mpsc::Sender<Request>) -> anyhow::Result<()> {
+    let torso = node.subscription::<Float64>("torso/command", qos::reliable())?;
+    let mut guard = InputGuard::new(&node.resolve("torso/command")?.to_string());
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(torso.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("torso_rx", "torso/command: cannot read sample");
+                continue;
+            };
+            if let Some(m) = guard.admit(torso_command_m(&msg), |t| logger.warn(&format!("{t} (keeping the last target)"))) {
+                let _ = tx.send(Request::Torso(m));
+            }
+        }
+    });
+    Ok(())
+}
+
+/// Serves `name`: each request goes to the physics thread as `request(req, reply)`, the outcome
+/// back as `response(success, message)`, logged.
+fn spawn_service<S: RosService + 'static>(
+    node: &mut EpcNode<Params>,
+    name: &'static str,
+    tx: mpsc::Sender<Request>,
+    request: fn(S::Request, Reply) -> Request,
+    response: fn(bool, String) -> S::Response,
+) -> anyhow::Result<()> {
+    let server = node.service_server::<S>(name)?;
+    let logger = node.logger();
+    tokio::spawn(epc_ros::service::serve::<S, _, _>(server, logger.clone(), name.into(), move |req| {
+        let (tx, logger) = (tx.clone(), logger.clone());
+        async move {
+            let (reply, answer) = oneshot::channel();
+            let stopped = || Err("the simulation stopped".to_string());
+            let result =
+                if tx.send(request(req, reply)).is_ok() { answer.await.unwrap_or_else(|_| stopped()) } else { stopped() };
+            match result {
+                Ok(message) => {
+                    logger.info(&format!("{name}: {message}"));
+                    response(true, message)
+                }
+                Err(message) => {
+                    logger.warn(&format!("{name}: refused: {message}"));
+                    response(false, message)
+                }
+            }
+        }
+    }));
+    Ok(())
+}
+
+fn spawn_services(node: &mut EpcNode<Params>, tx: &mpsc::Sender<Request>) -> anyhow::Result<()> {
+    spawn_service::<ResetSimulation>(
+        node,
+        "~/reset",
+        tx.clone(),
+        |req, reply| Request::Reset { req, reply },
+        |success, message| ResetSimulationResponse { success, message },
+    )?;
+    spawn_service::<ApplyWrench>(
+        node,
+        "~/apply_wrench",
+        tx.clone(),
+        |req, reply| Request::Wrench { req, reply },
+        |success, message| ApplyWrenchResponse { success, message },
+    )?;
+    spawn_service::<Trigger>(
+        node,
+        "~/tare_ft",
+        tx.clone(),
+        |_, reply| Request::Tare { reply },
+        |success, message| TriggerResponse { success, message },
+    )
+}
+
+/// Runs the node until SIGINT or SIGTERM.
+pub async fn run() -> anyhow::Result<()> {
+    let mut node = EpcNode::<Params>::from_env("mock_hardware")?;
+    let logger = node.logger();
+    let params = (*node.params()).clone();
+    let sim = services::build_sim(&params.sim, &params.mechanism)
+        .map_err(|e| anyhow::anyhow!("mechanism `{}`: {e}", params.mechanism))?;
+    let outputs = Outputs::new(&mut node)?;
+    let (cmd_tx, commands) = mpsc::channel::<Command>();
+    let (req_tx, requests) = mpsc::channel::<Request>();
+    spawn_commands(&mut node, cmd_tx)?;
+    spawn_torso(&mut node, req_tx.clone())?;
+    spawn_services(&mut node, &req_tx)?;
+    let shutdown = node.shutdown();
+    logger.info(&format!(
+        "ready: {} ({:?}, seed {}, dt {} s)",
+        node.fully_qualified_name(),
+        params.mode,
+        params.sim.seed,
+        params.sim.dt_s
+    ));
+    let physics = Physics {
+        sim,
+        params,
+        outputs,
+        commands,
+        requests,
+        shutdown: shutdown.clone(),
+        logger: logger.clone(),
+        base_ns: 0,
+        base_step: 0,
+        last_cmd: ArmCommand::hold(),
+        ft: FtAverager::default(),
+        timing: Timing::default(),
+        start: Instant::now(),
+        rt_step: 0,
+    };
+    let thread = std::thread::Builder::new().name("physics".into()).spawn(move || physics.run())?;
+    shutdown.wait().await;
+    logger.info("shutting down");
+    let _ = tokio::task::spawn_blocking(move || thread.join()).await;
+    Ok(())
+}
