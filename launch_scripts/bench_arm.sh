@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmarks of the compliant arm (issue 3, sec. 5), printed, not asserted:
+# Benchmarks of the compliant arm (paper sec. IV), printed, not asserted:
 #   (a) in process: real-time factor of sim + impedance (rtf_bench, composition::ArmLoop);
 #   (b) over DDS, lock step: mock_hardware + arm_impedance for LOCKSTEP_S (20) s of wall time:
 #       steps/s (= real-time factor x 1000), command round trip p50/p99/max, missed deadlines;

@@ -15,4 +15,8 @@ if [ ${#need[@]} -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${need[@]}"
 fi
 command -v cargo >/dev/null || { echo "[install_deps] cargo not found: install the Rust toolchain (rustup)"; exit 1; }
+# The test command checks formatting and lints.
+for c in rustfmt clippy; do
+  cargo "${c/rustfmt/fmt}" --version >/dev/null 2>&1 || { echo "[install_deps] rustup component add $c"; rustup component add "$c"; }
+done
 echo "[install_deps] system packages ok"

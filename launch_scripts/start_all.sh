@@ -2,7 +2,7 @@
 # Starts every node of the fixed-base pulling stack on simulated time: mock_hardware (hooked on
 # MECHANISM at target position 2, lock step), arm_impedance (1 kHz), kinematics_estimator (5 Hz)
 # and cep_controller (10 Hz, action `open_mechanism`), with the base pose from the simulation's
-# ground truth (`odom:=ground_truth/odom`: the base is fixed in this issue). Runs until SIGINT or
+# ground truth (`odom:=ground_truth/odom`: the base is fixed). Runs until SIGINT or
 # SIGTERM, then stops the nodes it started, by PID. Logs go to $EPC_LOG_DIR (default out/logs).
 #   usage: launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.

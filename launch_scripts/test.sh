@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs what the tests need and runs every test: Rust unit and integration tests (golden
-# CDR, architecture), then the rclpy harness against the Rust nodes. Everything that opens
+# Installs what the tests need and runs every test: formatting and lints, Rust unit and
+# integration tests (golden CDR, architecture, the docs' parameter tables), then the rclpy
+# harness against the Rust nodes. Everything that opens
 # DDS runs inside a private loopback-only network namespace (netns_run.sh).
 #   usage: launch_scripts/test.sh            (from anywhere; exits non-zero on any failure)
 set -euo pipefail
@@ -17,6 +18,9 @@ step "cargo fetch (every crate the workspace graph names, before the offline nam
 # `cargo metadata` (tests/architecture) resolves the whole workspace, ik_bench's `k` included,
 # inside the network namespace: everything must be in CARGO_HOME before we enter it.
 cargo fetch --locked
+step "cargo fmt --check and clippy (every target, warnings are errors)"
+cargo fmt --all -- --check
+cargo clippy --locked --offline --workspace --exclude ik_bench --all-targets -- -D warnings
 step "cargo build (one dev profile for tests and binaries)"
 cargo build --locked --offline --workspace --exclude ik_bench --bins --tests
 step "cargo test (in a private network namespace)"

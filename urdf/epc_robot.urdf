@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  epc_robot.urdf: the robot of shared/SPEC.md (Jain & Kemp, ICRA 2010: "Cody"), plain URDF, no meshes.
+  epc_robot.urdf: the robot of Jain & Kemp, ICRA 2010 ("Cody", a MEKA A1 arm on a torso lift on an omni base), plain URDF, no meshes.
   Units: metres, radians, kg, N, Nm. Generated once by hand-written tooling; edit this file directly.
 
   Frames that other nodes rely on:

@@ -1,5 +1,5 @@
 """cep_controller fed fake /joint_states, odom, ft/wrench and mechanism/kinematics by rclpy
-(paper sec. V, eqs. (2)-(8); frames and signs of notes/issue4_contract.md).
+(paper sec. V, eqs. (2)-(8); frames and signs of cep_controller_core's crate docs).
 
 The posture is fixed (the hook tip does not move), so every tick moves the CEP by the same
 m + h of eq. (2): 1 cm along v_tan plus the radial correction of eq. (6). The wrench is given
@@ -61,7 +61,7 @@ def quat_matrix(o):
 
 @pytest.fixture(scope="module")
 def frames():
-    """Frame w (contract: origin at the hook tip, x_w = horizontal approach axis, z_w up) and
+    """Frame w (as documented: origin at the hook tip, x_w = horizontal approach axis, z_w up) and
     the rotation of ft_sensor_link, both in odom."""
     r_hook, p_hook = fk("hook_tip", Q, TORSO_M)
     r_ft, _ = fk("ft_sensor_link", Q, TORSO_M)
@@ -285,6 +285,50 @@ def test_start_hooked_false_and_bad_goals_are_refused(harness):
         assert not harness.send(**bad).accepted, bad
     assert spin_until(harness.node, lambda: "goal_angle = -0.1" in harness.proc.text(), 5)
     assert not harness.jeps, "a refused goal must not move the arm"
+
+
+def test_malformed_inputs_are_refused_naming_the_field_and_the_pull_goes_on(harness):
+    """Every subscription applies its message's one rule (msg_conversions): a wrench in another
+    frame or with a NaN, odometry with an empty child frame or a non-unit quaternion, an estimate
+    of an unknown kind or in another frame, a joint state without the torso: each is refused with
+    the reason, and a pull fed such messages between the good ones keeps its last good inputs."""
+    h = harness
+    wr_frame = WrenchStamped()
+    wr_frame.header.frame_id = "hook_link"
+    wr_nan = WrenchStamped()
+    wr_nan.header.frame_id, wr_nan.wrench.force.y = "ft_sensor_link", math.nan
+    od_child = Odometry()
+    od_child.header.frame_id = "odom"
+    od_quat = Odometry(child_frame_id="base_link")
+    od_quat.header.frame_id, od_quat.pose.pose.orientation.w = "odom", 0.95
+    mk_kind = MechanismKinematics(kind=7)
+    mk_kind.header.frame_id = "odom"
+    mk_frame = MechanismKinematics()
+    mk_frame.header.frame_id = "map"
+    js_short = JointState(name=ARM_JOINTS, position=[float(v) for v in Q])
+    bad = [(1, wr_frame, "expected `ft_sensor_link`"), (1, wr_nan, "wrench.force.y"), (2, od_child, "child_frame_id"),
+           (2, od_quat, "not a unit quaternion"), (3, mk_kind, "field `kind` = 7"), (3, mk_frame, "is `map`; expected `odom`"),
+           (0, js_short, "joint `torso_lift_joint` is missing")]
+    for pub_index, msg, words in bad:
+        deadline = time.monotonic() + 10
+        while words not in h.proc.text() and time.monotonic() < deadline:
+            h.pubs[pub_index].publish(msg)
+            spin_until(h.node, lambda: False, 0.05)
+        assert words in h.proc.text(), (words, h.proc.text()[-3000:])
+    # A pull with every kind of bad message between the good ones (20 Hz) for 1 s.
+    handle = h.send()
+    assert handle.accepted
+    assert spin_until(h.node, lambda: len(h.jeps) >= 2, 20), h.proc.text()[-2000:]
+    n, end = len(h.jeps), time.monotonic() + 1.0
+    while time.monotonic() < end:
+        for pub_index, msg, _ in bad:
+            h.pubs[pub_index].publish(msg)
+        spin_until(h.node, lambda: False, 0.05)
+    assert len(h.jeps) >= n + 7, f"{len(h.jeps) - n} JEPs in 1 s"
+    assert any(c.mode == CartesianEquilibriumPoint.MODE_PULL for c in h.ceps), "the rotary estimate was lost"
+    cancel = handle.cancel_goal_async()
+    assert spin_until(h.node, cancel.done, 10)
+    assert h.result(handle).result.stop_reason == R.STOP_CANCELED
 
 
 def test_goal_angle_reached_succeeds(harness):

@@ -1,5 +1,5 @@
 """The compliant arm over DDS: mock_hardware (lock-step simulation of the SEA arm) and
-arm_impedance, driven and observed from rclpy (issue 3, section 4)."""
+arm_impedance, driven and observed from rclpy."""
 import math
 import re
 import time
@@ -9,6 +9,7 @@ import pytest
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Vector3, Wrench
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64 as std_msgs_Float64
 
 from epc_msgs.msg import JointEquilibriumPoint
 from epc_msgs.srv import ApplyWrench, ResetSimulation
@@ -59,6 +60,15 @@ class Robot:
 
     def now(self):
         return stamp_s(self.truth[-1])
+
+    def torso_publisher(self):
+        """At rest at Q0: a matched `torso/command` publisher and the torso's position (m)."""
+        self.jep(Q0)
+        self.reset(Q0)
+        self.wait_sim(0.2)
+        pub = self.node.create_publisher(std_msgs_Float64, f"{self.ns}/torso/command", 10)
+        assert spin_until(self.node, lambda: pub.get_subscription_count() > 0, 10)
+        return pub, self.truth[-1].position[7]
 
     def wait_sim(self, seconds, timeout=60.0):
         end = self.now() + seconds
@@ -159,25 +169,50 @@ def test_bad_service_requests_are_refused_with_a_reason(robot):
 
 
 def test_torso_follows_its_command_at_the_speed_limit(robot):
-    from std_msgs.msg import Float64
-    robot.jep(Q0)
-    robot.reset(Q0)
-    robot.wait_sim(0.2)
-    pub = robot.node.create_publisher(Float64, f"{robot.ns}/torso/command", 10)
-    assert spin_until(robot.node, lambda: pub.get_subscription_count() > 0, 10)
-    start_z = robot.truth[-1].position[7]
+    pub, start_z = robot.torso_publisher()
     t0 = robot.now()
     # Repeat the (idempotent) target until the torso starts moving: the first samples may go
     # out before the Rust reader has matched.
     deadline = time.monotonic() + 10
     while robot.truth[-1].position[7] < start_z + 0.002 and time.monotonic() < deadline:
-        pub.publish(Float64(data=start_z + 0.1))
+        pub.publish(std_msgs_Float64(data=start_z + 0.1))
         spin_until(robot.node, lambda: False, 0.05)
     robot.wait_sim(2.5)
     samples = [(stamp_s(m), m.position[7]) for m in robot.truth if stamp_s(m) >= t0]
     speeds = [(z1 - z0) / (t1 - t0_) for (t0_, z0), (t1, z1) in zip(samples, samples[1:]) if t1 > t0_]
     assert max(speeds) <= 0.08 * 1.02, max(speeds)
     assert abs(samples[-1][1] - (start_z + 0.1)) < 1e-3, samples[-1]
+
+
+def test_a_torso_target_out_of_reach_is_refused_and_the_last_one_kept(robot):
+    """torso/command: beyond the lift's limits (0 .. 0.8 m) by more than 1 cm, or NaN, refused
+    with the reason; the torso keeps its last target (it does not move)."""
+    pub, start_z = robot.torso_publisher()
+    for bad, words in ((5.0, "torso/command 5 m refused"), (-1.0, "torso/command -1 m refused"), (math.nan, "`data` is NaN")):
+        deadline = time.monotonic() + 10
+        while words not in robot.hw.text() and time.monotonic() < deadline:
+            pub.publish(std_msgs_Float64(data=bad))
+            spin_until(robot.node, lambda: False, 0.05)
+        assert words in robot.hw.text(), robot.hw.text()[-2000:]
+    assert "keeping the last target" in robot.hw.text()
+    robot.wait_sim(1.0)
+    assert abs(robot.truth[-1].position[7] - start_z) < 1e-3, (robot.truth[-1].position[7], start_z)
+
+
+def test_a_run_time_set_of_joint_states_rate_hz_takes_effect(robot):
+    """mock_hardware's run-time parameters apply from the next step: /joint_states and the ground
+    truth go from 100 Hz to 20 Hz of sim time."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    client = AsyncParameterClient(robot.node, f"{robot.ns}/mock_hardware")
+    assert client.wait_for_services(timeout_sec=15)
+    period = lambda: np.median(np.diff([stamp_s(m) for m in robot.truth[-20:]]))
+    robot.wait_sim(0.5)
+    assert abs(period() - 0.01) < 1e-6, period()
+    f = client.set_parameters([Parameter("joint_states_rate_hz", Parameter.Type.DOUBLE, 20.0)])
+    assert spin_until(robot.node, f.done, 10) and f.result().results[0].successful
+    robot.wait_sim(2.0)
+    assert abs(period() - 0.05) < 1e-6, period()
 
 
 def test_lockstep_without_a_controller_falls_back_and_counts_missed_deadlines(node, spawn, ns):

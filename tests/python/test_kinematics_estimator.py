@@ -302,6 +302,34 @@ def test_bad_joint_states_and_odometry_are_rejected_naming_the_field_and_do_not_
     assert h.proc.proc.poll() is None
 
 
+def test_odometry_needs_the_exact_frames_and_a_unit_quaternion_the_one_odometry_rule(node, spawn, ns, tip0):
+    """The Odometry rule every node shares (msg_conversions): child_frame_id exactly base_link
+    (empty refused), a unit quaternion within 1e-3; the refused poses do not disturb the fit."""
+    h = Harness(node, ns, spawn)
+    poses, hinge = door(tip0, 1)
+    h.start(*poses[0])
+
+    def until_logged(text, msg):
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and text not in h.log():
+            h.publish(*poses[0], advance=False, odom_msg=msg, joints=False)
+            spin_until(node, lambda: False, 0.1)
+        assert text in h.log(), h.log()
+
+    empty_child = Odometry()
+    empty_child.header.frame_id = "odom"
+    empty_child.pose.pose.orientation.w = 1.0
+    until_logged("field `child_frame_id` is ``; expected `base_link`", empty_child)
+    scaled = Odometry(child_frame_id="base_link")
+    scaled.header.frame_id = "odom"
+    scaled.pose.pose.orientation.w = 0.95  # the old 0.9 .. 1.1 tolerance of cep_controller is gone
+    until_logged("not a unit quaternion", scaled)
+    h.stream(poses[1:])
+    m = h.settle(*poses[-1], lambda m: m.kind == ROTARY)
+    assert abs(m.radius - 0.5) < 0.01
+    assert h.proc.proc.poll() is None
+
+
 def test_parameters_are_described_and_an_inconsistent_fit_config_is_refused(node, spawn, ns):
     h = Harness(node, ns, spawn)
     client = AsyncParameterClient(node, f"{ns}/kinematics_estimator")

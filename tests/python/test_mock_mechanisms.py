@@ -1,4 +1,4 @@
-"""mock_hardware with a mechanism over DDS (issue 4, section 1): the robot starts hooked on a
+"""mock_hardware with a mechanism over DDS: the robot starts hooked on a
 door or drawer at target position 2; the wrist F/T sensor (`ft/wrench`), the mechanism's ground
 truth and the base odometry are published; `~/tare_ft` and `~/reset` with mechanisms work and bad
 requests are refused with the reason."""

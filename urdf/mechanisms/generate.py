@@ -3,7 +3,7 @@
 
 The URDF files in this directory are the source the simulation reads; this script only keeps the
 ten of them consistent (run it after editing the table below: `python3 urdf/mechanisms/generate.py`).
-A new mechanism can be added by writing a URDF file by hand in the same form (see README.md,
+A new mechanism can be added by writing a URDF file by hand in the same form (see docs/simulation.md,
 "Mechanisms").
 
 Mechanism frame (the root link `cabinet`): origin at the centre of the handle bar where the hook

@@ -1,22 +1,36 @@
-//! Algorithm crates (marked `[package.metadata.epc] role = "algorithm"`) must not depend,
-//! directly or transitively (normal dependencies), on the ROS 2 / DDS stack or on the node
-//! layer, so the algorithms are testable with plain `cargo test` and reusable without ROS
-//! (STYLE.md rule 1). The check reads `cargo metadata`'s resolved dependency graph.
+//! The shape of the workspace, checked on `cargo metadata`'s resolved graph:
+//!
+//! - every crate declares its role (`[package.metadata.epc] role`): `algorithm` (pure math, plain
+//!   `cargo test`), `ros` (talks ROS 2) or `tool` (benchmarks, plots, tests, generators);
+//! - algorithm crates never reach the ROS 2 / DDS stack or the node layer, directly or
+//!   transitively (STYLE rule 1), nor a plotting library;
+//! - the tree is the paper's Fig. 5: each block folder `nodes/<block>/` holds exactly its core
+//!   crate `<block>_core` (an algorithm crate) and its node crate `<block>` (a ros crate), or,
+//!   for a block still to come, only a README; the shared libraries live in `nodes/shared/`, the
+//!   tools in `nodes/tools/` (role tool);
+//! - a crate's name is its folder's name (`msgs/`, the ROS 2 package `epc_msgs`, aside);
+//! - product crates (algorithm and ros) never depend on tools.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
 
-const FORBIDDEN: &[&str] = &["ros2-client", "rustdds", "epc_ros", "epc_msgs"];
+const FORBIDDEN_FOR_ALGORITHMS: &[&str] = &["ros2-client", "rustdds", "epc_ros", "epc_msgs", "png", "plotters"];
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("the workspace root exists")
+}
 
 fn metadata() -> Value {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.toml");
+    let manifest = workspace_root().join("Cargo.toml");
     let out = Command::new(cargo)
         // Offline: the test runs in a network namespace; `cargo fetch --locked` (test.sh) has
         // downloaded every manifest the graph names, excluded members' dependencies included.
-        .args(["metadata", "--offline", "--locked", "--format-version", "1", "--manifest-path", manifest])
+        .args(["metadata", "--offline", "--locked", "--format-version", "1", "--manifest-path"])
+        .arg(&manifest)
         .output()
         .expect("cargo metadata runs");
     assert!(
@@ -27,65 +41,178 @@ fn metadata() -> Value {
     serde_json::from_slice(&out.stdout).expect("cargo metadata prints JSON")
 }
 
-#[test]
-fn algorithm_crates_do_not_depend_on_ros_or_dds() {
-    let meta = metadata();
-    let packages = meta["packages"].as_array().expect("packages");
-    let name_of: BTreeMap<&str, &str> = packages
+/// A workspace member: name, role, folder relative to the workspace root.
+struct Member {
+    id: String,
+    name: String,
+    role: Option<String>,
+    dir: PathBuf,
+}
+
+fn members(meta: &Value) -> Vec<Member> {
+    let ids: BTreeSet<&str> =
+        meta["workspace_members"].as_array().expect("members").iter().filter_map(|m| m.as_str()).collect();
+    let root = workspace_root();
+    meta["packages"]
+        .as_array()
+        .expect("packages")
         .iter()
-        .map(|p| (p["id"].as_str().unwrap_or_default(), p["name"].as_str().unwrap_or_default()))
-        .collect();
-    let algorithm_ids: Vec<&str> = packages
+        .filter(|p| ids.contains(p["id"].as_str().unwrap_or_default()))
+        .map(|p| {
+            let manifest = PathBuf::from(p["manifest_path"].as_str().unwrap_or_default());
+            let dir =
+                manifest.parent().unwrap_or(Path::new("")).strip_prefix(&root).unwrap_or(Path::new("")).to_path_buf();
+            Member {
+                id: p["id"].as_str().unwrap_or_default().to_string(),
+                name: p["name"].as_str().unwrap_or_default().to_string(),
+                role: p["metadata"]["epc"]["role"].as_str().map(str::to_string),
+                dir,
+            }
+        })
+        .collect()
+}
+
+/// id -> ids of its normal (non-dev, non-build) dependencies.
+fn normal_deps(meta: &Value) -> BTreeMap<String, Vec<String>> {
+    meta["resolve"]["nodes"]
+        .as_array()
+        .expect("resolve.nodes")
         .iter()
-        .filter(|p| p["metadata"]["epc"]["role"].as_str() == Some("algorithm"))
-        .map(|p| p["id"].as_str().unwrap_or_default())
-        .collect();
-    assert!(!algorithm_ids.is_empty(), "no crate is marked as an algorithm crate");
-    // id -> ids of its normal (non-dev, non-build) dependencies.
-    let mut deps: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
-    for node in meta["resolve"]["nodes"].as_array().expect("resolve.nodes") {
-        let id = node["id"].as_str().unwrap_or_default();
-        let normal = node["deps"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter(|d| d["dep_kinds"].as_array().into_iter().flatten().any(|k| k["kind"].is_null()))
-            .filter_map(|d| d["pkg"].as_str())
-            .collect();
-        deps.insert(id, normal);
-    }
-    let mut violations = Vec::new();
-    for root in &algorithm_ids {
-        let mut seen = BTreeSet::new();
-        let mut stack = vec![(*root, vec![name_of[root]])];
-        while let Some((id, path)) = stack.pop() {
-            for dep in deps.get(id).into_iter().flatten() {
-                let name = name_of.get(dep).copied().unwrap_or("?");
-                let mut p = path.clone();
-                p.push(name);
-                if FORBIDDEN.contains(&name) {
-                    violations.push(p.join(" -> "));
-                } else if seen.insert(*dep) {
-                    stack.push((dep, p));
-                }
+        .map(|node| {
+            let deps = node["deps"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter(|d| d["dep_kinds"].as_array().into_iter().flatten().any(|k| k["kind"].is_null()))
+                .filter_map(|d| d["pkg"].as_str().map(str::to_string))
+                .collect();
+            (node["id"].as_str().unwrap_or_default().to_string(), deps)
+        })
+        .collect()
+}
+
+fn names_by_id(meta: &Value) -> BTreeMap<String, String> {
+    meta["packages"]
+        .as_array()
+        .expect("packages")
+        .iter()
+        .map(|p| (p["id"].as_str().unwrap_or_default().to_string(), p["name"].as_str().unwrap_or_default().to_string()))
+        .collect()
+}
+
+/// Every path root -> ... -> a crate named in `forbidden`, through normal dependencies.
+fn paths_to(
+    root: &str,
+    forbidden: &[&str],
+    deps: &BTreeMap<String, Vec<String>>,
+    names: &BTreeMap<String, String>,
+) -> Vec<String> {
+    let mut found = Vec::new();
+    let mut seen = BTreeSet::new();
+    let mut stack = vec![(root.to_string(), vec![names[root].clone()])];
+    while let Some((id, path)) = stack.pop() {
+        for dep in deps.get(&id).into_iter().flatten() {
+            let name = names.get(dep).cloned().unwrap_or_else(|| "?".into());
+            let mut p = path.clone();
+            p.push(name.clone());
+            if forbidden.contains(&name.as_str()) {
+                found.push(p.join(" -> "));
+            } else if seen.insert(dep.clone()) {
+                stack.push((dep.clone(), p));
             }
         }
     }
-    assert!(violations.is_empty(), "algorithm crates reach the ROS/DDS stack:\n{}", violations.join("\n"));
+    found
+}
+
+#[test]
+fn algorithm_crates_do_not_depend_on_ros_dds_or_plotting() {
+    let meta = metadata();
+    let (deps, names) = (normal_deps(&meta), names_by_id(&meta));
+    let algorithms: Vec<Member> =
+        members(&meta).into_iter().filter(|m| m.role.as_deref() == Some("algorithm")).collect();
+    assert!(algorithms.len() >= 5, "only {} algorithm crates", algorithms.len());
+    let violations: Vec<String> =
+        algorithms.iter().flat_map(|m| paths_to(&m.id, FORBIDDEN_FOR_ALGORITHMS, &deps, &names)).collect();
+    assert!(violations.is_empty(), "algorithm crates reach ROS/DDS or plotting:\n{}", violations.join("\n"));
 }
 
 #[test]
 fn every_workspace_crate_declares_its_role() {
-    let meta = metadata();
-    let members: BTreeSet<&str> =
-        meta["workspace_members"].as_array().expect("members").iter().filter_map(|m| m.as_str()).collect();
-    let missing: Vec<&str> = meta["packages"]
-        .as_array()
-        .expect("packages")
-        .iter()
-        .filter(|p| members.contains(p["id"].as_str().unwrap_or_default()))
-        .filter(|p| p["metadata"]["epc"]["role"].as_str().is_none())
-        .map(|p| p["name"].as_str().unwrap_or_default())
+    let missing: Vec<String> = members(&metadata())
+        .into_iter()
+        .filter(|m| !matches!(m.role.as_deref(), Some("algorithm" | "ros" | "tool")))
+        .map(|m| m.name)
         .collect();
-    assert!(missing.is_empty(), "crates without [package.metadata.epc] role: {missing:?}");
+    assert!(missing.is_empty(), "crates without a [package.metadata.epc] role of algorithm, ros or tool: {missing:?}");
+}
+
+#[test]
+fn crate_names_are_folder_names() {
+    let wrong: Vec<String> = members(&metadata())
+        .into_iter()
+        .filter(|m| m.dir != Path::new("msgs") && m.dir != Path::new("msgs/codegen"))
+        .filter(|m| m.dir.file_name().and_then(|f| f.to_str()) != Some(m.name.as_str()))
+        .map(|m| format!("{} in {}", m.name, m.dir.display()))
+        .collect();
+    assert!(wrong.is_empty(), "crate name != folder name: {wrong:?}");
+}
+
+#[test]
+fn each_block_folder_holds_its_core_and_its_node_side_by_side() {
+    let members = members(&metadata());
+    let root = workspace_root();
+    let blocks: Vec<String> = std::fs::read_dir(root.join("nodes"))
+        .expect("nodes/")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_dir())
+        .filter_map(|e| e.file_name().to_str().map(str::to_string))
+        .filter(|n| n != "shared" && n != "tools")
+        .collect();
+    let mut problems = Vec::new();
+    let mut implemented = 0;
+    for block in &blocks {
+        let inside: Vec<&Member> =
+            members.iter().filter(|m| m.dir.starts_with(Path::new("nodes").join(block))).collect();
+        if inside.is_empty() {
+            if !root.join("nodes").join(block).join("README.md").exists() {
+                problems.push(format!("nodes/{block}: no crates and no README for a block to come"));
+            }
+            continue;
+        }
+        implemented += 1;
+        let role = |name: &str| inside.iter().find(|m| m.name == name).and_then(|m| m.role.clone());
+        let core = format!("{block}_core");
+        if role(&core).as_deref() != Some("algorithm") {
+            problems.push(format!("nodes/{block}: no algorithm crate {core}"));
+        }
+        if role(block).as_deref() != Some("ros") {
+            problems.push(format!("nodes/{block}: no ros crate {block}"));
+        }
+        if inside.len() != 2 {
+            problems.push(format!("nodes/{block}: {} crates, expected {core} and {block}", inside.len()));
+        }
+    }
+    assert!(implemented >= 4, "only {implemented} blocks implemented");
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    for m in &members {
+        if m.dir.starts_with("nodes/tools") {
+            assert_eq!(m.role.as_deref(), Some("tool"), "{} is in nodes/tools", m.name);
+        }
+    }
+}
+
+#[test]
+fn product_crates_do_not_depend_on_tools() {
+    let meta = metadata();
+    let members = members(&meta);
+    let (deps, names) = (normal_deps(&meta), names_by_id(&meta));
+    let tools: Vec<&str> =
+        members.iter().filter(|m| m.role.as_deref() == Some("tool")).map(|m| m.name.as_str()).collect();
+    let violations: Vec<String> = members
+        .iter()
+        .filter(|m| matches!(m.role.as_deref(), Some("algorithm" | "ros")))
+        .flat_map(|m| paths_to(&m.id, &tools, &deps, &names))
+        .collect();
+    assert!(violations.is_empty(), "product crates reach tools:\n{}", violations.join("\n"));
 }

@@ -10,6 +10,9 @@
 //! previous one; no state for `state_timeout_s` (steady clock): the node says so and sends
 //! nothing (the hardware holds) until states resume.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 pub mod params;
 
 use std::sync::{Arc, Mutex};
@@ -63,7 +66,8 @@ fn apply_jep(s: &mut Shared, jep: JepRequest, logger: &Logger) {
             .iter()
             .map(|(i, req, got)| format!("{} {:.1} -> {:.1} deg", ARM_JOINTS[*i], req.to_degrees(), got.to_degrees()))
             .collect();
-        logger.warn_throttled("jep_clamped", &format!("arm/jep outside the joint limits, clamped: {}", text.join(", ")));
+        logger
+            .warn_throttled("jep_clamped", &format!("arm/jep outside the joint limits, clamped: {}", text.join(", ")));
     }
 }
 
@@ -99,7 +103,9 @@ fn spawn_watchdog(node: &EpcNode<Params>, shared: Arc<Mutex<Shared>>) {
             let late = last.elapsed() > timeout;
             if late && !stale {
                 let s = last.elapsed().as_secs_f64();
-                logger.warn(&format!("no arm state for {s:.3} s (> state_timeout_s): not commanding; the hardware holds"));
+                logger.warn(&format!(
+                    "no arm state for {s:.3} s (> state_timeout_s): not commanding; the hardware holds"
+                ));
             } else if !late && stale {
                 logger.info("arm state resumed: commanding again");
             }
@@ -109,7 +115,14 @@ fn spawn_watchdog(node: &EpcNode<Params>, shared: Arc<Mutex<Shared>>) {
 }
 
 /// The command answering one state: MODE_EFFORT from the law, or MODE_HOLD for a non-finite state.
-fn answer(s: &mut Shared, state: Result<ArmStateSample, msg_conversions::InputError>, guard: &mut InputGuard, logger: &Logger, step: u64, now_ns: i64) -> ArmCommand {
+fn answer(
+    s: &mut Shared,
+    state: Result<ArmStateSample, msg_conversions::InputError>,
+    guard: &mut InputGuard,
+    logger: &Logger,
+    step: u64,
+    now_ns: i64,
+) -> ArmCommand {
     s.last_state = Some(Instant::now());
     let command = guard.admit(state, |t| logger.warn(&format!("{t}; answered with MODE_HOLD"))).and_then(|state| {
         s.last_q = Some(state.position_rad);
@@ -129,7 +142,8 @@ pub async fn run() -> anyhow::Result<()> {
     let p = node.params();
     let controller = ImpedanceController::with_policy(&model, p.gains.clone(), p.jep)?;
     let jep_guard = InputGuard::new(&node.resolve("arm/jep")?.to_string());
-    let shared = Arc::new(Mutex::new(Shared { controller, last_q: None, pending_jep: None, last_state: None, jep_guard }));
+    let shared =
+        Arc::new(Mutex::new(Shared { controller, last_q: None, pending_jep: None, last_state: None, jep_guard }));
     let states = node.subscription::<ArmState>("arm/state", qos::reliable())?;
     let commands = node.publisher::<ArmCommand>("arm/command", qos::reliable())?;
     let mut guard = InputGuard::new(&node.resolve("arm/state")?.to_string());

@@ -156,7 +156,10 @@ mod tests {
 
     #[test]
     fn a_bad_policy_names_its_field() {
-        assert_eq!(JepPolicy { max_rate_rad_per_s: 0.0, ..JepPolicy::default() }.validate(), Err(("max_rate_rad_per_s", 0.0)));
+        assert_eq!(
+            JepPolicy { max_rate_rad_per_s: 0.0, ..JepPolicy::default() }.validate(),
+            Err(("max_rate_rad_per_s", 0.0))
+        );
         assert!(JepPolicy::default().validate().is_ok());
     }
 }

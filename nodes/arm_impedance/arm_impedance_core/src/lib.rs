@@ -1,5 +1,5 @@
 //! `arm_impedance_core`: the arm's virtual visco-elastic joint springs with gravity compensation,
-//! paper section IV ("Arm impedance", SPEC.md):
+//! paper section IV ("Arm impedance"):
 //!
 //! ```text
 //! tau_i = -g_i(q) - s_i Kp_i (q_i - q_eq_i) - Kd_i qdot_i      for J0..J4 (torque through the SEAs)
@@ -25,6 +25,9 @@
 //! applies (beyond a joint limit by more than a small margin: rejected; within it: clamped and
 //! reported; the applied JEP slew-limited); with no JEP yet the controller holds the current
 //! position with gravity compensation; efforts are saturated at the torque limits.
+
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
 
 pub mod jep;
 
@@ -58,10 +61,12 @@ pub enum ImpedanceError {
     BadPolicy { field: &'static str, value: f64 },
     #[error("JEP {joint}: {value} is not finite")]
     NonFinite { joint: String, value: f64 },
-    #[error("JEP {joint}: {value} rad is beyond the joint limits [{lower}, {upper}] rad by more than {margin} rad")]
+    #[error(
+        "JEP {joint}: {value:.4} rad is beyond the joint limits [{lower:.4}, {upper:.4}] rad by more than {margin} rad"
+    )]
     BeyondLimit { joint: String, value: f64, lower: f64, upper: f64, margin: f64 },
     #[error("JEP: unknown joint `{name}` (expected {expected:?})")]
-    UnknownJoint { name: String, expected: [&'static str; 7] },
+    UnknownJoint { name: String, expected: &'static [&'static str] },
     #[error("JEP: {names} names but {positions} positions")]
     LengthMismatch { names: usize, positions: usize },
     #[error("JEP: stiffness_scale has {got} entries; expected 0 or one per named joint ({expected})")]
@@ -181,7 +186,7 @@ impl ImpedanceController {
         let arm = robot_model::epc_arm_chain(model)?;
         let names = arm.joint_names();
         if names != ARM_JOINTS {
-            return Err(ImpedanceError::UnknownJoint { name: names.join(","), expected: ARM_JOINTS });
+            return Err(ImpedanceError::UnknownJoint { name: names.join(","), expected: &ARM_JOINTS });
         }
         let lower: [f64; 7] = std::array::from_fn(|i| arm.lower_limits()[i]);
         let upper: [f64; 7] = std::array::from_fn(|i| arm.upper_limits()[i]);
@@ -258,7 +263,7 @@ impl ImpedanceController {
             let i = ARM_JOINTS
                 .iter()
                 .position(|j| j == name)
-                .ok_or_else(|| ImpedanceError::UnknownJoint { name: name.clone(), expected: ARM_JOINTS })?;
+                .ok_or_else(|| ImpedanceError::UnknownJoint { name: name.clone(), expected: &ARM_JOINTS })?;
             if !positions[k].is_finite() {
                 return Err(ImpedanceError::NonFinite { joint: name.clone(), value: positions[k] });
             }
@@ -291,11 +296,11 @@ impl ImpedanceController {
         }
         let margin = self.policy.limit_margin_rad;
         let mut report = JepReport::default();
-        for i in 0..7 {
+        for (i, joint) in ARM_JOINTS.iter().enumerate() {
             let v = jep.position_rad[i];
             let (lower, upper) = (self.lower[i], self.upper[i]);
             if v < lower - margin || v > upper + margin {
-                return Err(ImpedanceError::BeyondLimit { joint: ARM_JOINTS[i].into(), value: v, lower, upper, margin });
+                return Err(ImpedanceError::BeyondLimit { joint: (*joint).into(), value: v, lower, upper, margin });
             }
             let c = v.clamp(lower, upper);
             if c != v {

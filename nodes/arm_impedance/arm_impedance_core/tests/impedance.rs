@@ -62,7 +62,10 @@ fn a_jep_within_the_margin_of_a_limit_is_clamped_and_reported_beyond_it_rejected
     let mut c = controller();
     // J0's upper limit is 120 deg, J3's lower 0 deg; the margin is 0.05 rad (2.9 deg).
     let report = c
-        .set_jep(JointEquilibrium { position_rad: deg([121.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0]), stiffness_scale: [1.0; 5] })
+        .set_jep(JointEquilibrium {
+            position_rad: deg([121.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0]),
+            stiffness_scale: [1.0; 5],
+        })
         .unwrap();
     let joints: Vec<usize> = report.clamped.iter().map(|c| c.0).collect();
     assert_eq!(joints, vec![0, 3]);
@@ -98,7 +101,10 @@ fn the_applied_jep_follows_a_far_jep_at_the_slew_limit_and_a_near_one_at_once() 
     let applied = c.applied_jep().unwrap()[0];
     assert!((applied - 0.3).abs() < 1e-12, "at most 0.3 rad at once: {applied}");
     let g = c.arm().gravity_torques(&q, &GRAVITY_Z_UP_M_PER_S2).unwrap();
-    assert!((cmd.effort_nm[0] - (-g[0] + PAPER_STIFFNESS_NM_PER_RAD[0] * 0.3)).abs() < 1e-9, "the law uses the applied JEP");
+    assert!(
+        (cmd.effort_nm[0] - (-g[0] + PAPER_STIFFNESS_NM_PER_RAD[0] * 0.3)).abs() < 1e-9,
+        "the law uses the applied JEP"
+    );
     for _ in 0..100 {
         c.command(&q, &[0.0; 7]).unwrap();
     }
@@ -141,8 +147,8 @@ fn efforts_saturate_at_the_torque_limits_and_bad_state_gives_no_command() {
         c.command(&q, &[0.0; 7]).unwrap();
     }
     let cmd = c.command(&q, &[0.0; 7]).unwrap();
-    for i in 0..5 {
-        assert!(cmd.effort_nm[i].abs() <= DEFAULT_TORQUE_LIMIT_NM[i] + 1e-12);
+    for (effort, limit) in cmd.effort_nm.iter().zip(DEFAULT_TORQUE_LIMIT_NM) {
+        assert!(effort.abs() <= limit + 1e-12);
     }
     assert!(cmd.saturated[1], "{cmd:?}");
     assert!(c.command(&[f64::NAN; 7], &[0.0; 7]).is_none());

@@ -12,6 +12,9 @@
 //! wall time ends the goal. Cancel: the CEP stops, the last JEP is published once more and held.
 //! After a goal nothing more is published: the impedance node keeps the last JEP.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 pub mod params;
 
 use std::sync::{Arc, Mutex};
@@ -137,9 +140,13 @@ fn spawn_inputs(node: &mut EpcNode<Params>, latest: &Arc<Mutex<Latest>>) -> anyh
     spawn_input(node, "ft/wrench", latest.clone(), wrench_from_msg, |l, value, rx_ns: i64| {
         l.wrench = Some(Received { value, rx_ns })
     })?;
-    spawn_input(node, "odom", latest.clone(), |m: &Odometry| odom_from_base(m, ODOM_FRAME, frames::BASE), |l, value, rx_ns| {
-        l.odom = Some(Received { value, rx_ns })
-    })?;
+    spawn_input(
+        node,
+        "odom",
+        latest.clone(),
+        |m: &Odometry| odom_from_base(m, ODOM_FRAME, frames::BASE),
+        |l, value, rx_ns| l.odom = Some(Received { value, rx_ns }),
+    )?;
     spawn_input(
         node,
         "mechanism/kinematics",
@@ -223,17 +230,21 @@ async fn start_inputs(ctx: &Ctx, params: &Params) -> Result<Inputs, String> {
 
 /// The goal's start: the estimator reset, fresh inputs, the controller started (frame w, first
 /// JEP, seed table). A goal that cannot start ends here with its stop reason.
-async fn begin(ctx: &Ctx, goal: &OpenMechanismGoal, params: &Params) -> Result<(CepController, Inputs), GoalOutcome<OpenMechanismResult>> {
+async fn begin(
+    ctx: &Ctx,
+    goal: &OpenMechanismGoal,
+    params: &Params,
+) -> Result<(CepController, Inputs), GoalOutcome<OpenMechanismResult>> {
     let logger = &ctx.logger;
     if !goal.start_hooked {
         return Err(aborted(
             OpenMechanismResult::STOP_INVALID_GOAL,
-            "start_hooked = false: this node only pulls a mechanism that is already hooked (approach and hooking come with roadmap step 5)".into(),
+            "start_hooked = false: this node only pulls a mechanism that is already hooked (the approach and the hooking are not implemented yet)".into(),
             logger,
         ));
     }
-    let hook = hook_orientation(goal)
-        .map_err(|e| aborted(OpenMechanismResult::STOP_INVALID_GOAL, e.to_string(), logger))?;
+    let hook =
+        hook_orientation(goal).map_err(|e| aborted(OpenMechanismResult::STOP_INVALID_GOAL, e.to_string(), logger))?;
     if let Err(e) = call_reset(ctx, params.reset_timeout_s).await {
         return Err(aborted(OpenMechanismResult::STOP_FAULT, format!("cannot start: {e}"), logger));
     }

@@ -336,7 +336,7 @@ impl CepController {
     fn tick_active(&self, a: &mut Active, inputs: &Inputs) -> TickOutput {
         let m = match self.check_inputs(a, inputs) {
             Ok(m) => m,
-            Err(held) => return held,
+            Err(held) => return *held,
         };
         let t = inputs.time_s;
         let frame = self.latch_estimate(a, inputs, &m);
@@ -358,7 +358,7 @@ impl CepController {
 
     /// Step 1: non-finite input holds (the CEP does not move), is counted, and ends the pull with
     /// [`StopReason::SensorTimeout`] after `sensor_timeout_s`; otherwise the measured quantities.
-    fn check_inputs(&self, a: &mut Active, inputs: &Inputs) -> Result<Measured, TickOutput> {
+    fn check_inputs(&self, a: &mut Active, inputs: &Inputs) -> Result<Measured, Box<TickOutput>> {
         let cfg = &self.cfg;
         let measured = match inputs.first_non_finite() {
             Some(what) => Err(what.to_string()),
@@ -388,7 +388,7 @@ impl CepController {
         if time_finite {
             out.time_s = inputs.time_s;
         }
-        Err(Self::hold(a, out))
+        Err(Box::new(Self::hold(a, out)))
     }
 
     /// Step 2: latch a usable estimate (the last usable one stays in use) and build the task
@@ -526,7 +526,8 @@ impl CepController {
                         (StopReason::LeftWorkspace, "it left the arm's workspace".to_string())
                     };
                     let (p, n) = (cep_new, a.ik_failures);
-                    let message = format!("no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {n} ticks: {why}", p.x, p.y, p.z);
+                    let message =
+                        format!("no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {n} ticks: {why}", p.x, p.y, p.z);
                     Self::stop_with(a, reason, message, out.time_s);
                 }
                 Self::hold(a, out)
@@ -546,14 +547,14 @@ fn check_goal(goal: &PullGoal) -> Result<(), CepError> {
 }
 
 /// Frame w from the hook at the start: origin at the hook tip, x_w the horizontal projection of
-/// its approach axis, z_w up; refused when the approach axis is within 72 deg of vertical.
+/// its approach axis, z_w up; refused when the approach axis is within 17 deg of vertical (its horizontal part < 0.3).
 fn frame_w(odom_from_hook: &Isometry3<f64>) -> Result<Isometry3<f64>, CepError> {
     let approach = odom_from_hook.rotation * Vector3::x();
     let x_h = Vector3::new(approach.x, approach.y, 0.0);
     if x_h.norm() < 0.3 {
         return Err(CepError::BadStartPose {
             reason: format!(
-                "the hook's approach axis {:.2?} is within 72 deg of vertical: no horizontal x_w",
+                "the hook's approach axis {:.2?} is within 17 deg of vertical: no horizontal x_w",
                 approach.as_slice()
             ),
         });

@@ -1,11 +1,11 @@
-//! `cep_controller_core`: the Cartesian equilibrium point (CEP) controller for pulling doors and drawers
-//! open, after A. Jain and C. C. Kemp, "Pulling Open Doors and Drawers: Coordinating an
-//! Omni-directional Base and a Compliant Arm with Equilibrium Point Control", ICRA 2010,
-//! sec. V (eqs. (2)-(8)) and sec. VII (coordination; eq. (13) comes with the base controller,
-//! issue 5). Pure library (no ROS, no DDS, no clock reads): the `cep_controller` node and the
-//! in-process composition drive the same [`CepController`] with [`Inputs`] at 10 Hz.
+//! `cep_controller_core`: the Cartesian equilibrium point (CEP) controller for pulling doors and
+//! drawers open, after A. Jain and C. C. Kemp, "Pulling Open Doors and Drawers: Coordinating an
+//! Omni-directional Base and a Compliant Arm with Equilibrium Point Control", ICRA 2010, sec. V
+//! (eqs. (2)-(8); the base coordination of sec. VII, eq. (13), is not implemented yet). Pure
+//! library (no ROS, no DDS, no clock reads): the `cep_controller` node and the in-process
+//! composition drive the same [`CepController`] with [`Inputs`] at 10 Hz.
 //!
-//! # Frames (issue 4 contract, `notes/issue4_contract.md`)
+//! # Frames
 //! - `odom`: fixed to the floor, z up. Base pose o = `base_link` in `odom` ([`Inputs::odom_from_base`]).
 //! - `torso_link` = the paper's frame l; `base_link -> torso_link` is the prismatic
 //!   `torso_lift_joint` ([`Inputs::torso_m`]); the arm chain is `torso_link -> hook_tip`.
@@ -95,11 +95,13 @@
 //! 5. Workspace: no acceptable IK solution for the new CEP for `ik_fail_limit` (3) consecutive
 //!    ticks -> [`StopReason::LeftWorkspace`]; on a failing tick the CEP and JEP hold. This is
 //!    the paper's "the CEP leaves the workspace" for a fixed base; the planar workspace boundary
-//!    of the base controller (eqs. (9)-(13)) comes with the next issue.
+//!    of the base controller (eqs. (9)-(13)) is not part of this crate yet.
 //!
 //! After a stop, or [`CepController::cancel`], every tick holds the last JEP and repeats the
 //! [`Stop`]. Units: m, rad, N, Nm, s throughout.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
 #![warn(missing_docs)]
 
 pub mod config;

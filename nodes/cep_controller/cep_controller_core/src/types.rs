@@ -3,8 +3,8 @@
 
 pub use kinematics_estimator_core::MechanismEstimate;
 use nalgebra::{Isometry3, Point3, Vector3};
-pub use robot_model::{MechanismKind, Wrench, ARM_DOF};
 use robot_model::HookOrientation;
+pub use robot_model::{MechanismKind, Wrench, ARM_DOF};
 
 /// What to open (the pulling part of epc_msgs/action/OpenMechanism's goal).
 #[derive(Debug, Clone, Copy, PartialEq)]

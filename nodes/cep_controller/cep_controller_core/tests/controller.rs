@@ -1,5 +1,5 @@
-//! Behaviour of `CepController`: eqs. (2)-(8) of Jain & Kemp ICRA 2010 sec. V with the issue 4
-//! contract's frames and signs, on the real robot model.
+//! Behaviour of `CepController`: eqs. (2)-(8) of Jain & Kemp ICRA 2010 sec. V with the frames and
+//! signs of the crate docs, on the real robot model.
 
 mod common;
 
@@ -31,13 +31,13 @@ fn one_tick_with_radial_force(f_rad: f64) -> (Vector3<f64>, TickOutput) {
 }
 
 #[test]
-fn frame_w_is_the_contracts_frame_at_the_start_hook_tip() {
+fn frame_w_is_the_documented_frame_at_the_start_hook_tip() {
     for rig in [Rig::identity(), Rig::moved_base()] {
         let q = rig.start_q(HookOrientation::Up);
         let mut ctl = rig.controller();
         ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
         let got = ctl.odom_from_w().unwrap();
-        let want = rig.contract_odom_from_w(&q);
+        let want = rig.documented_odom_from_w(&q);
         assert!((got.translation.vector - want.translation.vector).norm() < 1e-9);
         assert!(got.rotation.angle_to(&want.rotation) < 1e-9);
         assert!((got.rotation * Vector3::z() - Vector3::z()).norm() < 1e-12, "z_w must be odom z");
@@ -314,7 +314,7 @@ fn non_finite_input_holds_the_cep_then_times_out() {
 fn goal_opening_stops_the_pull_and_no_goal_continues() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let ow0 = rig.contract_odom_from_w(&q);
+    let ow0 = rig.documented_odom_from_w(&q);
     let cases = [
         (
             PullGoal { hook: HookOrientation::Up, goal_angle_rad: 0.4, goal_distance_m: 0.0 },

@@ -16,6 +16,9 @@
 //! The latest odom pose is paired with each joint state (no stamp matching): with the base at
 //! 0.15 m/s and both streams at 100 Hz that is at most ~1.5 mm, near the 1 mm noise floor.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 pub mod params;
 
 use std::sync::{Arc, Mutex};
@@ -239,7 +242,8 @@ impl Output {
             .then(|| estimate(&track.points_xy_m, &p.estimator));
         let published = MechanismEstimate::from_track(&track, fit.as_ref(), now_ns);
         if self.last_kind != Some(published.kind) {
-            let why = fit.as_ref().filter(|e| e.kind.is_none()).map(|e| format!(", fit: {:?}", e.reason)).unwrap_or_default();
+            let why =
+                fit.as_ref().filter(|e| e.kind.is_none()).map(|e| format!(", fit: {:?}", e.reason)).unwrap_or_default();
             self.logger.info(&format!("estimate now {}{why}", describe(&published)));
             self.last_kind = Some(published.kind);
         }

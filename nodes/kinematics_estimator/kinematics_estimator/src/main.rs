@@ -1,5 +1,8 @@
 //! The `kinematics_estimator` executable (see the crate docs).
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 fn main() -> std::process::ExitCode {
     epc_ros::node::run(kinematics_estimator::run)
 }

@@ -1,5 +1,5 @@
 //! `kinematics_estimator_core`: the mechanism kinematics estimator of Jain & Kemp, ICRA 2010, section V-B
-//! ("Mechanism Kinematics Estimator", SPEC.md): from the trajectory of the hook tip while it
+//! ("Mechanism Kinematics Estimator"): from the trajectory of the hook tip while it
 //! pulls a door or a drawer, estimate whether the joint is rotary or prismatic, and its centre
 //! of rotation, axis and radius, so the CEP controller can move along the tangent and regulate
 //! the radial force (eqs. (5), (6)).
@@ -46,7 +46,10 @@
 //! The radius of a short arc is fundamentally uncertain: for `n` points spread evenly over an
 //! arc of `theta` rad with noise `sigma`, `std(r) ~= sqrt(720 / n) * sigma / theta^2`
 //! (independent of r; Chernov 2010, ch. 7). At 30 deg and 1 mm that is 0.098 m / sqrt(n): the
-//! 1 cm the issue asks for needs a few hundred independent points.
+//! 1 cm of radius error needs a few hundred independent points.
+
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 pub use robot_model::MechanismKind;

@@ -17,6 +17,9 @@
 //! subscriptions hand it requests between steps. A refused command (the conversion rule of
 //! epc_msgs/ArmCommand) still answers its step, as MODE_HOLD: the lock step must not stall.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 pub mod params;
 pub mod services;
 
@@ -98,7 +101,8 @@ impl Outputs {
             &t.spring_torque_nm,
             t.torso_position_m,
         ));
-        let hook = PoseStamped { header: header(stamp_ns, WORLD_FRAME), pose: pose_from_isometry(&t.world_from_hook_tip) };
+        let hook =
+            PoseStamped { header: header(stamp_ns, WORLD_FRAME), pose: pose_from_isometry(&t.world_from_hook_tip) };
         let _ = self.truth_hook.publish(hook);
         // The base is fixed: `odom` is `world`.
         let _ = self.truth_odom.publish(odometry_msg(stamp_ns, "odom", frames::BASE, &t.world_from_base_link));
@@ -176,6 +180,8 @@ struct Command {
 struct Physics {
     sim: Simulation,
     params: Params,
+    /// New parameter sets (the run-time settable ones apply from the next step).
+    params_rx: tokio::sync::watch::Receiver<std::sync::Arc<Params>>,
     outputs: Outputs,
     commands: mpsc::Receiver<Command>,
     requests: mpsc::Receiver<Request>,
@@ -199,9 +205,16 @@ impl Physics {
 
     /// Until shutdown: requests, state out, the step's command, one physics step.
     fn run(mut self) {
-        let report_period = Duration::from_secs_f64(self.params.report_period_s);
+        let mut report_period = Duration::from_secs_f64(self.params.report_period_s);
         let (mut last_report, mut report_at) = (Instant::now(), Instant::now() + report_period);
         while !self.shutdown.is_requested() {
+            if self.params_rx.has_changed().unwrap_or(false) {
+                let p = self.params_rx.borrow_and_update().clone();
+                self.params.command_timeout_s = p.command_timeout_s;
+                self.params.joint_states_rate_hz = p.joint_states_rate_hz;
+                self.params.report_period_s = p.report_period_s;
+                report_period = Duration::from_secs_f64(p.report_period_s);
+            }
             self.serve_requests();
             let (step, published) = self.publish_state();
             let connected = match self.params.mode {
@@ -261,15 +274,14 @@ impl Physics {
         let step = self.base_step + s.step;
         let now_ns = self.base_ns + (s.time_s * 1e9).round() as i64;
         let _ = self.outputs.clock.publish(Clock { clock: ns_to_time(now_ns) });
-        let msg =
-            arm_state_msg(now_ns, step, &s.position_rad, &s.velocity_rad_per_s, &s.effort_nm, s.torso_position_m);
+        let msg = arm_state_msg(now_ns, step, &s.position_rad, &s.velocity_rad_per_s, &s.effort_nm, s.torso_position_m);
         let published = Instant::now();
         if let Err(e) = self.outputs.state.publish(msg) {
             self.logger.warn_throttled("state_pub", &format!("cannot publish arm/state: {e:?}"));
         }
         self.ft.push(&s);
         let every = ((1.0 / self.params.joint_states_rate_hz) / self.params.sim.dt_s).round().max(1.0) as u64;
-        if s.step % every == 0 {
+        if s.step.is_multiple_of(every) {
             if let Some(w) = self.ft.take_mean() {
                 let _ = self.outputs.ft.publish(wrench_msg(now_ns, &w));
             }
@@ -366,7 +378,9 @@ fn spawn_torso(node: &mut EpcNode<Params>, tx: mpsc::Sender<Request>) -> anyhow:
                 logger.warn_throttled("torso_rx", "torso/command: cannot read sample");
                 continue;
             };
-            if let Some(m) = guard.admit(torso_command_m(&msg), |t| logger.warn(&format!("{t} (keeping the last target)"))) {
+            if let Some(m) =
+                guard.admit(torso_command_m(&msg), |t| logger.warn(&format!("{t} (keeping the last target)")))
+            {
                 let _ = tx.send(Request::Torso(m));
             }
         }
@@ -390,8 +404,11 @@ fn spawn_service<S: RosService + 'static>(
         async move {
             let (reply, answer) = oneshot::channel();
             let stopped = || Err("the simulation stopped".to_string());
-            let result =
-                if tx.send(request(req, reply)).is_ok() { answer.await.unwrap_or_else(|_| stopped()) } else { stopped() };
+            let result = if tx.send(request(req, reply)).is_ok() {
+                answer.await.unwrap_or_else(|_| stopped())
+            } else {
+                stopped()
+            };
             match result {
                 Ok(message) => {
                     logger.info(&format!("{name}: {message}"));
@@ -455,6 +472,7 @@ pub async fn run() -> anyhow::Result<()> {
     let physics = Physics {
         sim,
         params,
+        params_rx: node.params_watch(),
         outputs,
         commands,
         requests,

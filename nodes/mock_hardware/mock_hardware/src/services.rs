@@ -111,4 +111,3 @@ pub fn reset(
         sim.config().seed
     ))
 }
-

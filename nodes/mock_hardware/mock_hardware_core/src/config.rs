@@ -37,8 +37,8 @@ impl SeaParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BaseMode {
-    /// Fixed to the world at `base_pose_world` (this issue). The next issue adds a driven planar
-    /// base here (a kinematic root body moved by the omni-base model each step).
+    /// Fixed to the world at `base_pose_world` (the only mode so far; a driven omni base would be
+    /// a kinematic root body moved by its wheel model each step).
     #[default]
     Fixed,
 }
@@ -211,54 +211,51 @@ impl SimConfig {
         if self.urdf_path.is_some() && self.urdf_text.is_some() {
             return Err(bad("urdf_text", "give at most one of urdf_path and urdf_text"));
         }
-        for (i, v) in self.base_pose_world.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(bad(format!("base_pose_world[{i}]"), format!("{v} must be finite")));
-            }
-        }
+        finite_all("base_pose_world", &self.base_pose_world)?;
         // A discrete 1 kHz loop is well behaved while omega * dt stays small.
         let max_bw_hz = 0.5 / (2.0 * std::f64::consts::PI * self.dt_s);
         for (i, p) in self.sea.iter().enumerate() {
-            let f = |name: &str| format!("sea[{i}].{name}");
-            positive(&f("spring_stiffness_nm_per_rad"), p.spring_stiffness_nm_per_rad)?;
-            positive(&f("motor_inertia_kg_m2"), p.motor_inertia_kg_m2)?;
-            non_negative(&f("motor_damping_nms_per_rad"), p.motor_damping_nms_per_rad)?;
-            positive(&f("motor_torque_limit_nm"), p.motor_torque_limit_nm)?;
-            if i < crate::config::TORQUE_DOF {
-                positive(&f("torque_bandwidth_hz"), p.torque_bandwidth_hz)?;
-                let passive = p.passive_natural_frequency_hz();
-                if p.torque_bandwidth_hz < passive {
-                    return Err(bad(
-                        f("torque_bandwidth_hz"),
-                        format!(
-                            "{} Hz is below the passive motor-spring frequency {passive:.2} Hz (negative loop gain)",
-                            p.torque_bandwidth_hz
-                        ),
-                    ));
-                }
-                if p.torque_bandwidth_hz > max_bw_hz {
-                    return Err(bad(
-                        f("torque_bandwidth_hz"),
-                        format!(
-                            "{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)",
-                            p.torque_bandwidth_hz, self.dt_s
-                        ),
-                    ));
-                }
-            } else {
-                non_negative(&f("torque_bandwidth_hz"), p.torque_bandwidth_hz)?;
+            p.validate(i, max_bw_hz, self.dt_s)?;
+        }
+        self.validate_servos(max_bw_hz)?;
+        for (field, v) in [
+            ("solver_iterations", self.solver_iterations),
+            ("contact_solver_iterations", self.contact_solver_iterations),
+        ] {
+            if v == 0 || v > 100 {
+                return Err(bad(field, format!("{v} must be in 1..=100")));
             }
         }
+        let noise = [
+            ("position_noise_std_rad", self.position_noise_std_rad),
+            ("velocity_noise_std_rad_per_s", self.velocity_noise_std_rad_per_s),
+            ("effort_noise_std_nm", self.effort_noise_std_nm),
+            ("torso_noise_std_m", self.torso_noise_std_m),
+            ("hook_friction", self.hook_friction),
+            ("ft_force_noise_std_n", self.ft_force_noise_std_n),
+            ("ft_torque_noise_std_nm", self.ft_torque_noise_std_nm),
+            ("ft_force_bias_std_n", self.ft_force_bias_std_n),
+            ("ft_torque_bias_std_nm", self.ft_torque_bias_std_nm),
+        ];
+        noise.into_iter().try_for_each(|(field, v)| non_negative(field, v))?;
+        finite_all("initial_position_rad", &self.initial_position_rad)?;
+        if !self.initial_torso_position_m.is_finite() {
+            return Err(bad("initial_torso_position_m", "must be finite"));
+        }
+        Ok(())
+    }
+
+    /// The servo and joint settings: loop ratios, the position servo's bandwidth, joint damping
+    /// and armature, the torso profile and servo.
+    fn validate_servos(&self, max_bw_hz: f64) -> Result<()> {
         positive("torque_loop_damping_ratio", self.torque_loop_damping_ratio)?;
         positive("position_servo_bandwidth_hz", self.position_servo_bandwidth_hz)?;
         if self.position_servo_bandwidth_hz > max_bw_hz {
-            return Err(bad(
-                "position_servo_bandwidth_hz",
-                format!(
-                    "{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)",
-                    self.position_servo_bandwidth_hz, self.dt_s
-                ),
-            ));
+            let why = format!(
+                "{} Hz is too high for dt = {} s (max {max_bw_hz:.1} Hz)",
+                self.position_servo_bandwidth_hz, self.dt_s
+            );
+            return Err(bad("position_servo_bandwidth_hz", why));
         }
         positive("position_servo_damping_ratio", self.position_servo_damping_ratio)?;
         for i in 0..ARM_DOF {
@@ -268,32 +265,45 @@ impl SimConfig {
         positive("torso_speed_limit_m_per_s", self.torso_speed_limit_m_per_s)?;
         positive("torso_accel_limit_m_per_s2", self.torso_accel_limit_m_per_s2)?;
         positive("torso_servo_stiffness_n_per_m", self.torso_servo_stiffness_n_per_m)?;
-        non_negative("torso_servo_damping_ns_per_m", self.torso_servo_damping_ns_per_m)?;
-        for (field, v) in [
-            ("solver_iterations", self.solver_iterations),
-            ("contact_solver_iterations", self.contact_solver_iterations),
-        ] {
-            if v == 0 || v > 100 {
-                return Err(bad(field, format!("{v} must be in 1..=100")));
-            }
+        non_negative("torso_servo_damping_ns_per_m", self.torso_servo_damping_ns_per_m)
+    }
+}
+
+impl SeaParams {
+    /// Checks the actuator of joint `i` (J0..J4 have a torque loop whose bandwidth must lie
+    /// between the passive motor-spring frequency and what the step `dt_s` can resolve,
+    /// `max_bw_hz`).
+    fn validate(&self, i: usize, max_bw_hz: f64, dt_s: f64) -> Result<()> {
+        let f = |name: &str| format!("sea[{i}].{name}");
+        positive(&f("spring_stiffness_nm_per_rad"), self.spring_stiffness_nm_per_rad)?;
+        positive(&f("motor_inertia_kg_m2"), self.motor_inertia_kg_m2)?;
+        non_negative(&f("motor_damping_nms_per_rad"), self.motor_damping_nms_per_rad)?;
+        positive(&f("motor_torque_limit_nm"), self.motor_torque_limit_nm)?;
+        if i >= TORQUE_DOF {
+            return non_negative(&f("torque_bandwidth_hz"), self.torque_bandwidth_hz);
         }
-        non_negative("position_noise_std_rad", self.position_noise_std_rad)?;
-        non_negative("velocity_noise_std_rad_per_s", self.velocity_noise_std_rad_per_s)?;
-        non_negative("effort_noise_std_nm", self.effort_noise_std_nm)?;
-        non_negative("torso_noise_std_m", self.torso_noise_std_m)?;
-        non_negative("hook_friction", self.hook_friction)?;
-        non_negative("ft_force_noise_std_n", self.ft_force_noise_std_n)?;
-        non_negative("ft_torque_noise_std_nm", self.ft_torque_noise_std_nm)?;
-        non_negative("ft_force_bias_std_n", self.ft_force_bias_std_n)?;
-        non_negative("ft_torque_bias_std_nm", self.ft_torque_bias_std_nm)?;
-        for (i, v) in self.initial_position_rad.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(bad(format!("initial_position_rad[{i}]"), format!("{v} must be finite")));
-            }
+        positive(&f("torque_bandwidth_hz"), self.torque_bandwidth_hz)?;
+        let passive = self.passive_natural_frequency_hz();
+        let bw = self.torque_bandwidth_hz;
+        if bw < passive {
+            let why =
+                format!("{bw} Hz is below the passive motor-spring frequency {passive:.2} Hz (negative loop gain)");
+            return Err(bad(f("torque_bandwidth_hz"), why));
         }
-        if !self.initial_torso_position_m.is_finite() {
-            return Err(bad("initial_torso_position_m", "must be finite"));
+        if bw > max_bw_hz {
+            return Err(bad(
+                f("torque_bandwidth_hz"),
+                format!("{bw} Hz is too high for dt = {dt_s} s (max {max_bw_hz:.1} Hz)"),
+            ));
         }
         Ok(())
+    }
+}
+
+/// Every element finite, else the error naming `field[i]`.
+fn finite_all(field: &str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(bad(format!("{field}[{i}]"), format!("{} must be finite", values[i]))),
+        None => Ok(()),
     }
 }

@@ -8,7 +8,7 @@
 //! rapier3d-f64 0.36, `dt_s` = 1 ms set explicitly, gravity (0, 0, -9.81) m/s^2. One
 //! reduced-coordinate multibody built from `urdf/epc_robot.urdf` through
 //! [`robot_model::RobotModel`] ([`world`]): `base_link` is the root body (fixed now,
-//! [`BaseMode::Fixed`]; the driven planar base of the next issue makes it a kinematic root),
+//! [`BaseMode::Fixed`]; a driven planar base would make it a kinematic root),
 //! `torso_lift_joint` prismatic, `arm_j0..arm_j6` revolute with the URDF limits as rapier joint
 //! limits. Fixed joints (F/T sensor, hook, cameras), the wheels and the laser tilt are frozen
 //! at zero and merged into their parent body (URDF inertials summed, full inertia tensors).
@@ -86,8 +86,11 @@
 //! Same config + seed + commands = bit-identical states (tested); `reset` rebuilds the rapier
 //! world and re-seeds the noise. No clock is read; time is `step * dt_s`.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
 #![warn(missing_docs)]
 
+mod bodies;
 pub mod config;
 pub mod error;
 pub mod ft;

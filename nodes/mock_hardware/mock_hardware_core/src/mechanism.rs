@@ -41,11 +41,9 @@ pub use robot_model::MechanismKind;
 use robot_model::{HookOrientation, JointKind, RobotModel};
 use serde::Deserialize;
 
+use crate::bodies::{insert_colliders, joint_frames, link_owners, merge_links};
 use crate::error::{Result, SimError};
-use crate::world::{
-    sync_collider_poses, to_isometry, to_pose, urdf_collision_shape, urdf_pose, ENVIRONMENT_COLLISION_GROUP,
-    ROBOT_COLLISION_GROUP,
-};
+use crate::world::{sync_collider_poses, to_isometry, to_pose, ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP};
 
 /// The repository's mechanism files (`urdf/mechanisms/`): the paper's ten doors and drawers.
 pub const REPOSITORY_MECHANISM_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms");
@@ -283,7 +281,9 @@ pub struct MechanismBodies {
     pub link_bodies: HashMap<String, (RigidBodyHandle, Isometry3<f64>)>,
 }
 
-/// Adds a placed mechanism to `physics` at opening `q` (clamped to its travel).
+/// Adds a placed mechanism to `physics` at opening `q` (clamped to its travel): its two bodies
+/// (the fixed root, the moving part), their colliders, and the one-DoF multibody joint with its
+/// limits, damping, dry friction and closing spring.
 pub fn build(physics: &mut PhysicsWorld, placed: &PlacedMechanism, q: f64) -> Result<MechanismBodies> {
     let spec = &placed.spec;
     let model = &spec.model;
@@ -292,75 +292,101 @@ pub fn build(physics: &mut PhysicsWorld, placed: &PlacedMechanism, q: f64) -> Re
     let active = model.joint_id(&spec.joint).map_err(|e| bad(e.to_string()))?;
     let child_link = model.joints[active].child;
     // Owner of each link: the moving body if the active joint is among its ancestors.
-    let mut owner: Vec<(bool, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
-    for l in 0..model.links.len() {
-        let mut cur = l;
-        let mut body_from_l = Isometry3::identity();
-        let mut moving = false;
-        while let Some(j) = model.links[cur].parent_joint {
-            if j == active {
-                moving = true;
-                break;
-            }
-            body_from_l = model.joints[j].parent_from_joint * body_from_l;
-            cur = model.joints[j].parent;
-        }
-        owner.push((moving, body_from_l));
+    let owner = link_owners(model, |j| j == active);
+    let handles = insert_bodies(physics, placed, &owner, child_link, q)?;
+    let link = insert_joint(physics, spec, &owner, active, handles)?;
+    let mb = physics.multibody_joints.get_multibody_mut(link.multibody).ok_or_else(|| bad("no multibody".into()))?;
+    let dof = mb.link(link.id).map(|l| l.assembly_id()).unwrap_or(0);
+    for d in mb.damping_mut().iter_mut() {
+        *d = 0.0;
     }
+    mb.damping_mut()[dof] = spec.damping;
+    mb.frictions_mut()[dof] = spec.friction;
+    if let Some(l) = mb.link_mut(link.id) {
+        if spec.spring.0 > 0.0 {
+            let dof_axis = match spec.kind {
+                MechanismKind::Rotary => 3,
+                MechanismKind::Prismatic => 0,
+            };
+            l.joint.set_spring(dof_axis, spec.spring.0, spec.spring.1);
+        }
+    }
+    let mut disp = vec![0.0; mb.ndofs()];
+    disp[dof] = q;
+    mb.apply_displacements(&disp);
+    mb.forward_kinematics(&physics.bodies, true);
+    mb.update_rigid_bodies(&mut physics.bodies, true);
+    sync_collider_poses(physics, &handles);
+    let link_bodies = owner
+        .iter()
+        .enumerate()
+        .map(|(l, (o, body_from_l))| {
+            (model.links[l].name.clone(), (handles[usize::from(*o == child_link)], *body_from_l))
+        })
+        .collect();
+    Ok(MechanismBodies {
+        root: handles[0],
+        moving: handles[1],
+        multibody: link.multibody,
+        link_id: link.id,
+        link_bodies,
+    })
+}
+
+/// The fixed root body and the moving body (at opening `q`), with their colliders.
+fn insert_bodies(
+    physics: &mut PhysicsWorld,
+    placed: &PlacedMechanism,
+    owner: &[(usize, Isometry3<f64>)],
+    child_link: usize,
+    q: f64,
+) -> Result<[RigidBodyHandle; 2]> {
+    let spec = &placed.spec;
+    let model = &spec.model;
     let urdf_links: HashMap<&str, &urdf_rs::Link> = spec.urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let groups = InteractionGroups::new(ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP, InteractionTestMode::And);
-    let mut handles = [RigidBodyHandle::invalid(); 2];
     let world_from_child = placed.world_from_root * spec.root_from_link(&model.links[child_link].name, q)?;
-    for (b, moving) in [false, true].into_iter().enumerate() {
-        let mut mprops = MassProperties::default();
-        let mut shapes = Vec::new();
-        for (l, (m, body_from_l)) in owner.iter().enumerate() {
-            if *m != moving {
-                continue;
+    let mut handles = [RigidBodyHandle::invalid(); 2];
+    for (b, body) in [model.root, child_link].into_iter().enumerate() {
+        let merged = merge_links(model, &urdf_links, owner, body, true);
+        let rb = if body == child_link {
+            if merged.mass.mass() <= 0.0 {
+                return Err(SimError::InvalidMechanism {
+                    name: spec.name.clone(),
+                    reason: "the moving part has no mass".into(),
+                });
             }
-            let Some(ul) = urdf_links.get(model.links[l].name.as_str()) else {
-                continue;
-            };
-            let mass = ul.inertial.mass.value;
-            if mass > 0.0 {
-                let i = &ul.inertial.inertia;
-                let inertia = Matrix::from_cols_array(&[i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz]);
-                mprops += MassProperties::with_inertia_matrix(Vector::ZERO, mass, inertia)
-                    .transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
-            }
-            for c in &ul.collision {
-                shapes.extend(urdf_collision_shape(c, body_from_l));
-            }
-        }
-        let rb = if moving {
-            if mprops.mass() <= 0.0 {
-                return Err(bad("the moving part has no mass".into()));
-            }
-            RigidBodyBuilder::dynamic().pose(to_pose(&world_from_child)).additional_mass_properties(mprops)
+            RigidBodyBuilder::dynamic().pose(to_pose(&world_from_child)).additional_mass_properties(merged.mass)
         } else {
             RigidBodyBuilder::fixed().pose(to_pose(&placed.world_from_root))
         };
         let h = physics.bodies.insert(rb.can_sleep(false).build());
-        for (shape, pose) in shapes {
-            let col = ColliderBuilder::new(shape)
-                .position(to_pose(&pose))
-                .density(0.0)
-                .friction(MECHANISM_FRICTION)
-                .collision_groups(groups)
-                .solver_groups(groups)
-                .build();
-            physics.colliders.insert_with_parent(col, h, &mut physics.bodies);
-        }
+        insert_colliders(
+            physics,
+            h,
+            merged.shapes.into_iter().map(|(s, pose, _)| (s, pose, MECHANISM_FRICTION)),
+            groups,
+        );
         handles[b] = h;
     }
-    let mj = &model.joints[active];
-    let a = mj.axis.into_inner();
-    let frame_in_child = Pose::from_rotation(Rotation::from_rotation_arc(Vector::X, Vector::new(a.x, a.y, a.z)));
-    let root_body_from_parent = owner[mj.parent].1;
-    let frame_in_parent = to_pose(&(root_body_from_parent * mj.parent_from_joint)) * frame_in_child;
-    let (locked, axis, dof_axis) = match spec.kind {
-        MechanismKind::Rotary => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX, 3),
-        MechanismKind::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX, 0),
+    Ok(handles)
+}
+
+/// The mechanism's joint between its two bodies: revolute about or prismatic along the URDF
+/// axis, with the travel as joint limits.
+fn insert_joint(
+    physics: &mut PhysicsWorld,
+    spec: &MechanismSpec,
+    owner: &[(usize, Isometry3<f64>)],
+    active: usize,
+    handles: [RigidBodyHandle; 2],
+) -> Result<MultibodyLinkId> {
+    let bad = |reason: &str| SimError::InvalidMechanism { name: spec.name.clone(), reason: reason.into() };
+    let mj = &spec.model.joints[active];
+    let (frame_in_parent, frame_in_child) = joint_frames(mj, &owner[mj.parent].1);
+    let (locked, axis) = match spec.kind {
+        MechanismKind::Rotary => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX),
+        MechanismKind::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX),
     };
     let joint = GenericJointBuilder::new(locked)
         .local_frame1(frame_in_parent)
@@ -371,37 +397,8 @@ pub fn build(physics: &mut PhysicsWorld, placed: &PlacedMechanism, q: f64) -> Re
     physics
         .multibody_joints
         .insert(handles[0], handles[1], joint, true)
-        .ok_or_else(|| bad("cannot insert the multibody joint".into()))?;
-    let link = *physics.multibody_joints.rigid_body_link(handles[1]).ok_or_else(|| bad("no multibody".into()))?;
-    let mb = physics.multibody_joints.get_multibody_mut(link.multibody).ok_or_else(|| bad("no multibody".into()))?;
-    let dof = mb.link(link.id).map(|l| l.assembly_id()).unwrap_or(0);
-    for d in mb.damping_mut().iter_mut() {
-        *d = 0.0;
-    }
-    mb.damping_mut()[dof] = spec.damping;
-    mb.frictions_mut()[dof] = spec.friction;
-    if let Some(l) = mb.link_mut(link.id) {
-        if spec.spring.0 > 0.0 {
-            l.joint.set_spring(dof_axis, spec.spring.0, spec.spring.1);
-        }
-    }
-    let mut disp = vec![0.0; mb.ndofs()];
-    disp[dof] = q;
-    mb.apply_displacements(&disp);
-    mb.forward_kinematics(&physics.bodies, true);
-    mb.update_rigid_bodies(&mut physics.bodies, true);
-    sync_collider_poses(physics, &handles);
-    let mut link_bodies = HashMap::new();
-    for (l, (m, body_from_l)) in owner.iter().enumerate() {
-        link_bodies.insert(model.links[l].name.clone(), (handles[usize::from(*m)], *body_from_l));
-    }
-    Ok(MechanismBodies {
-        root: handles[0],
-        moving: handles[1],
-        multibody: link.multibody,
-        link_id: link.id,
-        link_bodies,
-    })
+        .ok_or_else(|| bad("cannot insert the multibody joint"))?;
+    physics.multibody_joints.rigid_body_link(handles[1]).copied().ok_or_else(|| bad("no multibody"))
 }
 
 /// Opening (rad or m) and its rate of a built mechanism.

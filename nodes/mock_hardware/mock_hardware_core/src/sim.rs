@@ -208,6 +208,29 @@ pub struct Simulation {
     measured: ArmState,
 }
 
+/// The configured start posture within the joint limits, errors naming the field.
+fn check_initial_posture(
+    q0: &[f64; ARM_DOF],
+    t0: f64,
+    limits: &[(f64, f64); ARM_DOF],
+    torso_limits: (f64, f64),
+) -> Result<()> {
+    if let Some(i) = (0..ARM_DOF).find(|&i| q0[i] < limits[i].0 || q0[i] > limits[i].1) {
+        let (lo, hi) = limits[i];
+        return Err(SimError::InvalidConfig {
+            field: format!("initial_position_rad[{i}]"),
+            reason: format!("{} outside the limits [{lo}, {hi}] of {}", q0[i], frames::ARM_JOINTS[i]),
+        });
+    }
+    if t0 < torso_limits.0 || t0 > torso_limits.1 {
+        return Err(SimError::InvalidConfig {
+            field: "initial_torso_position_m".into(),
+            reason: format!("{t0} outside [{}, {}]", torso_limits.0, torso_limits.1),
+        });
+    }
+    Ok(())
+}
+
 fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     // Box-Muller (one of the pair); u1 in (0, 1].
     let u1: f64 = 1.0 - rng.random::<f64>();
@@ -238,52 +261,33 @@ impl Simulation {
         if chain.joint_names() != frames::ARM_JOINTS {
             return Err(SimError::InvalidModel { reason: format!("arm chain joints {:?}", chain.joint_names()) });
         }
-        let mut limits = [(0.0, 0.0); ARM_DOF];
-        let mut effort_limits = [0.0; ARM_DOF];
-        for (i, j) in chain.joints().iter().enumerate() {
-            limits[i] = (j.lower, j.upper);
-            effort_limits[i] = if j.effort > 0.0 { j.effort } else { f64::INFINITY };
-        }
+        let limits: [(f64, f64); ARM_DOF] = std::array::from_fn(|i| (chain.joints()[i].lower, chain.joints()[i].upper));
+        let effort_limits = std::array::from_fn(|i| {
+            let e = chain.joints()[i].effort;
+            if e > 0.0 {
+                e
+            } else {
+                f64::INFINITY
+            }
+        });
         let tj = model.joint(frames::TORSO_LIFT_JOINT)?;
         let torso_limits = (tj.lower, tj.upper);
-        let gains = std::array::from_fn(|i| TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio));
-        let q0 = cfg.initial_position_rad;
-        let t0 = cfg.initial_torso_position_m;
-        // Field-named errors for the initial configuration.
-        for i in 0..ARM_DOF {
-            if q0[i] < limits[i].0 || q0[i] > limits[i].1 {
-                return Err(SimError::InvalidConfig {
-                    field: format!("initial_position_rad[{i}]"),
-                    reason: format!(
-                        "{} outside the limits [{}, {}] of {}",
-                        q0[i],
-                        limits[i].0,
-                        limits[i].1,
-                        frames::ARM_JOINTS[i]
-                    ),
-                });
-            }
-        }
-        if t0 < torso_limits.0 || t0 > torso_limits.1 {
-            return Err(SimError::InvalidConfig {
-                field: "initial_torso_position_m".into(),
-                reason: format!("{t0} outside [{}, {}]", torso_limits.0, torso_limits.1),
-            });
-        }
+        let (q0, t0) = (cfg.initial_position_rad, cfg.initial_torso_position_m);
+        check_initial_posture(&q0, t0, &limits, torso_limits)?;
         let world = RobotWorld::build(&model, &urdf, &cfg, &q0, t0)?;
         // The tool the F/T sensor carries: the hook (its mass and centre in the sensor frame).
         let hook = &model.links[model.link_id(frames::HOOK)?];
         let sensor_from_hook = model.chain(frames::FT_SENSOR, frames::HOOK)?.fk(&[])?;
-        let hook_mass_kg = hook.inertial.mass_kg;
-        let hook_com_sensor_m = (sensor_from_hook * hook.inertial.com_link_m).coords;
-        let rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let mut sim = Self {
+            gains: std::array::from_fn(|i| TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio)),
+            rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            hook_mass_kg: hook.inertial.mass_kg,
+            hook_com_sensor_m: (sensor_from_hook * hook.inertial.com_link_m).coords,
             cfg,
             model,
             urdf,
             chain,
             world,
-            gains,
             limits,
             effort_limits,
             torso_limits,
@@ -300,15 +304,10 @@ impl Simulation {
             hook_contact: (Vector3::zeros(), Vector3::zeros(), 0),
             ft_bias: [0.0; 6],
             ft_tare: [0.0; 6],
-            hook_mass_kg: 0.0,
-            hook_com_sensor_m: Vector3::zeros(),
-            rng,
             step: 0,
             rejected: 0,
             measured: ArmState::default(),
         };
-        sim.hook_mass_kg = hook_mass_kg;
-        sim.hook_com_sensor_m = hook_com_sensor_m;
         sim.reset(&q0, t0)?;
         Ok(sim)
     }

@@ -10,13 +10,14 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 use robot_model::{frames, JointKind, RobotModel};
 
+use crate::bodies::{insert_colliders, joint_frames, link_owners, merge_links};
 use crate::config::{SimConfig, ARM_DOF};
 use crate::error::{Result, SimError};
 
 /// Collision group of the robot's colliders. They filter only [`ENVIRONMENT_COLLISION_GROUP`],
 /// so the robot never collides with itself and costs nothing until an environment exists.
 pub const ROBOT_COLLISION_GROUP: Group = Group::GROUP_1;
-/// Collision group for the environment (doors, handles) of the next issue.
+/// Collision group of the environment (doors, drawers, handles).
 pub const ENVIRONMENT_COLLISION_GROUP: Group = Group::GROUP_2;
 
 /// nalgebra isometry -> rapier (glam) pose.
@@ -125,183 +126,42 @@ impl RobotWorld {
         q_arm: &[f64; ARM_DOF],
         torso_m: f64,
     ) -> Result<Self> {
-        let torso_joint = model.joint_id(frames::TORSO_LIFT_JOINT)?;
-        let mut active = vec![torso_joint];
-        for name in frames::ARM_JOINTS {
-            let j = model.joint_id(name)?;
-            if model.joints[j].kind != JointKind::Revolute {
-                return Err(SimError::InvalidModel { reason: format!("`{name}` must be revolute") });
-            }
-            active.push(j);
-        }
-        if model.joints[torso_joint].kind != JointKind::Prismatic {
-            return Err(SimError::InvalidModel { reason: "`torso_lift_joint` must be prismatic".into() });
-        }
-
-        // Owner body of every link: walk up through non-active joints (frozen at q = 0).
-        let mut owner: Vec<(usize, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
-        for l in 0..model.links.len() {
-            let mut cur = l;
-            let mut body_from_l = Isometry3::identity();
-            loop {
-                match model.links[cur].parent_joint {
-                    Some(j) if !active.contains(&j) => {
-                        body_from_l = model.joints[j].parent_from_joint * body_from_l;
-                        cur = model.joints[j].parent;
-                    }
-                    _ => break,
-                }
-            }
-            owner.push((cur, body_from_l));
-        }
-        let body_links: Vec<usize> =
-            std::iter::once(model.root).chain(active.iter().map(|&j| model.joints[j].child)).collect();
+        let active = simulated_joints(model)?;
+        // Owner body of every link: walk up through the frozen joints.
+        let owner = link_owners(model, |j| active.contains(&j));
         if model.links[model.root].name != frames::BASE {
             return Err(SimError::InvalidModel { reason: format!("root link must be `{}`", frames::BASE) });
         }
-        let urdf_links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = cfg.dt_s;
         physics.integration_parameters.num_solver_iterations = cfg.solver_iterations;
-
-        let [bx, by, byaw] = cfg.base_pose_world;
-        let world_from_base = Isometry3::from_parts(
-            Translation3::new(bx, by, 0.0),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), byaw),
-        );
-        let groups =
-            InteractionGroups::new(ROBOT_COLLISION_GROUP, ENVIRONMENT_COLLISION_GROUP, InteractionTestMode::And);
-        let mut handle_of_link: HashMap<usize, RigidBodyHandle> = HashMap::new();
-        let mut bodies = Vec::new();
-        let mut link_colliders: HashMap<String, Vec<ColliderHandle>> = HashMap::new();
-        for &bl in &body_links {
-            let mut mprops = MassProperties::default();
-            let mut shapes: Vec<(SharedShape, Isometry3<f64>, f64, String)> = Vec::new();
-            for (l, (o, body_from_l)) in owner.iter().enumerate() {
-                if *o != bl {
-                    continue;
-                }
-                let Some(ul) = urdf_links.get(model.links[l].name.as_str()) else {
-                    continue;
-                };
-                let m = ul.inertial.mass.value;
-                if m > 0.0 {
-                    let i = &ul.inertial.inertia;
-                    let inertia =
-                        Matrix::from_cols_array(&[i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz]);
-                    let local = MassProperties::with_inertia_matrix(Vector::ZERO, m, inertia);
-                    mprops += local.transform_by(&to_pose(&(body_from_l * urdf_pose(&ul.inertial.origin))));
-                }
-                if cfg.robot_colliders {
-                    for c in &ul.collision {
-                        if let Some((shape, pose)) = urdf_collision_shape(c, body_from_l) {
-                            let friction =
-                                if model.links[l].name == frames::HOOK { cfg.hook_friction } else { ROBOT_FRICTION };
-                            shapes.push((shape, pose, friction, model.links[l].name.clone()));
-                        }
-                    }
-                }
-            }
-            let builder = if bl == model.root {
-                RigidBodyBuilder::fixed().pose(to_pose(&world_from_base))
-            } else {
-                RigidBodyBuilder::dynamic().pose(to_pose(&world_from_base)).additional_mass_properties(mprops)
-            };
-            let rb = builder.can_sleep(false).build();
-            let h = physics.bodies.insert(rb);
-            for (shape, pose, friction, link_name) in shapes {
-                let col = ColliderBuilder::new(shape)
-                    .position(to_pose(&pose))
-                    .density(0.0)
-                    .friction(friction)
-                    .collision_groups(groups)
-                    .solver_groups(groups)
-                    .build();
-                let ch = physics.colliders.insert_with_parent(col, h, &mut physics.bodies);
-                link_colliders.entry(link_name).or_default().push(ch);
-            }
-            handle_of_link.insert(bl, h);
-            bodies.push(h);
-        }
-
-        // Joints, root -> tip (torso lift first).
-        for (n, &j) in active.iter().enumerate() {
-            let mj = &model.joints[j];
-            let (parent_owner, body_from_parent) = owner[mj.parent];
-            let a = mj.axis.into_inner();
-            let frame_rot = Rotation::from_rotation_arc(Vector::X, Vector::new(a.x, a.y, a.z));
-            let frame_in_child = Pose::from_rotation(frame_rot);
-            let frame_in_parent = to_pose(&(body_from_parent * mj.parent_from_joint)) * frame_in_child;
-            let (locked, axis) = if n == 0 {
-                (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX)
-            } else {
-                (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX)
-            };
-            let mut b = GenericJointBuilder::new(locked)
-                .local_frame1(frame_in_parent)
-                .local_frame2(frame_in_child)
-                .contacts_enabled(false);
-            b = b.limits(axis, [mj.lower, mj.upper]);
-            let h1 = handle_of_link[&parent_owner];
-            let h2 = handle_of_link[&mj.child];
-            // Note: a kinematic torso DoF would be simpler, but rapier 0.36's joint-limit
-            // constraints index the full DoF vector while the solve uses the kinematic-reduced
-            // one (LU dimension mismatch panic); the torso is a stiff implicit servo instead.
-            let inserted = physics.multibody_joints.insert(h1, h2, b.build(), true);
-            if inserted.is_none() {
-                return Err(SimError::InvalidModel { reason: format!("cannot insert multibody joint `{}`", mj.name) });
-            }
-        }
-        let base = handle_of_link[&model.root];
+        let parts = insert_bodies(model, robot, cfg, &owner, &active, &mut physics);
+        insert_joints(model, &active, &owner, &parts.handle_of_link, &mut physics)?;
+        let base = parts.handle_of_link[&model.root];
         let root_id = *physics
             .multibody_joints
             .rigid_body_link(base)
             .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
         let link_id = |physics: &PhysicsWorld, link: usize| -> usize {
-            physics.multibody_joints.rigid_body_link(handle_of_link[&link]).map(|l| l.id).unwrap_or(0)
+            physics.multibody_joints.rigid_body_link(parts.handle_of_link[&link]).map(|l| l.id).unwrap_or(0)
         };
-        let torso_link_id = link_id(&physics, model.joints[torso_joint].child);
-        let mut arm_link_ids = [0; ARM_DOF];
-        for i in 0..ARM_DOF {
-            arm_link_ids[i] = link_id(&physics, model.joints[active[i + 1]].child);
-        }
-
-        {
-            let mb = physics
-                .multibody_joints
-                .get_multibody_mut(root_id.multibody)
-                .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
-            mb.set_self_contacts_enabled(false);
-            let ndofs = mb.ndofs();
-            let mut disp = vec![0.0; ndofs];
-            // Damping: every DoF set explicitly (none left at rapier's hidden default).
-            for d in mb.damping_mut().iter_mut() {
-                *d = 0.0;
-            }
-            let torso_dof = mb.link(torso_link_id).map(|l| l.assembly_id()).unwrap_or(0);
-            mb.damping_mut()[torso_dof] = cfg.torso_servo_damping_ns_per_m;
-            disp[torso_dof] = torso_m;
-            if let Some(l) = mb.link_mut(torso_link_id) {
-                l.joint.set_spring(0, cfg.torso_servo_stiffness_n_per_m, torso_m);
-            }
-            for i in 0..ARM_DOF {
-                let dof = mb.link(arm_link_ids[i]).map(|l| l.assembly_id()).unwrap_or(0);
-                mb.damping_mut()[dof] = cfg.joint_damping_nms_per_rad[i];
-                mb.armature_mut()[dof] = cfg.joint_armature_kg_m2[i];
-                disp[dof] = q_arm[i];
-            }
-            mb.apply_displacements(&disp);
-            mb.forward_kinematics(&physics.bodies, true);
-            mb.update_rigid_bodies(&mut physics.bodies, true);
-        }
-        sync_collider_poses(&mut physics, &bodies);
-
-        let mut link_bodies = HashMap::new();
-        for (l, (o, body_from_l)) in owner.iter().enumerate() {
-            link_bodies.insert(model.links[l].name.clone(), (handle_of_link[o], *body_from_l));
-        }
+        let torso_link_id = link_id(&physics, model.joints[active[0]].child);
+        let arm_link_ids: [usize; ARM_DOF] =
+            std::array::from_fn(|i| link_id(&physics, model.joints[active[i + 1]].child));
+        let mb = physics
+            .multibody_joints
+            .get_multibody_mut(root_id.multibody)
+            .ok_or_else(|| SimError::InvalidModel { reason: "no multibody".into() })?;
+        configure_multibody(mb, cfg, torso_link_id, &arm_link_ids, q_arm, torso_m);
+        mb.forward_kinematics(&physics.bodies, true);
+        mb.update_rigid_bodies(&mut physics.bodies, true);
+        sync_collider_poses(&mut physics, &parts.bodies);
+        let link_bodies = owner
+            .iter()
+            .enumerate()
+            .map(|(l, (o, body_from_l))| (model.links[l].name.clone(), (parts.handle_of_link[o], *body_from_l)))
+            .collect();
         Ok(Self {
             physics,
             base,
@@ -309,8 +169,134 @@ impl RobotWorld {
             torso_link_id,
             arm_link_ids,
             link_bodies,
-            bodies,
-            link_colliders,
+            bodies: parts.bodies,
+            link_colliders: parts.link_colliders,
         })
     }
+}
+
+/// The simulated joints, torso lift first, then J0..J6: the lift prismatic, the arm revolute.
+fn simulated_joints(model: &RobotModel) -> Result<Vec<usize>> {
+    let torso_joint = model.joint_id(frames::TORSO_LIFT_JOINT)?;
+    let mut active = vec![torso_joint];
+    for name in frames::ARM_JOINTS {
+        let j = model.joint_id(name)?;
+        if model.joints[j].kind != JointKind::Revolute {
+            return Err(SimError::InvalidModel { reason: format!("`{name}` must be revolute") });
+        }
+        active.push(j);
+    }
+    if model.joints[torso_joint].kind != JointKind::Prismatic {
+        return Err(SimError::InvalidModel { reason: "`torso_lift_joint` must be prismatic".into() });
+    }
+    Ok(active)
+}
+
+/// The robot's rigid bodies and their colliders.
+struct Bodies {
+    handle_of_link: HashMap<usize, RigidBodyHandle>,
+    bodies: Vec<RigidBodyHandle>,
+    link_colliders: HashMap<String, Vec<ColliderHandle>>,
+}
+
+/// One body per simulated joint's child (and the fixed root, `base_link`), with the merged links'
+/// mass and colliders (hook friction on the hook's, [`ROBOT_FRICTION`] on the rest).
+fn insert_bodies(
+    model: &RobotModel,
+    robot: &urdf_rs::Robot,
+    cfg: &SimConfig,
+    owner: &[(usize, Isometry3<f64>)],
+    active: &[usize],
+    physics: &mut PhysicsWorld,
+) -> Bodies {
+    let [bx, by, byaw] = cfg.base_pose_world;
+    let world_from_base = Isometry3::from_parts(
+        Translation3::new(bx, by, 0.0),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), byaw),
+    );
+    let groups = InteractionGroups::new(ROBOT_COLLISION_GROUP, ENVIRONMENT_COLLISION_GROUP, InteractionTestMode::And);
+    let urdf_links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let body_links = std::iter::once(model.root).chain(active.iter().map(|&j| model.joints[j].child));
+    let mut out = Bodies { handle_of_link: HashMap::new(), bodies: Vec::new(), link_colliders: HashMap::new() };
+    for bl in body_links {
+        let merged = merge_links(model, &urdf_links, owner, bl, cfg.robot_colliders);
+        let builder = if bl == model.root {
+            RigidBodyBuilder::fixed().pose(to_pose(&world_from_base))
+        } else {
+            RigidBodyBuilder::dynamic().pose(to_pose(&world_from_base)).additional_mass_properties(merged.mass)
+        };
+        let h = physics.bodies.insert(builder.can_sleep(false).build());
+        let friction = |l: usize| if model.links[l].name == frames::HOOK { cfg.hook_friction } else { ROBOT_FRICTION };
+        let shapes = merged.shapes.iter().map(|(s, pose, l)| (s.clone(), *pose, friction(*l)));
+        let handles = insert_colliders(physics, h, shapes, groups);
+        for ((_, _, l), ch) in merged.shapes.iter().zip(handles) {
+            out.link_colliders.entry(model.links[*l].name.clone()).or_default().push(ch);
+        }
+        out.handle_of_link.insert(bl, h);
+        out.bodies.push(h);
+    }
+    out
+}
+
+/// The multibody joints, root -> tip (torso lift first), with the URDF limits.
+fn insert_joints(
+    model: &RobotModel,
+    active: &[usize],
+    owner: &[(usize, Isometry3<f64>)],
+    handle_of_link: &HashMap<usize, RigidBodyHandle>,
+    physics: &mut PhysicsWorld,
+) -> Result<()> {
+    for (n, &j) in active.iter().enumerate() {
+        let mj = &model.joints[j];
+        let (parent_owner, body_from_parent) = owner[mj.parent];
+        let (frame_in_parent, frame_in_child) = joint_frames(mj, &body_from_parent);
+        let (locked, axis) = if n == 0 {
+            (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX)
+        } else {
+            (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX)
+        };
+        let joint = GenericJointBuilder::new(locked)
+            .local_frame1(frame_in_parent)
+            .local_frame2(frame_in_child)
+            .contacts_enabled(false)
+            .limits(axis, [mj.lower, mj.upper]);
+        // Note: a kinematic torso DoF would be simpler, but rapier 0.36's joint-limit
+        // constraints index the full DoF vector while the solve uses the kinematic-reduced
+        // one (LU dimension mismatch panic); the torso is a stiff implicit servo instead.
+        let (h1, h2) = (handle_of_link[&parent_owner], handle_of_link[&mj.child]);
+        if physics.multibody_joints.insert(h1, h2, joint.build(), true).is_none() {
+            return Err(SimError::InvalidModel { reason: format!("cannot insert multibody joint `{}`", mj.name) });
+        }
+    }
+    Ok(())
+}
+
+/// No self-contacts; every DoF's damping set explicitly (none left at rapier's hidden default);
+/// the torso servo spring; the arm's armature; the initial configuration.
+fn configure_multibody(
+    mb: &mut Multibody,
+    cfg: &SimConfig,
+    torso_link_id: usize,
+    arm_link_ids: &[usize; ARM_DOF],
+    q_arm: &[f64; ARM_DOF],
+    torso_m: f64,
+) {
+    mb.set_self_contacts_enabled(false);
+    let mut disp = vec![0.0; mb.ndofs()];
+    for d in mb.damping_mut().iter_mut() {
+        *d = 0.0;
+    }
+    let torso_dof = mb.link(torso_link_id).map(|l| l.assembly_id()).unwrap_or(0);
+    mb.damping_mut()[torso_dof] = cfg.torso_servo_damping_ns_per_m;
+    disp[torso_dof] = torso_m;
+    if let Some(l) = mb.link_mut(torso_link_id) {
+        l.joint.set_spring(0, cfg.torso_servo_stiffness_n_per_m, torso_m);
+    }
+    for i in 0..ARM_DOF {
+        let dof = mb.link(arm_link_ids[i]).map(|l| l.assembly_id()).unwrap_or(0);
+        mb.damping_mut()[dof] = cfg.joint_damping_nms_per_rad[i];
+        mb.armature_mut()[dof] = cfg.joint_armature_kg_m2[i];
+        disp[dof] = q_arm[i];
+    }
+    mb.apply_displacements(&disp);
 }

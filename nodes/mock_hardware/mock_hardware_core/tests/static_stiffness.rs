@@ -1,6 +1,6 @@
 //! Static stiffness through the SEAs: a joint PD with gravity compensation, computed in the
 //! test (tau = -g(q) - Kp (q - q0) - Kd qd, the paper's Kp), and an external wrench at the hook
-//! tip. Settled, J0..J4 deflect by J^T W / Kp (issue 3's own stiffness test), with the Jacobian
+//! tip. Settled, J0..J4 deflect by J^T W / Kp (the static stiffness of sec. IV), with the Jacobian
 //! at the settled configuration (exact statics; at q0 it differs by the geometry change).
 
 mod common;

@@ -7,7 +7,7 @@
 use std::future::Future;
 
 use epc_msgs::RosAction;
-use ros2_client::action::{AsyncActionServer, GoalEndStatus};
+use ros2_client::action::{AsyncActionServer, ExecutingGoalHandle, GoalEndStatus};
 use tokio::sync::{mpsc, watch};
 
 use crate::log::Logger;
@@ -42,33 +42,68 @@ pub enum GoalOutcome<R> {
     Canceled(R),
 }
 
-/// Serve `server` until shutdown. `check` validates a goal (Err = reject with that reason);
-/// `execute` runs an accepted goal.
-pub async fn serve<A, C, E, Fut>(
-    server: AsyncActionServer<A::Goal, A::Result, A::Feedback>,
-    logger: Logger,
-    shutdown: Shutdown,
-    check: C,
-    execute: E,
-) where
+type Server<A> = AsyncActionServer<<A as RosAction>::Goal, <A as RosAction>::Result, <A as RosAction>::Feedback>;
+
+/// An action whose goal, result and feedback can cross tasks (what serving it needs).
+pub trait Servable: RosAction<Goal: Clone + Send + Sync, Result: Clone + Send + Sync, Feedback: Send + Sync> {}
+
+impl<A> Servable for A
+where
     A: RosAction,
     A::Goal: Clone + Send + Sync,
     A::Result: Clone + Send + Sync,
     A::Feedback: Send + Sync,
+{
+}
+
+/// Serve `server` until shutdown. `check` validates a goal (Err = reject with that reason);
+/// `execute` runs an accepted goal.
+pub async fn serve<A, C, E, Fut>(server: Server<A>, logger: Logger, shutdown: Shutdown, check: C, execute: E)
+where
+    A: Servable,
     C: Fn(&A::Goal) -> Result<(), String>,
     E: Fn(A::Goal, GoalContext<A::Feedback>) -> Fut,
     Fut: Future<Output = GoalOutcome<A::Result>> + Send + 'static,
 {
-    let name = A::NAME;
     let server = std::sync::Arc::new(server);
     loop {
+        let Some((goal, executing)) = next_goal::<A, _>(&server, &logger, &shutdown, &check).await else {
+            return;
+        };
+        let (status, result) =
+            run_goal::<A, _, _>(&server, &logger, &shutdown, &execute, goal, executing.clone()).await;
+        logger.info(&format!("{}: goal ended: {status:?}", A::NAME));
+        // The result goes out when the client asks for it (rclpy does so right after accept);
+        // waiting for that must not hold up the next goal or cancel requests.
+        let (server2, logger2) = (std::sync::Arc::clone(&server), logger.clone());
+        tokio::spawn(async move {
+            if let Err(e) = server2.send_result_response(executing, status, result).await {
+                logger2.warn(&format!("{}: cannot send result: {e:?}", A::NAME));
+            }
+        });
+    }
+}
+
+/// Waits for a goal that passes `check` and starts executing it (answering cancel requests,
+/// of which there is nothing to cancel, meanwhile); `None` at shutdown.
+async fn next_goal<A, C>(
+    server: &Server<A>,
+    logger: &Logger,
+    shutdown: &Shutdown,
+    check: &C,
+) -> Option<(A::Goal, ExecutingGoalHandle<A::Goal>)>
+where
+    A: Servable,
+    C: Fn(&A::Goal) -> Result<(), String>,
+{
+    let name = A::NAME;
+    loop {
         let handle = tokio::select! {
-            _ = shutdown.wait() => return,
+            _ = shutdown.wait() => return None,
             h = server.receive_new_goal() => match h {
                 Ok(h) => h,
                 Err(e) => { logger.warn_throttled("action_rx", &format!("{name}: bad goal request: {e:?}")); continue; }
             },
-            // Idle: answer cancel requests (there is nothing to cancel) so clients do not hang.
             c = server.receive_cancel_request() => {
                 if let Ok(cancel) = c {
                     let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await;
@@ -89,64 +124,73 @@ pub async fn serve<A, C, E, Fut>(
                 continue;
             }
         };
-        let executing = match server.start_executing_goal(accepted).await {
-            Ok(x) => x,
-            Err(e) => {
-                logger.warn(&format!("{name}: cannot start goal: {e:?}"));
-                continue;
+        match server.start_executing_goal(accepted).await {
+            Ok(x) => {
+                logger.info(&format!("{name}: goal accepted"));
+                return Some((goal, x));
             }
-        };
-        logger.info(&format!("{name}: goal accepted"));
-        let (fb_tx, mut fb_rx) = mpsc::channel::<A::Feedback>(64);
-        let (cancel_tx, cancel_rx) = watch::channel(false);
-        let mut task = tokio::spawn(execute(goal, GoalContext { feedback: fb_tx, cancel: cancel_rx }));
-        let my_id = executing.goal_id();
-        let mut stopping = false;
-        let outcome = loop {
-            tokio::select! {
-                done = &mut task => break done,
-                Some(fb) = fb_rx.recv() => {
-                    if let Err(e) = server.publish_feedback(executing.clone(), fb).await {
-                        logger.warn_throttled("action_fb", &format!("{name}: cannot publish feedback: {e:?}"));
-                    }
-                }
-                c = server.receive_cancel_request() => match c {
-                    Ok(cancel) if cancel.contains_goal(&my_id) => {
-                        logger.info(&format!("{name}: cancel requested"));
-                        let _ = server.respond_to_cancel_requests(&cancel, std::iter::once(my_id)).await;
-                        cancel_tx.send_replace(true);
-                    }
-                    Ok(cancel) => { let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await; }
-                    Err(e) => logger.warn_throttled("action_cancel", &format!("{name}: bad cancel request: {e:?}")),
-                },
-                h = server.receive_new_goal() => if let Ok(h) = h {
-                    logger.warn(&format!("{name}: goal rejected: another goal is executing"));
-                    let _ = server.reject_goal(h).await;
-                },
-                _ = shutdown.wait(), if !stopping => { stopping = true; cancel_tx.send_replace(true); }
-            }
-        };
-        // Publish the feedback still queued, then the result.
-        while let Ok(fb) = fb_rx.try_recv() {
-            let _ = server.publish_feedback(executing.clone(), fb).await;
+            Err(e) => logger.warn(&format!("{name}: cannot start goal: {e:?}")),
         }
-        let (status, result) = match outcome {
-            Ok(GoalOutcome::Succeeded(r)) => (GoalEndStatus::Succeeded, r),
-            Ok(GoalOutcome::Aborted(r)) => (GoalEndStatus::Aborted, r),
-            Ok(GoalOutcome::Canceled(r)) => (GoalEndStatus::Canceled, r),
-            Err(e) => {
-                logger.error(&format!("{name}: goal task failed: {e}"));
-                (GoalEndStatus::Aborted, A::Result::default())
+    }
+}
+
+/// Runs the accepted goal as its own task: its feedback published, cancel requests for it passed
+/// on (others answered with nothing cancelled), other goals rejected while it runs, shutdown
+/// turned into a cancel. Returns how it ended.
+async fn run_goal<A, E, Fut>(
+    server: &Server<A>,
+    logger: &Logger,
+    shutdown: &Shutdown,
+    execute: &E,
+    goal: A::Goal,
+    executing: ExecutingGoalHandle<A::Goal>,
+) -> (GoalEndStatus, A::Result)
+where
+    A: Servable,
+    E: Fn(A::Goal, GoalContext<A::Feedback>) -> Fut,
+    Fut: Future<Output = GoalOutcome<A::Result>> + Send + 'static,
+{
+    let name = A::NAME;
+    let (fb_tx, mut fb_rx) = mpsc::channel::<A::Feedback>(64);
+    let (cancel_tx, cancel_rx) = watch::channel(false);
+    let mut task = tokio::spawn(execute(goal, GoalContext { feedback: fb_tx, cancel: cancel_rx }));
+    let my_id = executing.goal_id();
+    let mut stopping = false;
+    let outcome = loop {
+        tokio::select! {
+            done = &mut task => break done,
+            Some(fb) = fb_rx.recv() => {
+                if let Err(e) = server.publish_feedback(executing.clone(), fb).await {
+                    logger.warn_throttled("action_fb", &format!("{name}: cannot publish feedback: {e:?}"));
+                }
             }
-        };
-        logger.info(&format!("{name}: goal ended: {status:?}"));
-        // The result goes out when the client asks for it (rclpy does so right after accept);
-        // waiting for that must not hold up the next goal or cancel requests.
-        let (server2, logger2) = (std::sync::Arc::clone(&server), logger.clone());
-        tokio::spawn(async move {
-            if let Err(e) = server2.send_result_response(executing, status, result).await {
-                logger2.warn(&format!("{name}: cannot send result: {e:?}"));
-            }
-        });
+            c = server.receive_cancel_request() => match c {
+                Ok(cancel) if cancel.contains_goal(&my_id) => {
+                    logger.info(&format!("{name}: cancel requested"));
+                    let _ = server.respond_to_cancel_requests(&cancel, std::iter::once(my_id)).await;
+                    cancel_tx.send_replace(true);
+                }
+                Ok(cancel) => { let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await; }
+                Err(e) => logger.warn_throttled("action_cancel", &format!("{name}: bad cancel request: {e:?}")),
+            },
+            h = server.receive_new_goal() => if let Ok(h) = h {
+                logger.warn(&format!("{name}: goal rejected: another goal is executing"));
+                let _ = server.reject_goal(h).await;
+            },
+            _ = shutdown.wait(), if !stopping => { stopping = true; cancel_tx.send_replace(true); }
+        }
+    };
+    // Publish the feedback still queued, then the result.
+    while let Ok(fb) = fb_rx.try_recv() {
+        let _ = server.publish_feedback(executing.clone(), fb).await;
+    }
+    match outcome {
+        Ok(GoalOutcome::Succeeded(r)) => (GoalEndStatus::Succeeded, r),
+        Ok(GoalOutcome::Aborted(r)) => (GoalEndStatus::Aborted, r),
+        Ok(GoalOutcome::Canceled(r)) => (GoalEndStatus::Canceled, r),
+        Err(e) => {
+            logger.error(&format!("{name}: goal task failed: {e}"));
+            (GoalEndStatus::Aborted, A::Result::default())
+        }
     }
 }

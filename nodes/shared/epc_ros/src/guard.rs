@@ -94,8 +94,11 @@ impl InputGuard {
     fn reject(&mut self, e: &dyn std::fmt::Display, report: impl FnOnce(&str)) {
         self.rejected += 1;
         if let Some(suppressed) = self.limiter.allow(Instant::now()) {
-            let more =
-                if suppressed > 0 { format!(" ({suppressed} more rejected since the last report)") } else { String::new() };
+            let more = if suppressed > 0 {
+                format!(" ({suppressed} more rejected since the last report)")
+            } else {
+                String::new()
+            };
             report(&format!("rejected input: {}: {e}{more}", self.topic));
         }
     }

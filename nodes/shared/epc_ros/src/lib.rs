@@ -19,6 +19,9 @@
 //! Algorithms never depend on this crate (see `tests/architecture`); nodes convert messages
 //! to math types at their edge and call pure libraries.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 pub mod action;
 pub mod args;
 pub mod clock;

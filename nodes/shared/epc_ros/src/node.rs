@@ -23,6 +23,10 @@ use crate::names::NodeIdentity;
 use crate::params::{NodeParams, ParamStore};
 use crate::qos;
 
+/// The action client of action type `A`.
+pub type ActionClient<A> =
+    ros2_client::action::ActionClient<<A as RosAction>::Goal, <A as RosAction>::Result, <A as RosAction>::Feedback>;
+
 /// Set when SIGINT or SIGTERM arrives (or [`Shutdown::request`] is called).
 #[derive(Clone)]
 pub struct Shutdown {
@@ -220,29 +224,27 @@ impl<P: NodeParams> EpcNode<P> {
     pub fn publisher<M: RosMessage>(&mut self, topic: &str, qos: QosProfile) -> anyhow::Result<Publisher<M>> {
         let name = self.resolve(topic)?;
         let t = self.node.create_topic(&name, M::message_type_name(), &qos)?;
-        Ok(self.node.create_publisher(&t, Some(qos)).with_context(|| format!("publisher {name}"))?)
+        self.node.create_publisher(&t, Some(qos)).with_context(|| format!("publisher {name}"))
     }
 
     pub fn subscription<M: RosMessage>(&mut self, topic: &str, qos: QosProfile) -> anyhow::Result<Subscription<M>> {
         let name = self.resolve(topic)?;
         let t = self.node.create_topic(&name, M::message_type_name(), &qos)?;
-        Ok(self.node.create_subscription(&t, Some(qos)).with_context(|| format!("subscription {name}"))?)
+        self.node.create_subscription(&t, Some(qos)).with_context(|| format!("subscription {name}"))
     }
 
     pub fn service_server<S: RosService>(&mut self, service: &str) -> anyhow::Result<Server<S::Request, S::Response>> {
         let name = self.resolve(service)?;
-        Ok(self
-            .node
+        self.node
             .create_server(ServiceMapping::Enhanced, &name, &S::service_type_name(), qos::services(), qos::services())
-            .with_context(|| format!("service server {name}"))?)
+            .with_context(|| format!("service server {name}"))
     }
 
     pub fn service_client<S: RosService>(&mut self, service: &str) -> anyhow::Result<Client<S::Request, S::Response>> {
         let name = self.resolve(service)?;
-        Ok(self
-            .node
+        self.node
             .create_client(ServiceMapping::Enhanced, &name, &S::service_type_name(), qos::services(), qos::services())
-            .with_context(|| format!("service client {name}"))?)
+            .with_context(|| format!("service client {name}"))
     }
 
     pub fn action_server<A: RosAction>(
@@ -257,15 +259,11 @@ impl<P: NodeParams> EpcNode<P> {
         Ok(AsyncActionServer::new(server))
     }
 
-    pub fn action_client<A: RosAction>(
-        &mut self,
-        action: &str,
-    ) -> anyhow::Result<ros2_client::action::ActionClient<A::Goal, A::Result, A::Feedback>> {
+    pub fn action_client<A: RosAction>(&mut self, action: &str) -> anyhow::Result<ActionClient<A>> {
         let name = self.resolve(action)?;
-        Ok(self
-            .node
+        self.node
             .create_action_client(ServiceMapping::Enhanced, &name, &A::action_type_name(), qos::action_client())
-            .with_context(|| format!("action client {name}"))?)
+            .with_context(|| format!("action client {name}"))
     }
 }
 

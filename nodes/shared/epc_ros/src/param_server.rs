@@ -146,7 +146,13 @@ pub fn start<P: NodeParams>(
                     match s.async_receive_request().await {
                         Ok((id, $req)) => {
                             #[allow(unused_variables)]
-                            let $ctx = (&ctx_store, &logger, &events, &clock, &node_name);
+                            let $ctx = SetContext {
+                                store: &ctx_store,
+                                logger: &logger,
+                                events: &events,
+                                clock: &clock,
+                                node_name: &node_name,
+                            };
                             let response = $body;
                             if let Err(e) = s.async_send_response(id, response).await {
                                 logger.warn_throttled(
@@ -196,16 +202,26 @@ pub fn start<P: NodeParams>(
     Ok(())
 }
 
-fn apply<P: NodeParams>(
-    (store, logger, events, clock, node_name): (
-        &Arc<ParamStore<P>>,
-        &Logger,
-        &Arc<Publisher<rcl::ParameterEvent>>,
-        &crate::clock::RosClock,
-        &String,
-    ),
-    params: &[rcl::Parameter],
-) -> rcl::SetParametersResult {
+/// What applying a set of parameters needs: the store, the log, `/parameter_events` and the
+/// node's clock and name for the event.
+struct SetContext<'a, P: NodeParams> {
+    store: &'a Arc<ParamStore<P>>,
+    logger: &'a Logger,
+    events: &'a Arc<Publisher<rcl::ParameterEvent>>,
+    clock: &'a crate::clock::RosClock,
+    node_name: &'a String,
+}
+
+impl<P: NodeParams> Clone for SetContext<'_, P> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<P: NodeParams> Copy for SetContext<'_, P> {}
+
+fn apply<P: NodeParams>(ctx: SetContext<'_, P>, params: &[rcl::Parameter]) -> rcl::SetParametersResult {
+    let SetContext { store, logger, events, clock, node_name } = ctx;
     let updates: Result<Vec<(String, ParamValue)>, String> = params
         .iter()
         .map(|p| from_msg(&p.value).map(|v| (p.name.clone(), v)).map_err(|e| format!("parameter `{}`: {e}", p.name)))

@@ -346,8 +346,47 @@ pub enum ParamError {
 /// The parameter `use_sim_time`, declared by the node layer for every node.
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
-fn builtin_specs() -> Vec<ParamSpec> {
+/// The parameters the node layer declares for every node (`use_sim_time`).
+pub fn builtin_specs() -> Vec<ParamSpec> {
     vec![ParamSpec::bool(USE_SIM_TIME, false, "Follow /clock (rosgraph_msgs/Clock) instead of the wall clock.")]
+}
+
+/// The reference table of a node's parameters, generated from its declarations (`docs/nodes/*.md`
+/// carry it; `cargo run -p docgen` writes it, a test checks it): one row per parameter, the node's
+/// own in declaration order, then the node layer's.
+pub fn markdown_table<P: NodeParams>() -> String {
+    let mut out = String::from(
+        "| parameter | type | default | unit | range | set at run time | meaning |\n|---|---|---|---|---|---|---|\n",
+    );
+    for s in P::declare().iter().chain(builtin_specs().iter()) {
+        let range = match &s.range {
+            Some(Range::Double { min, max }) => format!("{min} .. {max}"),
+            Some(Range::Integer { min, max }) => format!("{min} .. {max}"),
+            None => String::new(),
+        };
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} | {range} | {} | {} |\n",
+            s.name,
+            s.default.type_name(),
+            doc_value(&s.default),
+            s.unit,
+            if s.read_only { "no (read-only)" } else { "yes" },
+            s.description.replace('|', "\\|")
+        ));
+    }
+    out
+}
+
+/// A default value as the reference tables show it (`[20, 50]`, `"lockstep"`, `""`).
+fn doc_value(v: &ParamValue) -> String {
+    let list = |items: Vec<String>| format!("[{}]", items.join(", "));
+    match v {
+        ParamValue::DoubleArray(xs) => list(xs.iter().map(|x| x.to_string()).collect()),
+        ParamValue::IntegerArray(xs) => list(xs.iter().map(|x| x.to_string()).collect()),
+        ParamValue::BoolArray(xs) => list(xs.iter().map(|x| x.to_string()).collect()),
+        ParamValue::StringArray(xs) => list(xs.iter().map(|x| format!("{x:?}")).collect()),
+        other => other.to_string(),
+    }
 }
 
 /// Read the parameters for the node `fully_qualified_name` (`/ns/name`) from a params file.

@@ -124,7 +124,11 @@ impl JepRequest {
         if !(msg.stiffness_scale.is_empty() || msg.stiffness_scale.len() == n) {
             return Err(mismatch("stiffness_scale", msg.stiffness_scale.len()));
         }
-        Ok(Self { names: msg.name.clone(), positions_rad: msg.position.clone(), stiffness_scale: msg.stiffness_scale.clone() })
+        Ok(Self {
+            names: msg.name.clone(),
+            positions_rad: msg.position.clone(),
+            stiffness_scale: msg.stiffness_scale.clone(),
+        })
     }
 }
 

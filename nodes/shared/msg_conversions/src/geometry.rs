@@ -66,6 +66,9 @@ mod tests {
         let e = isometry_from_pose(&pose(0.0, [0.0; 4]), "pose").unwrap_err();
         assert!(e.to_string().contains("not a unit quaternion"), "{e}");
         assert!(isometry_from_pose(&pose(0.0, [0.0, 0.0, 0.0, 1.0005]), "pose").is_ok(), "within 1e-3");
-        assert!(isometry_from_pose(&pose(0.0, [0.0, 0.0, 0.0, 0.95]), "pose").is_err(), "the old 0.9..1.1 rule is gone");
+        assert!(
+            isometry_from_pose(&pose(0.0, [0.0, 0.0, 0.0, 0.95]), "pose").is_err(),
+            "the old 0.9..1.1 rule is gone"
+        );
     }
 }

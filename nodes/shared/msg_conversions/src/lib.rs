@@ -16,6 +16,9 @@
 //! and the other way for what the nodes publish. Nodes report a rejection through
 //! `epc_ros::guard::InputGuard` and keep their last good value.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
 mod arm;
 mod error;
 mod finite;

@@ -40,7 +40,8 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
     fn odometry() -> Odometry {
-        let pose = Isometry3::from_parts(Translation3::new(1.0, 2.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3));
+        let pose =
+            Isometry3::from_parts(Translation3::new(1.0, 2.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3));
         odometry_msg(1, "odom", "base_link", &pose)
     }
 

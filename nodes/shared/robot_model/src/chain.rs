@@ -1,7 +1,7 @@
 //! Serial chains cut from the robot model between any two frames (e.g. `torso_link` ->
 //! `hook_tip` for the arm alone, `base_link` -> `hook_tip` including the torso lift), with
 //! forward kinematics, the geometric Jacobian and the gravity torques g(q) used by the arm
-//! impedance law tau = -g(q) - Kp (q - q_eq) - Kd qdot (paper sec. IV, SPEC "Arm impedance").
+//! impedance law tau = -g(q) - Kp (q - q_eq) - Kd qdot (paper sec. IV).
 //!
 //! Conventions:
 //! - joint values `q` are in chain order root -> tip, rad for revolute/continuous, m for

@@ -23,14 +23,16 @@
 //! released joint limits apply unchanged. The 0.12818 m end-effector length is the hook
 //! (0.0715) plus the wrist linkage (0.0135) and the F/T sensor (0.04318), as in that code.
 
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
 #![warn(missing_docs)]
 
 pub mod chain;
 pub mod error;
 pub mod hook;
 pub mod ik;
-pub mod model;
 pub mod mechanism;
+pub mod model;
 pub mod robot;
 pub mod workspace;
 pub mod wrench;

@@ -141,6 +141,106 @@ pub fn pose_to_isometry(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
     )
 }
 
+/// The URDF's links with their inertials (tensors turned into the link's axes), by index.
+fn read_links(robot: &urdf_rs::Robot) -> Result<(Vec<ModelLink>, HashMap<String, usize>)> {
+    let mut links = Vec::with_capacity(robot.links.len());
+    let mut link_index = HashMap::new();
+    for l in &robot.links {
+        if link_index.insert(l.name.clone(), links.len()).is_some() {
+            return Err(KinematicsError::InvalidModel { reason: format!("duplicate link `{}`", l.name) });
+        }
+        let o = &l.inertial.origin;
+        let i = &l.inertial.inertia;
+        let inertia_inertial_frame = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+        // The inertial frame's rotation turns the tensor into the link's axes.
+        let r = pose_to_isometry(o.xyz.0, o.rpy.0).rotation.to_rotation_matrix();
+        links.push(ModelLink {
+            name: l.name.clone(),
+            inertial: LinkInertial {
+                mass_kg: l.inertial.mass.value,
+                com_link_m: Point3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+                inertia_com_link_kg_m2: r.matrix() * inertia_inertial_frame * r.matrix().transpose(),
+            },
+            parent_joint: None,
+            child_joints: Vec::new(),
+        });
+    }
+    Ok((links, link_index))
+}
+
+/// One URDF joint, checked (a supported type, known links, a unit axis for a movable joint,
+/// ordered limits).
+fn read_joint(j: &urdf_rs::Joint, link_index: &HashMap<String, usize>) -> Result<ModelJoint> {
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        urdf_rs::JointType::Revolute => JointKind::Revolute,
+        urdf_rs::JointType::Continuous => JointKind::Continuous,
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        ref other => {
+            return Err(KinematicsError::UnsupportedJoint { joint: j.name.clone(), joint_type: format!("{other:?}") })
+        }
+    };
+    let link = |name: &String| {
+        link_index.get(name).copied().ok_or_else(|| KinematicsError::UnknownLink { name: name.clone() })
+    };
+    let (parent, child) = (link(&j.parent.link)?, link(&j.child.link)?);
+    let axis_v = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    let axis = if kind.is_movable() {
+        Unit::try_new(axis_v, 1e-9)
+            .ok_or_else(|| KinematicsError::InvalidModel { reason: format!("joint `{}` has a zero axis", j.name) })?
+    } else {
+        Vector3::x_axis()
+    };
+    let (lower, upper) = match kind {
+        JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+        JointKind::Fixed => (0.0, 0.0),
+        _ => (j.limit.lower, j.limit.upper),
+    };
+    if kind.is_movable() && (lower.is_nan() || upper.is_nan() || lower > upper) {
+        return Err(KinematicsError::InvalidModel {
+            reason: format!("joint `{}` has limits [{lower}, {upper}]", j.name),
+        });
+    }
+    Ok(ModelJoint {
+        name: j.name.clone(),
+        kind,
+        parent,
+        child,
+        parent_from_joint: pose_to_isometry(j.origin.xyz.0, j.origin.rpy.0),
+        axis,
+        lower,
+        upper,
+        effort: j.limit.effort,
+        velocity: j.limit.velocity,
+    })
+}
+
+/// The URDF's joints, linked into `links` (each child has one parent joint), by index.
+fn read_joints(
+    robot: &urdf_rs::Robot,
+    links: &mut [ModelLink],
+    link_index: &HashMap<String, usize>,
+) -> Result<(Vec<ModelJoint>, HashMap<String, usize>)> {
+    let mut joints = Vec::with_capacity(robot.joints.len());
+    let mut joint_index = HashMap::new();
+    for j in &robot.joints {
+        let joint = read_joint(j, link_index)?;
+        if links[joint.child].parent_joint.is_some() {
+            return Err(KinematicsError::InvalidModel {
+                reason: format!("link `{}` has two parent joints", j.child.link),
+            });
+        }
+        let idx = joints.len();
+        if joint_index.insert(j.name.clone(), idx).is_some() {
+            return Err(KinematicsError::InvalidModel { reason: format!("duplicate joint `{}`", j.name) });
+        }
+        links[joint.child].parent_joint = Some(idx);
+        links[joint.parent].child_joints.push(idx);
+        joints.push(joint);
+    }
+    Ok((joints, joint_index))
+}
+
 impl RobotModel {
     /// The repository's robot (`urdf/epc_robot.urdf`, embedded at build time).
     pub fn epc_robot() -> Result<Self> {
@@ -159,93 +259,8 @@ impl RobotModel {
     pub fn from_urdf_str(text: &str) -> Result<Self> {
         let robot =
             urdf_rs::read_from_string(text).map_err(|e| KinematicsError::UrdfParse { message: e.to_string() })?;
-        let mut links = Vec::with_capacity(robot.links.len());
-        let mut link_index = HashMap::new();
-        for l in &robot.links {
-            if link_index.insert(l.name.clone(), links.len()).is_some() {
-                return Err(KinematicsError::InvalidModel { reason: format!("duplicate link `{}`", l.name) });
-            }
-            let o = &l.inertial.origin;
-            let i = &l.inertial.inertia;
-            let inertia_inertial_frame = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
-            // The inertial frame's rotation turns the tensor into the link's axes.
-            let link_from_inertial = pose_to_isometry(o.xyz.0, o.rpy.0).rotation.to_rotation_matrix();
-            links.push(ModelLink {
-                name: l.name.clone(),
-                inertial: LinkInertial {
-                    mass_kg: l.inertial.mass.value,
-                    com_link_m: Point3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
-                    inertia_com_link_kg_m2: link_from_inertial.matrix()
-                        * inertia_inertial_frame
-                        * link_from_inertial.matrix().transpose(),
-                },
-                parent_joint: None,
-                child_joints: Vec::new(),
-            });
-        }
-        let mut joints = Vec::with_capacity(robot.joints.len());
-        let mut joint_index = HashMap::new();
-        for j in &robot.joints {
-            let kind = match j.joint_type {
-                urdf_rs::JointType::Fixed => JointKind::Fixed,
-                urdf_rs::JointType::Revolute => JointKind::Revolute,
-                urdf_rs::JointType::Continuous => JointKind::Continuous,
-                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                ref other => {
-                    return Err(KinematicsError::UnsupportedJoint {
-                        joint: j.name.clone(),
-                        joint_type: format!("{other:?}"),
-                    })
-                }
-            };
-            let parent = *link_index
-                .get(&j.parent.link)
-                .ok_or_else(|| KinematicsError::UnknownLink { name: j.parent.link.clone() })?;
-            let child = *link_index
-                .get(&j.child.link)
-                .ok_or_else(|| KinematicsError::UnknownLink { name: j.child.link.clone() })?;
-            let axis_v = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-            let axis = if kind.is_movable() {
-                Unit::try_new(axis_v, 1e-9).ok_or_else(|| KinematicsError::InvalidModel {
-                    reason: format!("joint `{}` has a zero axis", j.name),
-                })?
-            } else {
-                Vector3::x_axis()
-            };
-            let (lower, upper) = match kind {
-                JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
-                JointKind::Fixed => (0.0, 0.0),
-                _ => (j.limit.lower, j.limit.upper),
-            };
-            if kind.is_movable() && (lower.is_nan() || upper.is_nan() || lower > upper) {
-                return Err(KinematicsError::InvalidModel {
-                    reason: format!("joint `{}` has limits [{lower}, {upper}]", j.name),
-                });
-            }
-            if links[child].parent_joint.is_some() {
-                return Err(KinematicsError::InvalidModel {
-                    reason: format!("link `{}` has two parent joints", j.child.link),
-                });
-            }
-            let idx = joints.len();
-            if joint_index.insert(j.name.clone(), idx).is_some() {
-                return Err(KinematicsError::InvalidModel { reason: format!("duplicate joint `{}`", j.name) });
-            }
-            links[child].parent_joint = Some(idx);
-            links[parent].child_joints.push(idx);
-            joints.push(ModelJoint {
-                name: j.name.clone(),
-                kind,
-                parent,
-                child,
-                parent_from_joint: pose_to_isometry(j.origin.xyz.0, j.origin.rpy.0),
-                axis,
-                lower,
-                upper,
-                effort: j.limit.effort,
-                velocity: j.limit.velocity,
-            });
-        }
+        let (mut links, link_index) = read_links(&robot)?;
+        let (joints, joint_index) = read_joints(&robot, &mut links, &link_index)?;
         let roots: Vec<usize> = (0..links.len()).filter(|&i| links[i].parent_joint.is_none()).collect();
         let root = match roots.as_slice() {
             [r] => *r,

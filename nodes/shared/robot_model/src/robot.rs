@@ -81,7 +81,12 @@ impl RobotKinematics {
     }
 
     /// The hook tip's position (m) in `odom`: T_odom_base(o) T_base_torso(torso_m) FK(q_arm).
-    pub fn hook_tip_in_odom(&self, odom_from_base: &Isometry3<f64>, torso_m: f64, q_arm: &[f64]) -> Result<Point3<f64>> {
+    pub fn hook_tip_in_odom(
+        &self,
+        odom_from_base: &Isometry3<f64>,
+        torso_m: f64,
+        q_arm: &[f64],
+    ) -> Result<Point3<f64>> {
         let tip_in_torso = Point3::from(self.arm.fk(q_arm)?.translation.vector);
         Ok(self.odom_from_torso(odom_from_base, torso_m)? * tip_in_torso)
     }

@@ -1,5 +1,4 @@
-//! The arm's planar Cartesian workspace (paper sec. VIII-A and Fig. 7; SPEC "Workspace, torso
-//! height"): at a height z relative to the torso frame l and for a hook orientation, the set of
+//! The arm's planar Cartesian workspace (paper sec. VIII-A and Fig. 7): at a height z relative to the torso frame l and for a hook orientation, the set of
 //! 1 cm grid points (x, y) whose hook pose (position (x, y, z), orientation
 //! [`HookOrientation::target_rotation_in_torso`]) has an IK solution within the joint limits.
 //! Its boundary (grid cells in the set with a 4-neighbour outside it) is `Bndry` of the base
@@ -231,6 +230,54 @@ pub fn cache_path(cache_dir: &Path, key: &str) -> PathBuf {
     cache_dir.join(format!("workspace_{key}.json"))
 }
 
+/// The grid of one slice: bounds (cell indices), and the IK target and restart seed of a cell.
+struct SliceGrid<'a> {
+    params: &'a WorkspaceParams,
+    orientation: HookOrientation,
+    z_m: f64,
+    ix: (i32, i32),
+    iy: (i32, i32),
+}
+
+impl SliceGrid<'_> {
+    fn in_box(&self, c: [i32; 2]) -> bool {
+        c[0] >= self.ix.0 && c[0] <= self.ix.1 && c[1] >= self.iy.0 && c[1] <= self.iy.1
+    }
+
+    fn target(&self, c: [i32; 2]) -> Isometry3<f64> {
+        let step = self.params.grid_step_m;
+        let t = Translation3::new(c[0] as f64 * step, c[1] as f64 * step, self.z_m);
+        Isometry3::from_parts(t, self.orientation.target_rotation_in_torso())
+    }
+
+    fn budget(&self, c: [i32; 2], salt: u64, max_restarts: u32) -> IkBudget {
+        let key =
+            format!("{}:{}:{}:{}:{}", c[0], c[1], (self.z_m * 1e4).round() as i64, self.orientation.as_str(), salt);
+        IkBudget { max_restarts, max_duration: None, rng_seed: fnv1a64(key.as_bytes()) }
+    }
+
+    /// Start cell candidates on a 5 cm lattice, nearest to a point in front of the shoulder first.
+    fn start_candidates(&self) -> Vec<[i32; 2]> {
+        let step = self.params.grid_step_m;
+        let (sx, sy) = (0.40, -0.22);
+        let lattice = ((0.05 / step).round() as i32).max(1);
+        let mut candidates: Vec<[i32; 2]> = Vec::new();
+        let mut i = self.ix.0;
+        while i <= self.ix.1 {
+            let mut j = self.iy.0;
+            while j <= self.iy.1 {
+                candidates.push([i, j]);
+                j += lattice;
+            }
+            i += lattice;
+        }
+        let d2 = |c: &[i32; 2]| (c[0] as f64 * step - sx).powi(2) + (c[1] as f64 * step - sy).powi(2);
+        candidates.sort_by(|a, b| d2(a).total_cmp(&d2(b)));
+        candidates.truncate(40);
+        candidates
+    }
+}
+
 /// Compute one slice (see the module docs). `solver` must be the `torso_link` -> `hook_tip`
 /// chain (or any chain whose root is the frame the grid is expressed in).
 pub fn compute_slice(
@@ -240,79 +287,27 @@ pub fn compute_slice(
     params: &WorkspaceParams,
 ) -> WorkspaceSlice {
     let step = params.grid_step_m;
-    let rot = orientation.target_rotation_in_torso();
-    let ix_lo = (params.x_min_m / step).ceil() as i32;
-    let ix_hi = (params.x_max_m / step).floor() as i32;
-    let iy_lo = (params.y_min_m / step).ceil() as i32;
-    let iy_hi = (params.y_max_m / step).floor() as i32;
-    let in_box = |c: [i32; 2]| c[0] >= ix_lo && c[0] <= ix_hi && c[1] >= iy_lo && c[1] <= iy_hi;
-    let target =
-        |c: [i32; 2]| Isometry3::from_parts(Translation3::new(c[0] as f64 * step, c[1] as f64 * step, z_m), rot);
-    let cell_seed = |c: [i32; 2], salt: u64| {
-        fnv1a64(
-            format!("{}:{}:{}:{}:{}", c[0], c[1], (z_m * 1e4).round() as i64, orientation.as_str(), salt).as_bytes(),
-        )
+    let grid = SliceGrid {
+        params,
+        orientation,
+        z_m,
+        ix: ((params.x_min_m / step).ceil() as i32, (params.x_max_m / step).floor() as i32),
+        iy: ((params.y_min_m / step).ceil() as i32, (params.y_max_m / step).floor() as i32),
     };
     let mut ik_calls = 0u64;
     let mid = solver.chain().mid_range();
-
-    // Start cell: candidates on a 5 cm lattice, nearest to a point in front of the shoulder first.
-    let (sx, sy) = (0.40, -0.22);
-    let lattice = ((0.05 / step).round() as i32).max(1);
-    let mut candidates: Vec<[i32; 2]> = Vec::new();
-    let mut i = ix_lo;
-    while i <= ix_hi {
-        let mut j = iy_lo;
-        while j <= iy_hi {
-            candidates.push([i, j]);
-            j += lattice;
-        }
-        i += lattice;
-    }
-    let d2 = |c: &[i32; 2]| (c[0] as f64 * step - sx).powi(2) + (c[1] as f64 * step - sy).powi(2);
-    candidates.sort_by(|a, b| d2(a).total_cmp(&d2(b)));
-    candidates.truncate(40);
-
     let mut solved: HashMap<[i32; 2], Vec<f64>> = HashMap::new();
-    let mut tries: HashMap<[i32; 2], u8> = HashMap::new();
     let mut queue: VecDeque<([i32; 2], Vec<f64>)> = VecDeque::new();
-    for c in candidates {
+    for c in grid.start_candidates() {
         ik_calls += 1;
-        let budget = IkBudget {
-            max_restarts: params.restarts_per_start_candidate,
-            max_duration: None,
-            rng_seed: cell_seed(c, 0),
-        };
-        if let Ok(sol) = solver.solve(&target(c), &mid, IkMode::Pose, budget) {
-            for n in neighbours(c) {
-                queue.push_back((n, sol.q.clone()));
-            }
+        let budget = grid.budget(c, 0, params.restarts_per_start_candidate);
+        if let Ok(sol) = solver.solve(&grid.target(c), &mid, IkMode::Pose, budget) {
+            queue.extend(neighbours(c).into_iter().map(|n| (n, sol.q.clone())));
             solved.insert(c, sol.q);
             break;
         }
     }
-    while let Some((c, seed)) = queue.pop_front() {
-        if !in_box(c) || solved.contains_key(&c) {
-            continue;
-        }
-        let t = tries.entry(c).or_insert(0);
-        if *t >= 2 {
-            continue;
-        }
-        *t += 1;
-        let attempt = *t as u64;
-        ik_calls += 1;
-        let budget =
-            IkBudget { max_restarts: params.restarts_per_cell, max_duration: None, rng_seed: cell_seed(c, attempt) };
-        if let Ok(sol) = solver.solve(&target(c), &seed, IkMode::Pose, budget) {
-            for n in neighbours(c) {
-                if !solved.contains_key(&n) {
-                    queue.push_back((n, sol.q.clone()));
-                }
-            }
-            solved.insert(c, sol.q);
-        }
-    }
+    ik_calls += flood_fill(solver, &grid, &mut solved, queue);
     let set: HashSet<[i32; 2]> = solved.keys().copied().collect();
     let mut cells: Vec<[i32; 2]> = set.iter().copied().collect();
     cells.sort_unstable();
@@ -327,6 +322,40 @@ pub fn compute_slice(
         boundary,
         ik_calls,
     }
+}
+
+/// Grows `solved` from the queued (cell, seed) pairs: each cell solved warm-started from the
+/// neighbour that reached it (at most two tries per cell), its own neighbours queued. Returns
+/// the IK calls made.
+fn flood_fill(
+    solver: &IkSolver,
+    grid: &SliceGrid<'_>,
+    solved: &mut HashMap<[i32; 2], Vec<f64>>,
+    mut queue: VecDeque<([i32; 2], Vec<f64>)>,
+) -> u64 {
+    let mut ik_calls = 0;
+    let mut tries: HashMap<[i32; 2], u8> = HashMap::new();
+    while let Some((c, seed)) = queue.pop_front() {
+        if !grid.in_box(c) || solved.contains_key(&c) {
+            continue;
+        }
+        let t = tries.entry(c).or_insert(0);
+        if *t >= 2 {
+            continue;
+        }
+        *t += 1;
+        ik_calls += 1;
+        let budget = grid.budget(c, *t as u64, grid.params.restarts_per_cell);
+        if let Ok(sol) = solver.solve(&grid.target(c), &seed, IkMode::Pose, budget) {
+            for n in neighbours(c) {
+                if !solved.contains_key(&n) {
+                    queue.push_back((n, sol.q.clone()));
+                }
+            }
+            solved.insert(c, sol.q);
+        }
+    }
+    ik_calls
 }
 
 fn neighbours(c: [i32; 2]) -> [[i32; 2]; 4] {

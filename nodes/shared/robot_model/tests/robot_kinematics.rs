@@ -24,11 +24,9 @@ fn hook_tip_in_odom_equals_the_base_to_hook_chain_moved_by_the_base_pose() {
     assert_eq!(full.joint_names()[0], "torso_lift_joint");
     let odom_from_base =
         Isometry3::from_parts(Translation3::new(1.2, -0.4, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7));
-    for (torso, q) in [
-        (0.0, [0.0; 7]),
-        (0.4, [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0]),
-        (0.73, [-0.3, 1.1, -0.9, 2.0, 0.8, -0.5, 0.6]),
-    ] {
+    for (torso, q) in
+        [(0.0, [0.0; 7]), (0.4, [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0]), (0.73, [-0.3, 1.1, -0.9, 2.0, 0.8, -0.5, 0.6])]
+    {
         let mut all = vec![torso];
         all.extend_from_slice(&q);
         let expected = odom_from_base * full.fk(&all).unwrap() * Point3::origin();

@@ -169,7 +169,9 @@ impl TrialResult {
             eat(s.hook_contact_points as f64);
             s.jep_rad.iter().for_each(|v| eat(*v));
         }
-        for v in [self.opening_true, self.opening_estimated, self.radius_estimated_m, self.radius_true_m, self.duration_s] {
+        for v in
+            [self.opening_true, self.opening_estimated, self.radius_estimated_m, self.radius_true_m, self.duration_s]
+        {
             eat(v);
         }
         h

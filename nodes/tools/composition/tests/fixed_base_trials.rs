@@ -1,11 +1,11 @@
 //! Fixed-base pulling in one process: a right door, a left door and a drawer start hooked at
-//! target position 2 and open until the arm's reach ends the pull (the end-to-end
-//! behaviour, without DDS; `launch_scripts` and the rclpy suite run the same over DDS).
+//! target position 2 and open until the arm's reach ends the pull (the end-to-end
+//! behaviour without DDS; `launch_scripts` and the rclpy suite run the same over DDS).
 
 use cep_controller_core::StopReason;
 use composition::trial::{run_trial, TrialConfig};
-use robot_model::MechanismKind;
 use mock_hardware_core::mechanism::MechanismSpec;
+use robot_model::MechanismKind;
 
 const DIR: &str = mock_hardware_core::mechanism::REPOSITORY_MECHANISM_DIR;
 

@@ -145,8 +145,7 @@ impl Canvas {
 
     /// Write as an 8-bit RGB PNG.
     pub fn save_png(&self, path: &Path) -> Result<()> {
-        let file =
-            std::fs::File::create(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
+        let file = std::fs::File::create(path).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
         let mut enc = png::Encoder::new(BufWriter::new(file), self.width_px, self.height_px);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);

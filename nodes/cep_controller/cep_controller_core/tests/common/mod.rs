@@ -71,8 +71,9 @@ impl Rig {
         self.odom_from_torso() * self.arm.fk(q).unwrap()
     }
 
-    /// Frame w by the contract's definition, computed here independently of the controller.
-    pub fn contract_odom_from_w(&self, q: &[f64; 7]) -> Isometry3<f64> {
+    /// Frame w by its documented definition (crate docs, "Frames"), computed here independently
+    /// of the controller.
+    pub fn documented_odom_from_w(&self, q: &[f64; 7]) -> Isometry3<f64> {
         let hook = self.odom_from_hook(q);
         let a = hook.rotation * Vector3::x();
         let x = Vector3::new(a.x, a.y, 0.0).normalize();

@@ -1,10 +1,10 @@
-//! `rtf_bench`: the in-process real-time factor of the compliant arm (issue 3, sec. 5): the
+//! `rtf_bench`: the in-process real-time factor of the compliant arm (paper sec. IV): the
 //! simulation (`mock_hardware_core`) and the 1 kHz impedance controller (`arm_impedance_core`, paper sec. IV)
 //! composed by [`composition::ArmLoop`], over `duration_s` of simulated time (default 30)
 //! with the JEP moved every 0.1 s as the CEP controller would (a slow sweep of every joint).
 //! Prints steps/s, the wall time of one combined step (controller + physics, median and p99),
 //! the real-time factor and the machine. Not a timed test: run it by hand,
-//! `cargo run -p composition --bin rtf_bench [duration_s]`.
+//! `cargo run -p benchmarks --bin rtf_bench [duration_s]`.
 
 use std::time::Instant;
 

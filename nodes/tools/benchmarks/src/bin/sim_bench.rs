@@ -1,7 +1,7 @@
 //! `sim_bench`: microseconds per `Simulation::step` (median, p99) over 20,000 steps with a
 //! gravity-compensating command computed in the loop (as an impedance controller would), the
 //! resulting real-time factor, and the machine. Not a timed test: run it by hand,
-//! `cargo run -p mock_hardware_core --bin sim_bench [steps] [solver_iterations] [colliders 0|1]`.
+//! `cargo run -p benchmarks --bin sim_bench [steps] [solver_iterations] [colliders 0|1]`.
 
 use std::time::Instant;
 

@@ -1,14 +1,14 @@
-//! `arm_plots`: the two figures of issue 3 ("Done when"), from the in-process composition
+//! `arm_plots`: the arm's two figures, from the in-process composition
 //! ([`composition::ArmLoop`]: the simulated SEA arm under the 1 kHz joint impedance law of
 //! paper sec. IV), drawn with `plots::canvas`:
 //! - `arm_step_response.png`: joint angles J0..J4 (deg) against time (s) for two JEP steps
-//!   (out and back), with the JEP, the step times and the 0.5 deg band of issue 3's settling
+//!   (out and back), with the JEP, the step times and the 0.5 deg settling band
 //!   test, and the error to the JEP on a zoomed axis;
 //! - `arm_stiffness.png`: the static stiffness test: measured deflection of J0..J4 under a
 //!   constant hook-tip force against the prediction tau_ext / Kp (tau_ext = J(q_settled)^T F),
 //!   and the deflection's time course after the force is applied.
 //!
-//! `cargo run -p composition --bin arm_plots -- --out out/`
+//! `cargo run -p plots --bin arm_plots -- --out out/`
 
 use std::path::{Path, PathBuf};
 
@@ -24,7 +24,7 @@ use robot_model::{epc_arm_chain, frames};
 const BAND: Rgb = [205, 235, 205];
 /// Grey of predicted values and markers.
 const MARK: Rgb = [110, 110, 110];
-/// The settling band of issue 3 (deg).
+/// The settling band the step-response test uses (deg).
 const BAND_DEG: f64 = 0.5;
 
 /// Polyline of data points, clipped to the axes' ranges, `width_px` thick.
