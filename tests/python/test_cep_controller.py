@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from conftest import spin_until
-from urdf_gravity import Arm, axis_angle
+from urdf_gravity import Arm
 
 ARM_JOINTS = [f"arm_j{i}" for i in range(7)]
 # An IK solution (robot_model) for the hook tip at (0.45, -0.15, -0.2) m in torso_link, hook
@@ -38,18 +38,7 @@ HINGE_W = np.array([0.0, -0.5, 0.0])  # a door hinged 0.5 m to the robot's right
 
 def fk(tip, q, torso_m):
     """(rotation, position) of `tip` in odom for the identity base, numpy FK along the URDF."""
-    chain = Arm(root="base_link", tip=tip)
-    values = dict(zip(ARM_JOINTS, q), torso_lift_joint=torso_m)
-    rot, pos = np.eye(3), np.zeros(3)
-    for j in chain.path:
-        pos = pos + rot @ j["xyz"]
-        rot = rot @ j["rot"]
-        v = values.get(j["name"], 0.0)
-        if j["type"] == "prismatic":
-            pos = pos + rot @ (j["axis"] / np.linalg.norm(j["axis"]) * v)
-        elif j["type"] in ("revolute", "continuous"):
-            rot = rot @ axis_angle(j["axis"], v)
-    return rot, pos
+    return Arm(root="base_link", tip=tip).fk(dict(zip(ARM_JOINTS, q), torso_lift_joint=torso_m))
 
 
 def quat_matrix(o):

@@ -23,7 +23,7 @@ from std_srvs.srv import Trigger
 from epc_msgs.msg import MechanismKinematics
 
 from conftest import spin_until
-from urdf_gravity import Arm, axis_angle
+from urdf_gravity import Arm
 
 ARM_JOINTS = [f"arm_j{i}" for i in range(7)]
 # Names deliberately not in URDF order: the node must use the names.
@@ -37,16 +37,7 @@ ROTARY, PRISMATIC, UNKNOWN = MechanismKinematics.KIND_ROTARY, MechanismKinematic
 def tip0():
     """The hook tip in base_link at (TORSO_M, Q), by numpy FK along the URDF's joints."""
     chain = Arm(root="base_link", tip="hook_tip")
-    values = dict(zip(ARM_JOINTS, Q), torso_lift_joint=TORSO_M)
-    rot, pos = np.eye(3), np.zeros(3)
-    for j in chain.path:
-        pos = pos + rot @ j["xyz"]
-        rot = rot @ j["rot"]
-        v = values.get(j["name"], 0.0)
-        if j["type"] == "prismatic":
-            pos = pos + rot @ (j["axis"] / np.linalg.norm(j["axis"]) * v)
-        elif j["type"] in ("revolute", "continuous"):
-            rot = rot @ axis_angle(j["axis"], v)
+    _, pos = chain.fk(dict(zip(ARM_JOINTS, Q), torso_lift_joint=TORSO_M))
     assert [j["name"] for j in chain.movable] == ["torso_lift_joint"] + ARM_JOINTS
     return pos
 

@@ -1,5 +1,6 @@
-"""Gravity torques of the arm computed in Python straight from urdf/epc_robot.urdf, independent of
-the Rust kinematics: g_i = sum over links after joint i of (z_i x (c_k - p_i)) . (m_k g)."""
+"""Gravity torques and forward kinematics of the arm computed in Python straight from
+urdf/epc_robot.urdf, independent of the Rust kinematics: g_i = sum over links after joint i of
+(z_i x (c_k - p_i)) . (m_k g)."""
 import math
 import pathlib
 import xml.etree.ElementTree as ET
@@ -60,6 +61,19 @@ class Arm:
             link = j["parent"]
         self.path = list(reversed(path))
         self.movable = [j for j in self.path if j["type"] in ("revolute", "continuous", "prismatic")]
+
+    def fk(self, values):
+        """(rotation, position) of the tip in the root frame, joints by name (others at 0)."""
+        rot, pos = np.eye(3), np.zeros(3)
+        for j in self.path:
+            pos = pos + rot @ j["xyz"]
+            rot = rot @ j["rot"]
+            v = values.get(j["name"], 0.0)
+            if j["type"] == "prismatic":
+                pos = pos + rot @ (j["axis"] / np.linalg.norm(j["axis"]) * v)
+            elif j["type"] in ("revolute", "continuous"):
+                rot = rot @ axis_angle(j["axis"], v)
+        return rot, pos
 
     def gravity_torques(self, q):
         """g(q) for the movable joints of the path (joint values in path order)."""

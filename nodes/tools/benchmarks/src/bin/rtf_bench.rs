@@ -14,20 +14,6 @@ use composition::ArmLoop;
 /// JEP update period of the CEP controller (s): 10 Hz.
 const JEP_PERIOD_S: f64 = 0.1;
 
-fn machine() -> String {
-    let nproc = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    format!("{nproc} CPUs (nproc), {cpu}")
-}
-
 fn main() -> anyhow::Result<()> {
     let duration_s: f64 = match std::env::args().nth(1) {
         Some(a) => a.parse().with_context(|| format!("duration_s `{a}` is not a number"))?,
@@ -58,7 +44,7 @@ fn main() -> anyhow::Result<()> {
     step_us.sort_by(f64::total_cmp);
     let q = |p: f64| step_us[((steps - 1) as f64 * p) as usize];
     let mean = step_us.iter().sum::<f64>() / steps as f64;
-    println!("machine: {}", machine());
+    println!("machine: {}", benchmarks::machine());
     println!("in-process sim + impedance (ArmLoop), JEP every {JEP_PERIOD_S} s: {steps} steps, {sim_s:.1} s simulated in {wall_s:.2} s wall");
     println!("steps/s: {:.0}", steps as f64 / wall_s);
     println!(

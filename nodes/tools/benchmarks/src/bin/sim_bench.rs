@@ -17,16 +17,7 @@ fn main() {
     if let Some(c) = args.get(3) {
         cfg.robot_colliders = c != "0";
     }
-    let nproc = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown".into());
-    println!("machine: {nproc} CPUs, {cpu}");
+    println!("machine: {}", benchmarks::machine());
     println!(
         "config: dt {} s, solver_iterations {}, robot_colliders {}",
         cfg.dt_s, cfg.solver_iterations, cfg.robot_colliders

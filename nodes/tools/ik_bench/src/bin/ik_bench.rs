@@ -74,18 +74,6 @@ fn solution_ok(chain: &SerialChain, q: &[f64], target: &nalgebra::Isometry3<f64>
     }
 }
 
-fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown".to_string())
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: usize = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(10_000);
     let urdf_path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/epc_robot.urdf");
@@ -168,9 +156,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
 
-    let nproc = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
     println!("IK benchmark: {n} random reachable hook poses, chain torso_link -> hook_tip (7 DoF)");
-    println!("machine: nproc = {nproc}, CPU = {}", cpu_model());
+    println!("machine: {}", benchmarks::machine());
     println!(
         "tolerance: {} m, {} rad; ours: budget {} restarts / {:?}; k: JacobianIkSolver(multiplier 0.5, 100 tries)",
         tol.position_m, tol.rotation_rad, budget.max_restarts, budget.max_duration
