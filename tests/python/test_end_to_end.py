@@ -44,8 +44,9 @@ LEFT, UP = OpenMechanism.Goal.HOOK_LEFT, OpenMechanism.Goal.HOOK_UP
 # left-hinged doors' short arcs give poor radii, see README "Fixed-base pulling"); opening_band:
 # the result's (estimated) opening over the true one must lie in this band (None: reported only).
 @pytest.mark.parametrize("mechanism,hook,kind,min_opening,radius_tol,opening_band", [
-    # The door's estimated opening can overstate: in about 1 of 10 runs the hook loses the bar
-    # near the end of the reach and slides on along the panel (e.g. 103 deg estimated for 60).
+    # The door's estimated opening can overstate: sometimes the hook loses the bar near the end
+    # of the reach and slides on along the panel (e.g. 103 deg estimated for 60). A slide long
+    # enough to break the band below happened in 1 of 87 runs of this case (docs/testing.md).
     ("right_door_1", LEFT, MechanismKinematics.KIND_ROTARY, math.radians(45.0), 0.10, (0.65, 2.0)),
     ("left_door_2", LEFT, MechanismKinematics.KIND_ROTARY, math.radians(15.0), None, None),
     ("drawer_1", UP, MechanismKinematics.KIND_PRISMATIC, 0.30, None, (0.65, 1.35)),

@@ -1,4 +1,4 @@
-//! Issue 3, sec. 4, determinism: the composition on the simulated clock is a pure function of
+//! Determinism: the composition on the simulated clock is a pure function of
 //! configuration, seed and JEP schedule, so two runs give bit-identical joint trajectories.
 
 use composition::ArmLoop;

@@ -1,4 +1,4 @@
-//! Issue 3, sec. 4, gravity compensation (paper sec. IV: tau = -g(q) - Kp (q - q_eq) - Kd qdot):
+//! Gravity compensation (paper sec. IV: tau = -g(q) - Kp (q - q_eq) - Kd qdot):
 //! with the JEP at the arm's position the arm stays within 0.1 deg for 10 s of simulated time;
 //! with zero stiffness (gravity compensation and damping alone) too.
 

@@ -1,4 +1,4 @@
-//! Issue 3, sec. 4, safety in the composition (the same checks as `arm_impedance`): a
+//! Safety in the composition (the same checks as `arm_impedance`): a
 //! non-finite JEP is rejected and the arm keeps its JEP; a non-finite state is answered with
 //! Hold (`MODE_HOLD` in the node).
 

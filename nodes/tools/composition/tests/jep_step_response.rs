@@ -1,4 +1,4 @@
-//! Issue 3, sec. 4: a JEP step moves the simulated compliant arm to the JEP; every joint is
+//! JEP step response (paper sec. IV): a JEP step moves the simulated compliant arm to the JEP; every joint is
 //! within 0.5 deg of it inside 2 s of simulated time, and stays there.
 
 mod common;

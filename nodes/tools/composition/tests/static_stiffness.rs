@@ -1,4 +1,4 @@
-//! Issue 3, sec. 4, static stiffness (paper sec. IV: the arm is a set of virtual joint springs
+//! Static stiffness (paper sec. IV: the arm is a set of virtual joint springs
 //! Kp about the JEP): a constant external force at the hook tip deflects J0..J4 by
 //! tau_ext / Kp within 10 % once settled, tau_ext = J(q_settled)^T F.
 //!
