@@ -4,7 +4,7 @@
 #   (b) over DDS, lock step: mock_hardware + arm_impedance for LOCKSTEP_S (20) s of wall time:
 #       steps/s (= real-time factor x 1000), command round trip p50/p99/max, missed deadlines;
 #   (c) over DDS, realtime mode for REALTIME_S (60) s: wake lateness p50/p99/max, missed
-#       deadlines; and the machine.
+#       deadlines. The machine is the first line rtf_bench prints.
 # Every DDS process runs inside one private loopback-only network namespace per run
 # (launch_scripts/netns_run.sh); the nodes are stopped by their PIDs (SIGTERM, then waited for).
 #   usage: launch_scripts/bench_arm.sh      (env: LOCKSTEP_S, REALTIME_S, REPORT_PERIOD_S)
@@ -17,15 +17,10 @@ REPORT_PERIOD_S="${REPORT_PERIOD_S:-5}"
 
 cargo build --locked -p benchmarks --bin rtf_bench -p mock_hardware --bin mock_hardware \
   -p arm_impedance --bin arm_impedance
-bin="$repo/target/debug"
+bin="${CARGO_TARGET_DIR:-$repo/target}/debug"
 logs="$(mktemp -d)"
 trap 'rm -rf "$logs"' EXIT
 
-echo "== machine"
-echo "nproc $(nproc), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(uname -sr)"
-grep -m1 MemTotal /proc/meminfo || true
-
-echo
 echo "== (a) in process: sim + impedance (rtf_bench)"
 "$bin/rtf_bench"
 

@@ -14,6 +14,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 use serde_json::Value;
 
@@ -23,7 +24,13 @@ fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("the workspace root exists")
 }
 
-fn metadata() -> Value {
+/// `cargo metadata` of the workspace, run once per test binary.
+fn metadata() -> &'static Value {
+    static META: OnceLock<Value> = OnceLock::new();
+    META.get_or_init(run_cargo_metadata)
+}
+
+fn run_cargo_metadata() -> Value {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let manifest = workspace_root().join("Cargo.toml");
     let out = Command::new(cargo)
@@ -128,9 +135,9 @@ fn paths_to(
 #[test]
 fn algorithm_crates_do_not_depend_on_ros_dds_or_plotting() {
     let meta = metadata();
-    let (deps, names) = (normal_deps(&meta), names_by_id(&meta));
+    let (deps, names) = (normal_deps(meta), names_by_id(meta));
     let algorithms: Vec<Member> =
-        members(&meta).into_iter().filter(|m| m.role.as_deref() == Some("algorithm")).collect();
+        members(meta).into_iter().filter(|m| m.role.as_deref() == Some("algorithm")).collect();
     assert!(algorithms.len() >= 5, "only {} algorithm crates", algorithms.len());
     let violations: Vec<String> =
         algorithms.iter().flat_map(|m| paths_to(&m.id, FORBIDDEN_FOR_ALGORITHMS, &deps, &names)).collect();
@@ -139,7 +146,7 @@ fn algorithm_crates_do_not_depend_on_ros_dds_or_plotting() {
 
 #[test]
 fn every_workspace_crate_declares_its_role() {
-    let missing: Vec<String> = members(&metadata())
+    let missing: Vec<String> = members(metadata())
         .into_iter()
         .filter(|m| !matches!(m.role.as_deref(), Some("algorithm" | "ros" | "tool")))
         .map(|m| m.name)
@@ -149,7 +156,7 @@ fn every_workspace_crate_declares_its_role() {
 
 #[test]
 fn crate_names_are_folder_names() {
-    let wrong: Vec<String> = members(&metadata())
+    let wrong: Vec<String> = members(metadata())
         .into_iter()
         .filter(|m| m.dir != Path::new("msgs") && m.dir != Path::new("msgs/codegen"))
         .filter(|m| m.dir.file_name().and_then(|f| f.to_str()) != Some(m.name.as_str()))
@@ -160,7 +167,7 @@ fn crate_names_are_folder_names() {
 
 #[test]
 fn each_block_folder_holds_its_core_and_its_node_side_by_side() {
-    let members = members(&metadata());
+    let members = members(metadata());
     let root = workspace_root();
     let blocks: Vec<String> = std::fs::read_dir(root.join("nodes"))
         .expect("nodes/")
@@ -205,8 +212,8 @@ fn each_block_folder_holds_its_core_and_its_node_side_by_side() {
 #[test]
 fn product_crates_do_not_depend_on_tools() {
     let meta = metadata();
-    let members = members(&meta);
-    let (deps, names) = (normal_deps(&meta), names_by_id(&meta));
+    let members = members(meta);
+    let (deps, names) = (normal_deps(meta), names_by_id(meta));
     let tools: Vec<&str> =
         members.iter().filter(|m| m.role.as_deref() == Some("tool")).map(|m| m.name.as_str()).collect();
     let violations: Vec<String> = members

@@ -22,7 +22,7 @@ use arm_impedance_core::ImpedanceController;
 use epc_msgs::epc_msgs::msg::{ArmCommand, ArmState, JointEquilibriumPoint};
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
-use epc_ros::{qos, EpcNode};
+use epc_ros::{lock, qos, EpcNode};
 use futures::StreamExt;
 use msg_conversions::{arm_command_msg, ArmStateSample, JepRequest};
 use robot_model::frames::ARM_JOINTS;
@@ -40,10 +40,6 @@ struct Shared {
     last_state: Option<Instant>,
     /// Rejections of `arm/jep`, by the message rule or the controller's policy.
     jep_guard: InputGuard,
-}
-
-fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
-    shared.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 fn keep_previous(logger: &Logger) -> impl FnOnce(&str) + '_ {

@@ -44,7 +44,7 @@ impl NodeParams for Params {
             max_rate_rad_per_s: v.f64("jep_max_rate_rad_per_s")?,
             control_period_s: v.f64("control_period_s")?,
         };
-        jep.validate().map_err(|(field, value)| format!("JEP policy: {field} = {value} is not valid"))?;
+        jep.validate().map_err(|e| e.to_string())?;
         Ok(Self { gains, jep, state_timeout_s: v.f64("state_timeout_s")? })
     }
 }

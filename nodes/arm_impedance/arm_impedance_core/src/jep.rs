@@ -17,6 +17,8 @@
 
 use robot_model::ARM_DOF;
 
+use crate::ImpedanceError;
+
 /// The JEP input policy (see the module docs). `Default` is the documented policy.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -41,8 +43,9 @@ impl Default for JepPolicy {
 }
 
 impl JepPolicy {
-    /// Every value finite and positive (the margin may be 0); the name of the first bad one.
-    pub fn validate(&self) -> Result<(), (&'static str, f64)> {
+    /// Every value finite and positive (the margin may be 0); else [`ImpedanceError::BadPolicy`]
+    /// naming the first bad one.
+    pub fn validate(&self) -> Result<(), ImpedanceError> {
         let checks = [
             ("limit_margin_rad", self.limit_margin_rad, self.limit_margin_rad >= 0.0),
             ("max_step_rad", self.max_step_rad, self.max_step_rad > 0.0),
@@ -50,7 +53,7 @@ impl JepPolicy {
             ("control_period_s", self.control_period_s, self.control_period_s > 0.0),
         ];
         match checks.into_iter().find(|(_, v, ok)| !(v.is_finite() && *ok)) {
-            Some((name, v, _)) => Err((name, v)),
+            Some((field, value, _)) => Err(ImpedanceError::BadPolicy { field, value }),
             None => Ok(()),
         }
     }
@@ -156,9 +159,10 @@ mod tests {
 
     #[test]
     fn a_bad_policy_names_its_field() {
-        assert_eq!(
-            JepPolicy { max_rate_rad_per_s: 0.0, ..JepPolicy::default() }.validate(),
-            Err(("max_rate_rad_per_s", 0.0))
+        let bad = JepPolicy { max_rate_rad_per_s: 0.0, ..JepPolicy::default() }.validate();
+        assert!(
+            matches!(bad, Err(ImpedanceError::BadPolicy { field: "max_rate_rad_per_s", value }) if value == 0.0),
+            "{bad:?}"
         );
         assert!(JepPolicy::default().validate().is_ok());
     }

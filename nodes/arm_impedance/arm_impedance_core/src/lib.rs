@@ -182,7 +182,7 @@ impl ImpedanceController {
     /// As [`ImpedanceController::new`], with the JEP input policy `policy`.
     pub fn with_policy(model: &RobotModel, gains: ImpedanceGains, policy: JepPolicy) -> Result<Self, ImpedanceError> {
         gains.validate()?;
-        policy.validate().map_err(|(field, value)| ImpedanceError::BadPolicy { field, value })?;
+        policy.validate()?;
         let arm = robot_model::epc_arm_chain(model)?;
         let names = arm.joint_names();
         if names != ARM_JOINTS {
@@ -193,14 +193,9 @@ impl ImpedanceController {
         Ok(Self { arm, gains, policy, lower, upper, jep: None, slew: JepSlew::new(&policy) })
     }
 
-    /// The JEP input policy.
-    pub fn policy(&self) -> &JepPolicy {
-        &self.policy
-    }
-
     /// Replace the JEP policy (validated first; on error the old one stays).
     pub fn set_policy(&mut self, policy: JepPolicy) -> Result<(), ImpedanceError> {
-        policy.validate().map_err(|(field, value)| ImpedanceError::BadPolicy { field, value })?;
+        policy.validate()?;
         self.policy = policy;
         Ok(())
     }

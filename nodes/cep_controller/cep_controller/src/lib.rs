@@ -30,15 +30,15 @@ use epc_ros::action::{GoalContext, GoalOutcome};
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::params::ParamStore;
-use epc_ros::{qos, EpcNode, Rate, RosClock};
+use epc_ros::{lock, qos, EpcNode, Rate, RosClock};
 use futures::StreamExt;
 use msg_conversions::time::header;
 use msg_conversions::{
     hook_orientation, jep_msg, mechanism_estimate, mechanism_kinematics_msg, odom_from_base, pose_from_isometry,
-    wrench_from_msg, ArmJoints, InputError, MechanismEstimate,
+    wrench_from_msg, ArmJoints, InputError,
 };
 use nalgebra::Isometry3;
-use robot_model::{frames, RobotModel, Wrench};
+use robot_model::{frames, MechanismEstimate, RobotModel, Wrench};
 
 pub use params::Params;
 
@@ -65,26 +65,23 @@ struct Latest {
 impl Latest {
     /// Inputs at `now_ns`, or what is missing or older than `timeout_s`.
     fn inputs(&self, now_ns: i64, timeout_s: f64) -> Result<Inputs, String> {
-        let age = |rx_ns: i64| (now_ns - rx_ns) as f64 * 1e-9;
-        let fresh = |name: &str, rx: Option<i64>| match rx {
-            None => Err(format!("no {name} received")),
-            Some(t) if age(t) > timeout_s => {
-                Err(format!("{name}: last sample {:.2} s ago (> sensor_timeout_s = {timeout_s} s)", age(t)))
+        fn fresh<T: Copy>(name: &str, rx: Option<Received<T>>, now_ns: i64, timeout_s: f64) -> Result<T, String> {
+            let r = rx.ok_or_else(|| format!("no {name} received"))?;
+            let age = (now_ns - r.rx_ns) as f64 * 1e-9;
+            if age > timeout_s {
+                return Err(format!("{name}: last sample {age:.2} s ago (> sensor_timeout_s = {timeout_s} s)"));
             }
-            Some(_) => Ok(()),
-        };
-        fresh("/joint_states", self.joints.map(|r| r.rx_ns))?;
-        fresh("ft/wrench", self.wrench.map(|r| r.rx_ns))?;
-        fresh("odom", self.odom.map(|r| r.rx_ns))?;
-        let (Some(j), Some(w), Some(o)) = (self.joints, self.wrench, self.odom) else {
-            return Err("inputs missing".into());
-        };
+            Ok(r.value)
+        }
+        let j = fresh("/joint_states", self.joints, now_ns, timeout_s)?;
+        let w = fresh("ft/wrench", self.wrench, now_ns, timeout_s)?;
+        let o = fresh("odom", self.odom, now_ns, timeout_s)?;
         Ok(Inputs {
             time_s: now_ns as f64 * 1e-9,
-            q_arm: j.value.arm_rad,
-            torso_m: j.value.torso_m,
-            odom_from_base: o.value,
-            wrench_ft: w.value,
+            q_arm: j.arm_rad,
+            torso_m: j.torso_m,
+            odom_from_base: o,
+            wrench_ft: w,
             estimate: self.estimate,
         })
     }
@@ -100,10 +97,6 @@ struct Ctx {
     logger: Logger,
     store: Arc<ParamStore<Params>>,
     model: RobotModel,
-}
-
-fn lock(m: &Mutex<Latest>) -> std::sync::MutexGuard<'_, Latest> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Subscribes `topic`: each message through its conversion rule (`convert`), the accepted value

@@ -40,6 +40,8 @@ struct Active {
     goal: PullGoal,
     start_time_s: f64,
     odom_from_w: Isometry3<f64>,
+    /// Its inverse, computed once at start.
+    w_from_odom: Isometry3<f64>,
     /// Hook orientation at start, in w.
     hook_rot_start_w: UnitQuaternion<f64>,
     hook_tip_start_w: Point3<f64>,
@@ -150,7 +152,8 @@ impl CepController {
         let odom_from_hook = odom_from_torso * torso_from_hook;
         let odom_from_w = frame_w(&odom_from_hook)?;
         check_hook_matches(goal.hook, &odom_from_hook)?;
-        let w_from_hook = odom_from_w.inverse() * odom_from_hook;
+        let w_from_odom = odom_from_w.inverse();
+        let w_from_hook = w_from_odom * odom_from_hook;
         let grid = SeedGrid {
             step_m: self.cfg.seed_table_step_m,
             x_m: self.cfg.seed_table_x_m,
@@ -165,6 +168,7 @@ impl CepController {
             goal,
             start_time_s: inputs.time_s,
             odom_from_w,
+            w_from_odom,
             hook_rot_start_w: w_from_hook.rotation,
             hook_tip_start_w: hook_tip_w,
             cep_w: hook_tip_w,
@@ -228,9 +232,8 @@ impl CepController {
     /// the current JEP and repeat this stop. No effect after another stop or before `start`.
     pub fn halt(&mut self, reason: StopReason, message: impl Into<String>) {
         if let Some(a) = self.active.as_mut() {
-            if a.stop.is_none() {
-                a.stop = Some(Stop { reason, message: message.into(), time_s: a.last.time_s });
-            }
+            let t = a.last.time_s;
+            Self::stop_with(a, reason, message.into(), t);
         }
     }
 
@@ -269,7 +272,7 @@ impl CepController {
         let w_from_torso = torso_from_w.inverse();
         let torso_from_ft = self.arm_ik.chain().fk_link(&inputs.q_arm, frames::FT_SENSOR)?;
         let hook_tip_odom = self.robot.hook_tip_in_odom(&inputs.odom_from_base, inputs.torso_m, &inputs.q_arm)?;
-        let hook_tip_w = a.odom_from_w.inverse() * hook_tip_odom;
+        let hook_tip_w = a.w_from_odom * hook_tip_odom;
         let force_w = w_from_torso.rotation * (torso_from_ft.rotation * inputs.wrench_ft.force_n);
         Ok(Measured { hook_tip_w, hook_tip_odom, force_w, torso_from_w })
     }
@@ -399,7 +402,7 @@ impl CepController {
                 a.estimate = Some(*e);
             }
         }
-        let w_from_odom = a.odom_from_w.inverse();
+        let w_from_odom = a.w_from_odom;
         let geometry = a.estimate.as_ref().map(|e| match e.kind {
             Some(MechanismKind::Rotary) => EstimateGeometryW::Rotary {
                 center_w: w_from_odom * e.center_odom_m,

@@ -1,10 +1,9 @@
 //! Plain input and output types of the controller (math types only; the node converts messages
 //! to and from them in one place).
 
-pub use kinematics_estimator_core::MechanismEstimate;
 use nalgebra::{Isometry3, Point3, Vector3};
 use robot_model::HookOrientation;
-pub use robot_model::{MechanismKind, Wrench, ARM_DOF};
+pub use robot_model::{MechanismEstimate, MechanismKind, Wrench, ARM_DOF};
 
 /// What to open (the pulling part of epc_msgs/action/OpenMechanism's goal).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,7 +61,7 @@ impl Inputs {
         if o.translation.vector.iter().chain(o.rotation.coords.iter()).any(|v| !v.is_finite()) {
             return Some("odom_from_base");
         }
-        if self.wrench_ft.force_n.iter().chain(self.wrench_ft.torque_nm.iter()).any(|v| !v.is_finite()) {
+        if !self.wrench_ft.is_finite() {
             return Some("wrench_ft");
         }
         None

@@ -4,7 +4,7 @@
 //! ([`robot_model::RobotKinematics::hook_tip_in_odom`], o the latest `odom` pose), pushed into the
 //! core's [`Tracker`]; at `rate_hz` on the ROS clock the track is fitted
 //! ([`kinematics_estimator_core::estimate`]: circle or line in odom's XY plane, rotary vs
-//! prismatic by BIC) and published as [`MechanismEstimate::from_track`] says. The fit is planar,
+//! prismatic by BIC) and published as [`track_estimate`] says. The fit is planar,
 //! so it holds unchanged in the paper's frame w (a translation and a rotation about z from
 //! `odom`). Interfaces, parameters and behaviour: `docs/nodes/kinematics_estimator.md`.
 //!
@@ -31,12 +31,12 @@ use epc_msgs::std_srvs::srv::{Trigger, TriggerResponse};
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::params::ParamStore;
-use epc_ros::{qos, EpcNode, Rate, RosClock};
+use epc_ros::{lock, qos, EpcNode, Rate, RosClock};
 use futures::StreamExt;
-use kinematics_estimator_core::{estimate, MechanismEstimate, Pushed, Tracker, JUMP_RESET_M};
+use kinematics_estimator_core::{estimate, track_estimate, Pushed, Tracker, JUMP_RESET_M};
 use msg_conversions::{mechanism_kinematics_msg, odom_from_base, time::stamp_ns, ArmJoints};
 use nalgebra::Isometry3;
-use robot_model::{frames, MechanismKind, RobotKinematics, RobotModel};
+use robot_model::{frames, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel};
 
 pub use params::Params;
 
@@ -55,10 +55,6 @@ impl Shared {
     pub fn new(tracker: Tracker) -> Self {
         Self { tracker, odom: None, last_joint_state: None }
     }
-}
-
-fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
-    shared.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Why the output is forced to UNKNOWN (None: the inputs are fine), with a throttling key.
@@ -240,7 +236,7 @@ impl Output {
         }
         let fit = (problem.is_none() && track.travel_m >= p.min_publish_travel_m)
             .then(|| estimate(&track.points_xy_m, &p.estimator));
-        let published = MechanismEstimate::from_track(&track, fit.as_ref(), now_ns);
+        let published = track_estimate(&track, fit.as_ref(), now_ns);
         if self.last_kind != Some(published.kind) {
             let why =
                 fit.as_ref().filter(|e| e.kind.is_none()).map(|e| format!(", fit: {:?}", e.reason)).unwrap_or_default();

@@ -10,7 +10,7 @@ use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::{NodeParams, ParamValue, ParamValues};
 use kinematics_estimator::{input_problem, JointInput, Params, Shared};
-use kinematics_estimator_core::{estimate, EstimatorConfig, MechanismEstimate, Tracker};
+use kinematics_estimator_core::{estimate, track_estimate, EstimatorConfig, Tracker};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use robot_model::{MechanismKind, RobotKinematics, RobotModel};
 
@@ -84,7 +84,7 @@ fn base_turned_about_a_hinge_with_fixed_joints_gives_that_hinge_and_radius() {
     assert_eq!(problem(&s), None);
     let track = s.lock().unwrap().tracker.snapshot();
     let fit = estimate(&track.points_xy_m, &EstimatorConfig::default());
-    let m = MechanismEstimate::from_track(&track, Some(&fit), 0);
+    let m = track_estimate(&track, Some(&fit), 0);
     assert_eq!(m.kind, Some(MechanismKind::Rotary), "{fit:?}");
     assert!((m.radius_m - 0.5).abs() < 1e-6, "{}", m.radius_m);
     assert!((m.center_odom_m.coords - hinge).norm() < 1e-6, "{:?} vs {hinge:?}", m.center_odom_m);

@@ -58,7 +58,7 @@ use serde::Deserialize;
 mod published;
 mod track;
 
-pub use published::MechanismEstimate;
+pub use published::track_estimate;
 pub use track::{Pushed, Track, Tracker, JUMP_RESET_M};
 
 /// The released code's radius guess for its two one-sided starting centres (m).

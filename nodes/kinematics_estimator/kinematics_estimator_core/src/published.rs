@@ -1,105 +1,49 @@
 //! What the estimator publishes and the CEP controller uses: the estimate of paper sec. V-B in
-//! `odom` (the message `epc_msgs/MechanismKinematics` field for field, in math types). The one
-//! mapping from a fitted track to it is [`MechanismEstimate::from_track`]: the `kinematics_estimator`
-//! node publishes it, the in-process composition hands it to the controller directly.
+//! `odom` ([`MechanismEstimate`], shared by every block in `robot_model`). The one mapping from a
+//! fitted track to it is [`track_estimate`]: the `kinematics_estimator` node publishes it, the
+//! in-process composition hands it to the controller directly.
 
-use nalgebra::{Point3, Vector3};
-use robot_model::MechanismKind;
+use nalgebra::Point3;
+use robot_model::{MechanismEstimate, MechanismKind};
 
 use crate::{Estimate, Track};
 
-/// The mechanism estimate in `odom` (see the module docs; metres, radians).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MechanismEstimate {
-    /// Stamp (ns, ROS clock) of the newest hook-tip sample fitted; the clock's time when there is
-    /// none. A controller ignores estimates stamped before its goal started.
-    pub stamp_ns: i64,
-    /// Rotary, prismatic, or `None` (UNKNOWN).
-    pub kind: Option<MechanismKind>,
-    /// ROTARY: the fitted centre of rotation at the track's mean height. Otherwise the track's
-    /// first point (the first fitted point at the first sample's height), the origin without
-    /// points (m, `odom`).
-    pub center_odom_m: Point3<f64>,
-    /// ROTARY: the rotation axis, +-z, right-handed with the sense of opening; PRISMATIC: the unit
-    /// direction of motion (first towards last point); zero when UNKNOWN (`odom`).
-    pub axis_odom: Vector3<f64>,
-    /// Hinge-to-handle radius (m; ROTARY, else 0).
-    pub radius_m: f64,
-    /// RMS residual of the chosen model (m; of the line for an UNKNOWN fit; 0 without a fit).
-    pub fit_residual_m: f64,
-    /// Fitted points in the track.
-    pub num_points: u32,
-    /// How far the mechanism has opened from the first point: swept angle (rad, >= 0) or distance
-    /// along the axis (m); 0 when UNKNOWN.
-    pub opening: f64,
-}
-
-impl MechanismEstimate {
-    /// An UNKNOWN estimate without points, stamped `stamp_ns`.
-    pub fn unknown(stamp_ns: i64) -> Self {
-        Self {
-            stamp_ns,
-            kind: None,
-            center_odom_m: Point3::origin(),
-            axis_odom: Vector3::zeros(),
-            radius_m: 0.0,
-            fit_residual_m: 0.0,
-            num_points: 0,
-            opening: 0.0,
+/// The estimate for `track` fitted as `estimate`, in `odom`; `None` gives UNKNOWN whatever the
+/// fit (an input is missing or stale, or the hook has not travelled far enough to publish).
+/// Stamped with the newest sample's stamp, or `now_ns` for a track without samples.
+pub fn track_estimate(track: &Track, estimate: Option<&Estimate>, now_ns: i64) -> MechanismEstimate {
+    let mut out = MechanismEstimate::unknown(track.newest_stamp_ns.unwrap_or(now_ns));
+    out.num_points = track.points_xy_m.len().min(u32::MAX as usize) as u32;
+    if let (Some(xy), Some(p)) = (track.points_xy_m.first(), track.first_m) {
+        out.center_odom_m = Point3::new(xy.x, xy.y, p.z);
+    }
+    let Some(e) = estimate else {
+        return out;
+    };
+    out.fit_residual_m = if e.rms_residual_m.is_finite() { e.rms_residual_m } else { 0.0 };
+    match e.kind {
+        None => {}
+        Some(MechanismKind::Rotary) => {
+            out.kind = e.kind;
+            out.center_odom_m = Point3::new(e.center_m.x, e.center_m.y, track.mean_z_m);
+            out.axis_odom = e.axis;
+            out.radius_m = e.radius_m;
+            out.opening = e.opening;
+        }
+        Some(MechanismKind::Prismatic) => {
+            out.kind = e.kind;
+            out.axis_odom = e.axis;
+            out.opening = e.opening;
         }
     }
-
-    /// The stamp in seconds (ROS clock).
-    pub fn stamp_s(&self) -> f64 {
-        self.stamp_ns as f64 * 1e-9
-    }
-
-    /// True if every number is finite.
-    pub fn is_finite(&self) -> bool {
-        self.center_odom_m.coords.iter().all(|v| v.is_finite())
-            && self.axis_odom.iter().all(|v| v.is_finite())
-            && self.radius_m.is_finite()
-            && self.fit_residual_m.is_finite()
-            && self.opening.is_finite()
-    }
-
-    /// The estimate for `track` fitted as `estimate`, in `odom`; `None` gives UNKNOWN whatever the
-    /// fit (an input is missing or stale, or the hook has not travelled far enough to publish).
-    /// Stamped with the newest sample's stamp, or `now_ns` for a track without samples.
-    pub fn from_track(track: &Track, estimate: Option<&Estimate>, now_ns: i64) -> Self {
-        let mut out = Self::unknown(track.newest_stamp_ns.unwrap_or(now_ns));
-        out.num_points = track.points_xy_m.len().min(u32::MAX as usize) as u32;
-        if let (Some(xy), Some(p)) = (track.points_xy_m.first(), track.first_m) {
-            out.center_odom_m = Point3::new(xy.x, xy.y, p.z);
-        }
-        let Some(e) = estimate else {
-            return out;
-        };
-        out.fit_residual_m = if e.rms_residual_m.is_finite() { e.rms_residual_m } else { 0.0 };
-        match e.kind {
-            None => {}
-            Some(MechanismKind::Rotary) => {
-                out.kind = e.kind;
-                out.center_odom_m = Point3::new(e.center_m.x, e.center_m.y, track.mean_z_m);
-                out.axis_odom = e.axis;
-                out.radius_m = e.radius_m;
-                out.opening = e.opening;
-            }
-            Some(MechanismKind::Prismatic) => {
-                out.kind = e.kind;
-                out.axis_odom = e.axis;
-                out.opening = e.opening;
-            }
-        }
-        out
-    }
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::{estimate, EstimatorConfig};
-    use nalgebra::Vector2;
+    use nalgebra::{Vector2, Vector3};
 
     fn track(points: Vec<Vector2<f64>>, z: f64) -> Track {
         Track {
@@ -127,7 +71,7 @@ mod tests {
         for (a1, axis_z) in [(-1.0, -1.0), (1.0, 1.0)] {
             let t = track(arc(c, 0.5, 0.0, a1, 300), 0.95);
             let e = estimate(&t.points_xy_m, &EstimatorConfig::default());
-            let m = MechanismEstimate::from_track(&t, Some(&e), 1);
+            let m = track_estimate(&t, Some(&e), 1);
             assert_eq!((m.kind, m.stamp_ns), (Some(MechanismKind::Rotary), 12_500_000_000));
             let centre = m.center_odom_m;
             assert!((centre.x - c.x).abs() < 1e-6 && (centre.y - c.y).abs() < 1e-6 && centre.z == 0.95);
@@ -143,7 +87,7 @@ mod tests {
         let pts: Vec<_> = (0..150).map(|i| Vector2::new(0.7, -0.2) + d * (0.3 * i as f64 / 149.0)).collect();
         let t = track(pts, 0.9);
         let e = estimate(&t.points_xy_m, &EstimatorConfig::default());
-        let m = MechanismEstimate::from_track(&t, Some(&e), 1);
+        let m = track_estimate(&t, Some(&e), 1);
         assert_eq!(m.kind, Some(MechanismKind::Prismatic));
         assert_eq!(m.center_odom_m, Point3::new(0.7, -0.2, 0.9));
         assert!((m.axis_odom - Vector3::new(d.x, d.y, 0.0)).norm() < 1e-9);
@@ -153,7 +97,7 @@ mod tests {
     #[test]
     fn unknown_and_forced_unknown_estimates_carry_only_the_first_point_and_the_count() {
         let t = track(arc(Vector2::new(0.6, 0.5), 0.5, 0.0, 1.0, 300), 0.95);
-        let m = MechanismEstimate::from_track(&t, None, 7);
+        let m = track_estimate(&t, None, 7);
         assert_eq!(m.kind, None);
         assert_eq!(m.center_odom_m, Point3::new(t.points_xy_m[0].x, t.points_xy_m[0].y, 0.95));
         assert_eq!((m.axis_odom, m.radius_m, m.opening, m.fit_residual_m), (Vector3::zeros(), 0.0, 0.0, 0.0));
@@ -167,7 +111,7 @@ mod tests {
             samples: 0,
         };
         let e = estimate(&empty.points_xy_m, &EstimatorConfig::default());
-        let m = MechanismEstimate::from_track(&empty, Some(&e), 3_000_000_001);
+        let m = track_estimate(&empty, Some(&e), 3_000_000_001);
         assert_eq!((m.kind, m.num_points, m.stamp_ns), (None, 0, 3_000_000_001));
         assert_eq!(m.center_odom_m, Point3::origin());
     }

@@ -196,24 +196,41 @@ struct Physics {
     /// Realtime mode: the wall-clock start and the steps paced since.
     start: Instant,
     rt_step: u64,
+    pacing: Pacing,
+}
+
+/// What the loop derives from the parameters, recomputed only when they change.
+struct Pacing {
+    /// The sensors and ground truth go out every this many steps (`joint_states_rate_hz`).
+    sensor_every_steps: u64,
+    command_timeout: Duration,
+    report_period: Duration,
+    /// The physics step (ns); `dt_s` is read once at start.
+    dt_ns: i64,
+}
+
+impl Pacing {
+    fn of(p: &Params) -> Self {
+        Self {
+            sensor_every_steps: ((1.0 / p.joint_states_rate_hz) / p.sim.dt_s).round().max(1.0) as u64,
+            command_timeout: Duration::from_secs_f64(p.command_timeout_s),
+            report_period: Duration::from_secs_f64(p.report_period_s),
+            dt_ns: (p.sim.dt_s * 1e9).round() as i64,
+        }
+    }
 }
 
 impl Physics {
-    fn dt_ns(&self) -> i64 {
-        (self.params.sim.dt_s * 1e9).round() as i64
-    }
-
     /// Until shutdown: requests, state out, the step's command, one physics step.
     fn run(mut self) {
-        let mut report_period = Duration::from_secs_f64(self.params.report_period_s);
-        let (mut last_report, mut report_at) = (Instant::now(), Instant::now() + report_period);
+        let (mut last_report, mut report_at) = (Instant::now(), Instant::now() + self.pacing.report_period);
         while !self.shutdown.is_requested() {
             if self.params_rx.has_changed().unwrap_or(false) {
                 let p = self.params_rx.borrow_and_update().clone();
                 self.params.command_timeout_s = p.command_timeout_s;
                 self.params.joint_states_rate_hz = p.joint_states_rate_hz;
                 self.params.report_period_s = p.report_period_s;
-                report_period = Duration::from_secs_f64(p.report_period_s);
+                self.pacing = Pacing::of(&self.params);
             }
             self.serve_requests();
             let (step, published) = self.publish_state();
@@ -229,7 +246,7 @@ impl Physics {
             if Instant::now() >= report_at {
                 let now = Instant::now();
                 self.timing.report(&self.logger, &self.params.mode, now.duration_since(last_report).as_secs_f64());
-                (last_report, report_at) = (now, now + report_period);
+                (last_report, report_at) = (now, now + self.pacing.report_period);
             }
         }
         self.timing.report(&self.logger, &self.params.mode, Instant::now().duration_since(last_report).as_secs_f64());
@@ -280,8 +297,7 @@ impl Physics {
             self.logger.warn_throttled("state_pub", &format!("cannot publish arm/state: {e:?}"));
         }
         self.ft.push(&s);
-        let every = ((1.0 / self.params.joint_states_rate_hz) / self.params.sim.dt_s).round().max(1.0) as u64;
-        if s.step.is_multiple_of(every) {
+        if s.step.is_multiple_of(self.pacing.sensor_every_steps) {
             if let Some(w) = self.ft.take_mean() {
                 let _ = self.outputs.ft.publish(wrench_msg(now_ns, &w));
             }
@@ -295,7 +311,7 @@ impl Physics {
     /// Lock step: the command answering `step`, waited for at most `command_timeout_s` (then the
     /// last one again, and a missed deadline). False when the subscription is gone.
     fn await_command(&mut self, step: u64, published: Instant) -> bool {
-        let deadline = Instant::now() + Duration::from_secs_f64(self.params.command_timeout_s);
+        let deadline = Instant::now() + self.pacing.command_timeout;
         loop {
             match self.commands.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
                 Ok(c) if c.step == step => {
@@ -324,7 +340,7 @@ impl Physics {
             self.last_cmd = to_sim_command(c.request);
         }
         self.rt_step += 1;
-        let dt_ns = self.dt_ns();
+        let dt_ns = self.pacing.dt_ns;
         let target = self.start + Duration::from_nanos((self.rt_step as i64 * dt_ns) as u64);
         let now = Instant::now();
         if target > now {
@@ -471,6 +487,7 @@ pub async fn run() -> anyhow::Result<()> {
     ));
     let physics = Physics {
         sim,
+        pacing: Pacing::of(&params),
         params,
         params_rx: node.params_watch(),
         outputs,

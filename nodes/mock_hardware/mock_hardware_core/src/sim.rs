@@ -20,7 +20,7 @@ use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d_f64::prelude::*;
-use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain};
+use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain, GRAVITY_Z_UP_M_PER_S2};
 
 use crate::config::{SimConfig, ARM_DOF, TORQUE_DOF};
 use crate::error::{Result, SimError};
@@ -340,7 +340,7 @@ impl Simulation {
     /// Gravity torques g(q) of the arm chain (torques gravity exerts; -g compensates) at the
     /// true torso orientation (Nm).
     pub fn gravity_torques_nm(&self, position_rad: &[f64; ARM_DOF]) -> [f64; ARM_DOF] {
-        let g_torso = self.world_from_link_unchecked(frames::TORSO).rotation.inverse() * Vector3::new(0.0, 0.0, -9.81);
+        let g_torso = self.world_from_link_unchecked(frames::TORSO).rotation.inverse() * GRAVITY_Z_UP_M_PER_S2;
         match self.chain.gravity_torques(position_rad, &g_torso) {
             Ok(g) => std::array::from_fn(|i| g[i]),
             Err(_) => [0.0; ARM_DOF],
@@ -438,7 +438,7 @@ impl Simulation {
     fn ft_raw(&self) -> [f64; 6] {
         let world_from_sensor = self.world_from_link_unchecked(frames::FT_SENSOR);
         let r_inv = world_from_sensor.rotation.inverse();
-        let weight = r_inv * Vector3::new(0.0, 0.0, -9.81 * self.hook_mass_kg);
+        let weight = r_inv * (GRAVITY_Z_UP_M_PER_S2 * self.hook_mass_kg);
         let (f_w, t_w, _) = self.hook_contact;
         let f = r_inv * f_w + weight;
         let t = r_inv * t_w + self.hook_com_sensor_m.cross(&weight);

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
-use robot_model::{frames, JointKind, RobotModel};
+use robot_model::{frames, JointKind, RobotModel, GRAVITY_Z_UP_M_PER_S2};
 
 use crate::bodies::{insert_colliders, joint_frames, link_owners, merge_links};
 use crate::config::{SimConfig, ARM_DOF};
@@ -133,7 +133,7 @@ impl RobotWorld {
             return Err(SimError::InvalidModel { reason: format!("root link must be `{}`", frames::BASE) });
         }
         let mut physics = PhysicsWorld::new();
-        physics.gravity = Vector::new(0.0, 0.0, -9.81);
+        physics.gravity = to_glam(&GRAVITY_Z_UP_M_PER_S2);
         physics.integration_parameters.dt = cfg.dt_s;
         physics.integration_parameters.num_solver_iterations = cfg.solver_iterations;
         let parts = insert_bodies(model, robot, cfg, &owner, &active, &mut physics);

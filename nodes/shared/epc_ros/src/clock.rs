@@ -326,11 +326,4 @@ mod tests {
         let ticks = f.get(10).copied().unwrap_or(0) + f.get(11).copied().unwrap_or(0);
         Duration::from_millis(ticks * 10)
     }
-
-    #[test]
-    fn time_conversions_round_trip_including_negative() {
-        for ns in [0, 1, 999_999_999, 1_000_000_000, -1, -1_500_000_000] {
-            assert_eq!(time_to_ns(&ns_to_time(ns)), ns);
-        }
-    }
 }

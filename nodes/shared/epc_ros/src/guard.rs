@@ -6,7 +6,7 @@
 
 use std::time::{Duration, Instant};
 
-pub use msg_conversions::{check_range, first_non_finite, InputError};
+pub use msg_conversions::{check_range, InputError};
 use serde::Serialize;
 
 /// Allows one event per period; counts the ones it suppressed.

@@ -35,5 +35,11 @@ pub mod qos;
 pub mod service;
 
 pub use clock::{Rate, RosClock};
+
+/// Lock `m`, carrying on with its data if a thread panicked while holding it: a node's shared
+/// state is left consistent between statements, and a poisoned lock must not stop the node.
+pub fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
 pub use node::{EpcNode, Shutdown};
 pub use params::{NodeParams, ParamSpec, ParamValue, ParamValues};

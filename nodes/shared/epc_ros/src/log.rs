@@ -85,7 +85,7 @@ impl Logger {
     /// Log at most once per `period` per `key` (wall time); says how many were suppressed.
     pub fn throttled(&self, level: LogLevel, key: &str, period: Duration, text: &str) {
         let allowed = {
-            let mut map = self.throttles.lock().unwrap_or_else(|e| e.into_inner());
+            let mut map = crate::lock(&self.throttles);
             map.entry(key.to_string()).or_insert_with(|| RateLimiter::new(period)).allow(Instant::now())
         };
         match allowed {

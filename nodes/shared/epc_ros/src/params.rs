@@ -347,7 +347,7 @@ pub enum ParamError {
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
 /// The parameters the node layer declares for every node (`use_sim_time`).
-pub fn builtin_specs() -> Vec<ParamSpec> {
+fn builtin_specs() -> Vec<ParamSpec> {
     vec![ParamSpec::bool(USE_SIM_TIME, false, "Follow /clock (rosgraph_msgs/Clock) instead of the wall clock.")]
 }
 

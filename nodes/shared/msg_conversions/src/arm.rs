@@ -13,6 +13,7 @@ use epc_msgs::epc_msgs::msg::{ArmCommand, ArmState, JointEquilibriumPoint};
 use epc_msgs::std_msgs::msg::Float64;
 use robot_model::{frames, HookOrientation, ARM_DOF, TORQUE_DOF};
 
+use crate::error::name_length_mismatch;
 use crate::finite::all_finite;
 use crate::time::{header, TimeNs};
 use crate::InputError;
@@ -112,17 +113,11 @@ impl JepRequest {
     pub fn from_msg(msg: &JointEquilibriumPoint) -> Result<Self, InputError> {
         all_finite(msg)?;
         let n = msg.name.len();
-        let mismatch = |field: &str, len| InputError::LengthMismatch {
-            field: field.into(),
-            len,
-            reference: "name".into(),
-            reference_len: n,
-        };
         if msg.position.len() != n {
-            return Err(mismatch("position", msg.position.len()));
+            return Err(name_length_mismatch("position", msg.position.len(), n));
         }
         if !(msg.stiffness_scale.is_empty() || msg.stiffness_scale.len() == n) {
-            return Err(mismatch("stiffness_scale", msg.stiffness_scale.len()));
+            return Err(name_length_mismatch("stiffness_scale", msg.stiffness_scale.len(), n));
         }
         Ok(Self {
             names: msg.name.clone(),

@@ -92,6 +92,21 @@ pub fn check_range(field: &str, value: f64, min: f64, max: f64) -> Result<f64, I
     }
 }
 
+/// [`InputError::LengthMismatch`] of a sequence `field` of `len` values that must be as long as
+/// `name` (`names` values).
+pub(crate) fn name_length_mismatch(field: &str, len: usize, names: usize) -> InputError {
+    InputError::LengthMismatch { field: field.into(), len, reference: "name".into(), reference_len: names }
+}
+
+/// `Ok` if the frame id in `field` is `expected`, else [`InputError::WrongFrame`].
+pub fn expect_frame(field: &str, got: &str, expected: &str) -> Result<(), InputError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(InputError::WrongFrame { field: field.into(), got: got.into(), expected: expected.into() })
+    }
+}
+
 /// `value` if it is finite, else the error naming `field`.
 pub fn finite(field: impl FnOnce() -> String, value: f64) -> Result<f64, InputError> {
     if value.is_finite() {

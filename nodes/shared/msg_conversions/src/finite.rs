@@ -9,10 +9,25 @@ use crate::InputError;
 /// The path of the first non-finite float in `msg` (e.g. `pose.position.x`, `position[3]`)
 /// and its value, or None if all are finite.
 pub fn first_non_finite<M: Serialize>(msg: &M) -> Option<(String, f64)> {
-    let mut finder = Finder { path: Vec::new(), found: None };
-    // The finder never fails; errors are only used to stop early.
-    let _ = msg.serialize(&mut finder);
-    finder.found
+    let mut finder = Finder { found: None };
+    // Errors only stop the walk early; the path is gathered on the way back out, so a message
+    // whose floats are all finite allocates nothing.
+    let Err(Stop(mut path)) = msg.serialize(&mut finder) else { return None };
+    let value = finder.found?;
+    path.reverse();
+    let mut s = String::new();
+    for seg in &path {
+        match seg {
+            Seg::Field(f) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(f);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    Some((s, value))
 }
 
 /// `Ok` if every float in `msg` is finite, else [`InputError::NonFinite`] for the first one.
@@ -23,8 +38,18 @@ pub fn all_finite<M: Serialize>(msg: &M) -> Result<(), InputError> {
     }
 }
 
+/// Stops the walk at the first non-finite float; carries the path to it, innermost first.
+/// [`all_finite`] for a part of a message at path `prefix` (e.g. `pose.pose`): the error names the
+/// field from the message's root.
+pub fn all_finite_at<M: Serialize>(msg: &M, prefix: &str) -> Result<(), InputError> {
+    match first_non_finite(msg) {
+        Some((field, value)) => Err(InputError::NonFinite { field: format!("{prefix}.{field}"), value }),
+        None => Ok(()),
+    }
+}
+
 #[derive(Debug)]
-struct Stop;
+struct Stop(Vec<Seg>);
 impl std::fmt::Display for Stop {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("stop")
@@ -33,18 +58,18 @@ impl std::fmt::Display for Stop {
 impl std::error::Error for Stop {}
 impl ser::Error for Stop {
     fn custom<T: std::fmt::Display>(_: T) -> Self {
-        Stop
+        Stop(Vec::new())
     }
 }
 
+#[derive(Debug)]
 enum Seg {
     Field(&'static str),
     Index(usize),
 }
 
 struct Finder {
-    path: Vec<Seg>,
-    found: Option<(String, f64)>,
+    found: Option<f64>,
 }
 
 impl Finder {
@@ -52,20 +77,8 @@ impl Finder {
         if v.is_finite() {
             return Ok(());
         }
-        let mut s = String::new();
-        for seg in &self.path {
-            match seg {
-                Seg::Field(f) => {
-                    if !s.is_empty() {
-                        s.push('.');
-                    }
-                    s.push_str(f);
-                }
-                Seg::Index(i) => s.push_str(&format!("[{i}]")),
-            }
-        }
-        self.found = Some((s, v));
-        Err(Stop)
+        self.found = Some(v);
+        Err(Stop(Vec::new()))
     }
 }
 
@@ -150,11 +163,12 @@ struct Items<'a> {
 
 impl Items<'_> {
     fn item<T: ?Sized + Serialize>(&mut self, v: &T) -> Result<(), Stop> {
-        self.f.path.push(Seg::Index(self.i));
+        let i = self.i;
         self.i += 1;
-        let r = v.serialize(&mut *self.f);
-        self.f.path.pop();
-        r
+        v.serialize(&mut *self.f).map_err(|Stop(mut path)| {
+            path.push(Seg::Index(i));
+            Stop(path)
+        })
     }
 }
 
@@ -195,10 +209,10 @@ struct Fields<'a> {
 
 impl Fields<'_> {
     fn field<T: ?Sized + Serialize>(&mut self, name: &'static str, v: &T) -> Result<(), Stop> {
-        self.f.path.push(Seg::Field(name));
-        let r = v.serialize(&mut *self.f);
-        self.f.path.pop();
-        r
+        v.serialize(&mut *self.f).map_err(|Stop(mut path)| {
+            path.push(Seg::Field(name));
+            Stop(path)
+        })
     }
 }
 

@@ -6,7 +6,7 @@
 use epc_msgs::geometry_msgs::msg::{Point, Pose, Quaternion, Vector3 as Vector3Msg};
 use nalgebra::{Isometry3, Point3, Quaternion as NaQuaternion, Translation3, UnitQuaternion, Vector3};
 
-use crate::finite::all_finite;
+use crate::finite::all_finite_at;
 use crate::InputError;
 
 /// Largest |norm - 1| of an accepted orientation quaternion.
@@ -14,10 +14,7 @@ pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
 
 /// `pose` as an isometry; `field` is the pose's path in its message (for the errors).
 pub fn isometry_from_pose(pose: &Pose, field: &str) -> Result<Isometry3<f64>, InputError> {
-    all_finite(pose).map_err(|e| match e {
-        InputError::NonFinite { field: f, value } => InputError::NonFinite { field: format!("{field}.{f}"), value },
-        other => other,
-    })?;
+    all_finite_at(pose, field)?;
     let (p, o) = (&pose.position, &pose.orientation);
     let q = NaQuaternion::new(o.w, o.x, o.y, o.z);
     let norm = q.norm();

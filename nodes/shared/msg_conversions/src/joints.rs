@@ -7,7 +7,8 @@
 use epc_msgs::sensor_msgs::msg::JointState;
 use robot_model::{frames, ARM_DOF};
 
-use crate::time::{ns_to_time, TimeNs};
+use crate::error::{finite, name_length_mismatch};
+use crate::time::{header, TimeNs};
 use crate::InputError;
 
 /// The joint values the arm's blocks use, out of one JointState.
@@ -24,11 +25,11 @@ impl ArmJoints {
     pub fn from_msg(msg: &JointState) -> Result<Self, InputError> {
         let n = msg.name.len();
         if msg.position.len() != n {
-            return Err(length("position", msg.position.len(), n));
+            return Err(name_length_mismatch("position", msg.position.len(), n));
         }
         for (field, len) in [("velocity", msg.velocity.len()), ("effort", msg.effort.len())] {
             if len != 0 && len != n {
-                return Err(length(field, len, n));
+                return Err(name_length_mismatch(field, len, n));
             }
         }
         let mut arm_rad = [0.0; ARM_DOF];
@@ -37,10 +38,6 @@ impl ArmJoints {
         }
         Ok(Self { arm_rad, torso_m: position(msg, frames::TORSO_LIFT_JOINT)? })
     }
-}
-
-fn length(field: &str, len: usize, names: usize) -> InputError {
-    InputError::LengthMismatch { field: field.into(), len, reference: "name".into(), reference_len: names }
 }
 
 /// The position of `joint` in `msg` (named exactly once, finite).
@@ -52,11 +49,7 @@ fn position(msg: &JointState, joint: &str) -> Result<f64, InputError> {
     if found.next().is_some() {
         return Err(InputError::DuplicateJoint { joint: joint.into() });
     }
-    let value = msg.position[i];
-    if !value.is_finite() {
-        return Err(InputError::NonFinite { field: format!("position[{i}] ({joint})"), value });
-    }
-    Ok(value)
+    finite(|| format!("position[{i}] ({joint})"), msg.position[i])
 }
 
 /// The arm's JointState: `arm_j0..6` then `torso_lift_joint`, stamped `stamp_ns` (the torso's
@@ -72,7 +65,7 @@ pub fn joint_state_msg(
     name.push(frames::TORSO_LIFT_JOINT.into());
     let with = |v: &[f64; ARM_DOF], last: f64| v.iter().copied().chain(std::iter::once(last)).collect();
     JointState {
-        header: epc_msgs::std_msgs::msg::Header { stamp: ns_to_time(stamp_ns), frame_id: String::new() },
+        header: header(stamp_ns, ""),
         name,
         position: with(q_rad, torso_m),
         velocity: with(qd_rad_per_s, 0.0),

@@ -6,7 +6,7 @@
 //! | sensor_msgs/JointState | [`ArmJoints`] (J0..J6 rad, torso m) | joints by name in any order, others ignored; `position` as long as `name`, `velocity`/`effort` empty or as long; each used joint exactly once; used positions finite |
 //! | nav_msgs/Odometry | `odom_from_base` | `header.frame_id` and `child_frame_id` exactly the expected frames; pose finite; orientation a unit quaternion within [`QUATERNION_NORM_TOLERANCE`] (renormalised); twist and covariances unused |
 //! | geometry_msgs/WrenchStamped | [`robot_model::Wrench`] | `header.frame_id` = `ft_sensor_link`; force and torque finite |
-//! | epc_msgs/MechanismKinematics | [`MechanismEstimate`] | `header.frame_id` = the expected frame; `kind` a known constant; numbers finite |
+//! | epc_msgs/MechanismKinematics | [`robot_model::MechanismEstimate`] | `header.frame_id` = the expected frame; `kind` a known constant; numbers finite |
 //! | epc_msgs/JointEquilibriumPoint | [`JepRequest`] | `position` as long as `name`, `stiffness_scale` empty or as long; every float finite (names and limits: `arm_impedance_core`) |
 //! | epc_msgs/ArmState | [`ArmStateSample`] | every float finite |
 //! | epc_msgs/ArmCommand | [`ArmCommandRequest`] | `mode` EFFORT or HOLD; every float finite |
@@ -37,7 +37,6 @@ pub use error::{check_range, InputError};
 pub use finite::{all_finite, first_non_finite};
 pub use geometry::{isometry_from_pose, point_msg, pose_from_isometry, vector_msg, QUATERNION_NORM_TOLERANCE};
 pub use joints::{joint_state_msg, ArmJoints};
-pub use kinematics_estimator_core::MechanismEstimate;
 pub use mechanism::{mechanism_estimate, mechanism_kinematics_msg};
 pub use odometry::{odom_from_base, odometry_msg};
 pub use wrench::{wrench_from_msg, wrench_msg};

@@ -5,23 +5,18 @@
 
 use epc_msgs::epc_msgs::msg::MechanismKinematics;
 use nalgebra::{Point3, Vector3};
-use robot_model::MechanismKind;
+use robot_model::{MechanismEstimate, MechanismKind};
 
+use crate::error::expect_frame;
 use crate::finite::all_finite;
 use crate::geometry::{point_msg, vector_msg};
 use crate::time::{header, time_to_ns};
-use crate::{InputError, MechanismEstimate};
+use crate::InputError;
 
 /// The estimate of a MechanismKinematics in `frame`.
 pub fn mechanism_estimate(msg: &MechanismKinematics, frame: &str) -> Result<MechanismEstimate, InputError> {
     all_finite(msg)?;
-    if msg.header.frame_id != frame {
-        return Err(InputError::WrongFrame {
-            field: "header.frame_id".into(),
-            got: msg.header.frame_id.clone(),
-            expected: frame.into(),
-        });
-    }
+    expect_frame("header.frame_id", &msg.header.frame_id, frame)?;
     let kind = match msg.kind {
         MechanismKinematics::KIND_UNKNOWN => None,
         MechanismKinematics::KIND_ROTARY => Some(MechanismKind::Rotary),

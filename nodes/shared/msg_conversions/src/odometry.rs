@@ -7,6 +7,7 @@ use epc_msgs::geometry_msgs::msg::{PoseWithCovariance, TwistWithCovariance};
 use epc_msgs::nav_msgs::msg::Odometry;
 use nalgebra::Isometry3;
 
+use crate::error::expect_frame;
 use crate::geometry::{isometry_from_pose, pose_from_isometry};
 use crate::time::{header, TimeNs};
 use crate::InputError;
@@ -14,13 +15,8 @@ use crate::InputError;
 /// `odom_from_base` out of an Odometry in `odom_frame` with child `base_frame`.
 pub fn odom_from_base(msg: &Odometry, odom_frame: &str, base_frame: &str) -> Result<Isometry3<f64>, InputError> {
     let pose = isometry_from_pose(&msg.pose.pose, "pose.pose")?;
-    for (field, got, expected) in
-        [("header.frame_id", &msg.header.frame_id, odom_frame), ("child_frame_id", &msg.child_frame_id, base_frame)]
-    {
-        if got != expected {
-            return Err(InputError::WrongFrame { field: field.into(), got: got.clone(), expected: expected.into() });
-        }
-    }
+    expect_frame("header.frame_id", &msg.header.frame_id, odom_frame)?;
+    expect_frame("child_frame_id", &msg.child_frame_id, base_frame)?;
     Ok(pose)
 }
 

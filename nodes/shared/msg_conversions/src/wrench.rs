@@ -6,24 +6,16 @@ use epc_msgs::geometry_msgs::msg::{Wrench as WrenchMsg, WrenchStamped};
 use nalgebra::Vector3;
 use robot_model::{frames, Wrench};
 
-use crate::finite::all_finite;
+use crate::error::expect_frame;
+use crate::finite::all_finite_at;
 use crate::geometry::vector_msg;
 use crate::time::{header, TimeNs};
 use crate::InputError;
 
 /// The wrench of a `ft/wrench` message.
 pub fn wrench_from_msg(msg: &WrenchStamped) -> Result<Wrench, InputError> {
-    all_finite(&msg.wrench).map_err(|e| match e {
-        InputError::NonFinite { field, value } => InputError::NonFinite { field: format!("wrench.{field}"), value },
-        other => other,
-    })?;
-    if msg.header.frame_id != frames::FT_SENSOR {
-        return Err(InputError::WrongFrame {
-            field: "header.frame_id".into(),
-            got: msg.header.frame_id.clone(),
-            expected: frames::FT_SENSOR.into(),
-        });
-    }
+    all_finite_at(&msg.wrench, "wrench")?;
+    expect_frame("header.frame_id", &msg.header.frame_id, frames::FT_SENSOR)?;
     let (f, t) = (&msg.wrench.force, &msg.wrench.torque);
     Ok(Wrench { force_n: Vector3::new(f.x, f.y, f.z), torque_nm: Vector3::new(t.x, t.y, t.z) })
 }

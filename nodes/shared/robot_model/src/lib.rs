@@ -41,7 +41,7 @@ pub use chain::{ChainJoint, SerialChain};
 pub use error::{KinematicsError, Result};
 pub use hook::HookOrientation;
 pub use ik::{IkBudget, IkConfig, IkError, IkMode, IkSolution, IkSolver, IkTolerance};
-pub use mechanism::MechanismKind;
+pub use mechanism::{MechanismEstimate, MechanismKind};
 pub use model::{frames, JointKind, RobotModel, EPC_ROBOT_URDF};
 pub use robot::{RobotKinematics, ARM_DOF, TORQUE_DOF};
 pub use wrench::Wrench;

@@ -54,11 +54,6 @@ impl RobotKinematics {
         &self.arm
     }
 
-    /// The torso lift chain `base_link` -> `torso_link`.
-    pub fn lift(&self) -> &SerialChain {
-        &self.lift
-    }
-
     /// The torso lift's joint name (`torso_lift_joint`).
     pub fn torso_joint(&self) -> &str {
         &self.lift.joints()[0].name

@@ -18,7 +18,7 @@ fn coarse_params() -> WorkspaceParams {
 }
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("epc_kinematics_test_{name}_{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("robot_model_test_{name}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -10,7 +10,7 @@
 //! | [`ArmLoop`]: simulation + arm impedance | 1 kHz | `mock_hardware` + `arm_impedance` (lock step) |
 //! | [`Tracker::push_joints`]: the hook tip into the track | 100 Hz | `kinematics_estimator` on `/joint_states` |
 //! | [`FtAverager`]: the mean of the last 10 ms of F/T samples | 100 Hz | `mock_hardware` `ft/wrench` |
-//! | [`MechanismEstimate::from_track`] | 5 Hz | `kinematics_estimator` `mechanism/kinematics` |
+//! | [`track_estimate`] | 5 Hz | `kinematics_estimator` `mechanism/kinematics` |
 //! | [`CepController::tick`] -> JEP | 10 Hz | `cep_controller` `arm/jep` |
 //!
 //! What the nodes add is transport and their input policy (stale streams, the estimator's
@@ -25,11 +25,11 @@
 
 use arm_impedance_core::{ImpedanceController, ImpedanceGains};
 use cep_controller_core::{CepConfig, CepController, Inputs, PullGoal, StopReason, TickOutput};
-use kinematics_estimator_core::{estimate, EstimatorConfig, MechanismEstimate, Tracker};
+use kinematics_estimator_core::{estimate, track_estimate, EstimatorConfig, Tracker};
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::{hooked_simulation, FtAverager, MechanismTruth, SimConfig, TargetPosition};
 use nalgebra::{Isometry3, Point3, Vector3};
-use robot_model::{HookOrientation, MechanismKind, RobotKinematics, RobotModel, Wrench};
+use robot_model::{HookOrientation, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench};
 
 use crate::{ArmLoop, CompositionError, Result};
 
@@ -274,7 +274,7 @@ impl Trial {
         let track = self.tracker.snapshot();
         let e = estimate(&track.points_xy_m, &self.estimator);
         let wall_us = started.elapsed().as_secs_f64() * 1e6;
-        self.estimate = Some(MechanismEstimate::from_track(&track, Some(&e), to_ns(now_s)));
+        self.estimate = Some(track_estimate(&track, Some(&e), to_ns(now_s)));
         wall_us
     }
 
@@ -370,8 +370,8 @@ fn finish(
     let truth = trial.arm_loop.ground_truth();
     let opening_true = truth.mechanism.as_ref().map_or(0.0, |m| m.opening);
     let track = trial.tracker.snapshot();
-    let final_est = estimate(&track.points_xy_m, &cfg.estimator);
-    let rotary_estimate = final_est.kind == Some(MechanismKind::Rotary);
+    // What the estimator would publish for the whole track (radius and centre only if rotary).
+    let final_est = track_estimate(&track, Some(&estimate(&track.points_xy_m, &cfg.estimator)), 0);
     let stop = rec.last.as_ref().and_then(|o| o.stop.clone());
     let tip0 = trial.world_from_tip0.translation.vector;
     let (radius_true_m, success) = match kind {
@@ -390,7 +390,7 @@ fn finish(
         opening_true,
         opening_estimated: final_est.opening,
         estimated_kind: final_est.kind,
-        radius_estimated_m: if rotary_estimate { final_est.radius_m } else { 0.0 },
+        radius_estimated_m: final_est.radius_m,
         radius_true_m,
         success,
         hooked_at_stop: truth.hook_contact_points > 0,
@@ -399,8 +399,7 @@ fn finish(
         cep_tick_us: rec.cep_tick_us,
         estimate_us: rec.estimate_us,
         jep_slew_limited_periods: trial.arm_loop.controller().slew_limited_periods(),
-        center_estimated_m: rotary_estimate
-            .then(|| Point3::new(final_est.center_m.x, final_est.center_m.y, track.mean_z_m)),
+        center_estimated_m: (final_est.kind == Some(MechanismKind::Rotary)).then_some(final_est.center_odom_m),
         hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(trial.mech0.axis_point_world_m)),
     }
 }

@@ -156,6 +156,13 @@ impl Canvas {
     }
 }
 
+/// A round tick step (1, 2 or 5 x 10^k) of at least `span / divisions`.
+pub fn nice_tick(span: f64, divisions: f64) -> f64 {
+    let raw = span / divisions;
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|t| *t >= raw).unwrap_or(10.0 * p)
+}
+
 /// Maps data coordinates to pixels inside a plot rectangle.
 #[derive(Debug, Clone, Copy)]
 pub struct Axes {
@@ -174,6 +181,24 @@ impl Axes {
         let fx = (x - self.x_range.0) / (self.x_range.1 - self.x_range.0);
         let fy = (y - self.y_range.0) / (self.y_range.1 - self.y_range.0);
         ((l as f64 + fx * (r - l) as f64).round() as i64, (b as f64 - fy * (b - t) as f64).round() as i64)
+    }
+
+    /// Polyline through data points, `width_px` thick (each further pixel one row lower); with
+    /// `clip`, the points are first clamped into the data ranges.
+    pub fn polyline(&self, c: &mut Canvas, pts: &[(f64, f64)], color: Rgb, width_px: i64, clip: bool) {
+        let px = |(x, y): (f64, f64)| {
+            if clip {
+                self.to_px(x.clamp(self.x_range.0, self.x_range.1), y.clamp(self.y_range.0, self.y_range.1))
+            } else {
+                self.to_px(x, y)
+            }
+        };
+        for w in pts.windows(2) {
+            let (a, b) = (px(w[0]), px(w[1]));
+            for d in 0..width_px {
+                c.line(a.0, a.1 + d, b.0, b.1 + d, color);
+            }
+        }
     }
 
     /// Frame, ticks every `x_tick` / `y_tick` with labels, and axis titles.

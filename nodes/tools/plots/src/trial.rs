@@ -13,19 +13,9 @@ const TIP: Rgb = PALETTE[0];
 const CEP: Rgb = PALETTE[2];
 const FIT: Rgb = PALETTE[1];
 
+/// About six ticks over `span`.
 fn nice_tick(span: f64) -> f64 {
-    let raw = span / 6.0;
-    let p = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|t| *t >= raw).unwrap_or(10.0 * p)
-}
-
-fn polyline(c: &mut Canvas, ax: &Axes, pts: &[(f64, f64)], col: Rgb) {
-    for w in pts.windows(2) {
-        let (x0, y0) = ax.to_px(w[0].0, w[0].1);
-        let (x1, y1) = ax.to_px(w[1].0, w[1].1);
-        c.line(x0, y0, x1, y1, col);
-        c.line(x0, y0 + 1, x1, y1 + 1, col);
-    }
+    crate::canvas::nice_tick(span, 6.0)
 }
 
 /// Write the trial's PNG.
@@ -93,8 +83,8 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
     }
     let tip: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.hook_tip_m.x, s.hook_tip_m.y)).collect();
     let cep: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.cep_m.x, s.cep_m.y)).collect();
-    polyline(&mut c, &ax, &cep, CEP);
-    polyline(&mut c, &ax, &tip, TIP);
+    ax.polyline(&mut c, &cep, CEP, 2, false);
+    ax.polyline(&mut c, &tip, TIP, 2, false);
     let legend = [(TIP, "HOOK TIP"), (CEP, "CEP"), (FIT, "FITTED CIRCLE, CENTRE"), (RED, "TRUE HINGE")];
     for (i, (col, label)) in legend.iter().enumerate() {
         let y = 100 + 24 * i as i64;
@@ -115,8 +105,8 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
     fx.draw_frame(&mut c, nice_tick(end), nice_tick(fmax), "TIME (S)", "WRIST FORCE (N)");
     let f: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t_s, s.force_n)).collect();
     let th: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t_s, s.force_threshold_n)).collect();
-    polyline(&mut c, &fx, &th, RED);
-    polyline(&mut c, &fx, &f, TIP);
+    fx.polyline(&mut c, &th, RED, 2, false);
+    fx.polyline(&mut c, &f, TIP, 2, false);
     for (i, (col, label)) in [(TIP, "|F|"), (RED, "F_TH, EQ. (7)(8)")].iter().enumerate() {
         let y = 100 + 24 * i as i64;
         c.fill_rect(1180, y, 1200, y + 12, *col);

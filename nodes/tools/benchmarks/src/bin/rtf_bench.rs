@@ -42,7 +42,7 @@ fn main() -> anyhow::Result<()> {
     let steps = step_us.len();
     let sim_s = arm.time_s();
     step_us.sort_by(f64::total_cmp);
-    let q = |p: f64| step_us[((steps - 1) as f64 * p) as usize];
+    let q = |p: f64| benchmarks::percentile(&step_us, p);
     let mean = step_us.iter().sum::<f64>() / steps as f64;
     println!("machine: {}", benchmarks::machine());
     println!("in-process sim + impedance (ArmLoop), JEP every {JEP_PERIOD_S} s: {steps} steps, {sim_s:.1} s simulated in {wall_s:.2} s wall");

@@ -51,7 +51,7 @@ fn main() {
     let wall = t_all.elapsed().as_secs_f64();
     let stats = |v: &mut Vec<f64>| {
         v.sort_by(|a, b| a.total_cmp(b));
-        (v[v.len() / 2], v[(v.len() * 99) / 100], v.iter().sum::<f64>() / v.len() as f64)
+        (benchmarks::percentile(v, 0.5), benchmarks::percentile(v, 0.99), v.iter().sum::<f64>() / v.len() as f64)
     };
     let (m, p99, mean) = stats(&mut step_us);
     let (lm, lp99, lmean) = stats(&mut loop_us);

@@ -40,10 +40,7 @@ impl Stats {
     }
     fn row(&mut self) -> String {
         self.times_us.sort_by(|a, b| a.total_cmp(b));
-        let pct = |p: f64| {
-            let i = ((self.times_us.len() as f64 - 1.0) * p).round() as usize;
-            self.times_us.get(i).copied().unwrap_or(f64::NAN)
-        };
+        let pct = |p: f64| benchmarks::percentile(&self.times_us, p);
         let mean = self.times_us.iter().sum::<f64>() / self.times_us.len().max(1) as f64;
         format!(
             "| {:<28} | {:>7.2}% | {:>10.1} | {:>10.1} | {:>10.1} | {:>9} |",

@@ -27,17 +27,6 @@ const MARK: Rgb = [110, 110, 110];
 /// The settling band the step-response test uses (deg).
 const BAND_DEG: f64 = 0.5;
 
-/// Polyline of data points, clipped to the axes' ranges, `width_px` thick.
-fn polyline(c: &mut Canvas, ax: &Axes, pts: &[(f64, f64)], color: Rgb, width_px: i64) {
-    let clip = |(x, y): (f64, f64)| ax.to_px(x.clamp(ax.x_range.0, ax.x_range.1), y.clamp(ax.y_range.0, ax.y_range.1));
-    for w in pts.windows(2) {
-        let (a, b) = (clip(w[0]), clip(w[1]));
-        for d in 0..width_px {
-            c.line(a.0, a.1 + d, b.0, b.1 + d, color);
-        }
-    }
-}
-
 /// Dashed straight segment in data coordinates (8 px on, 6 px off).
 fn dashed(c: &mut Canvas, ax: &Axes, from: (f64, f64), to: (f64, f64), color: Rgb, width_px: i64) {
     let (a, b) = (ax.to_px(from.0, from.1), ax.to_px(to.0, to.1));
@@ -72,9 +61,7 @@ fn band(c: &mut Canvas, ax: &Axes, x0: f64, x1: f64, lo: f64, hi: f64, color: Rg
 
 /// A tick step giving about 4-8 ticks over `span`.
 fn nice_tick(span: f64) -> f64 {
-    let raw = span / 5.0;
-    let p = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|s| *s >= raw).unwrap_or(10.0 * p)
+    plots::canvas::nice_tick(span, 5.0)
 }
 
 fn legend(c: &mut Canvas, x: i64, y: i64, items: &[(Rgb, bool, &str)]) {
@@ -178,7 +165,7 @@ fn step_response(out: &Path) -> anyhow::Result<()> {
             dashed(&mut c, &ax, (ts, ax.y_range.0), (ts, ax.y_range.1), MARK, 1);
         }
         let q_pts: Vec<(f64, f64)> = samples.iter().map(|s| (s.time_s, s.q_rad[joint].to_degrees())).collect();
-        polyline(&mut c, &ax, &q_pts, color, 2);
+        ax.polyline(&mut c, &q_pts, color, 2, true);
         for seg in jep_pts.chunk_by(|a, b| a.1 == b.1) {
             dashed(&mut c, &ax, (seg[0].0 - 1e-3, seg[0].1), (seg[seg.len() - 1].0, seg[0].1), BLACK, 2);
         }
@@ -192,7 +179,7 @@ fn step_response(out: &Path) -> anyhow::Result<()> {
         }
         let e_pts: Vec<(f64, f64)> =
             samples.iter().map(|s| (s.time_s, (s.q_rad[joint] - s.jep_rad[joint]).to_degrees())).collect();
-        polyline(&mut c, &ax, &e_pts, color, 2);
+        ax.polyline(&mut c, &e_pts, color, 2, true);
         let s1 = settle_s(joint, steps_s[0], steps_s[1]);
         let s2 = settle_s(joint, steps_s[1], end_s);
         let text = format!("in band {s1:.2} s / {s2:.2} s after step");
@@ -292,7 +279,7 @@ fn stiffness(out: &Path) -> anyhow::Result<()> {
     for i in 0..5 {
         dashed(&mut c, &ax, (force_on_s, predicted_deg[i]), (end_s, predicted_deg[i]), PALETTE[i], 1);
         let pts: Vec<(f64, f64)> = course.iter().map(|(t, q)| (*t, (q[i] - q_eq[i]).to_degrees())).collect();
-        polyline(&mut c, &ax, &pts, PALETTE[i], 2);
+        ax.polyline(&mut c, &pts, PALETTE[i], 2, true);
         let (x, y) = ax.to_px(end_s, measured_deg[i]);
         c.text(x + 8, y - 7, &format!("J{i}"), 2, PALETTE[i]);
     }

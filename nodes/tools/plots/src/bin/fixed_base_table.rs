@@ -52,7 +52,7 @@ fn percentiles(v: &mut [f64]) -> String {
         return "no calls".into();
     }
     v.sort_by(f64::total_cmp);
-    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    let q = |p: f64| benchmarks::percentile(v, p);
     format!("median {:.0} us, p99 {:.0} us, max {:.0} us ({} calls)", q(0.5), q(0.99), v[v.len() - 1], v.len())
 }
 
@@ -131,7 +131,8 @@ fn main() -> anyhow::Result<()> {
         plot_trial(&r, &png).with_context(|| format!("plotting {}", png.display()))?;
     }
     md.push_str(&format!(
-        "\nWall time per call on this machine: CEP tick (IK included) {}; estimate (fit over the whole track) {}.\n",
+        "\nWall time (the table's column and per call) on {}: CEP tick (IK included) {}; estimate (fit over the whole track) {}.\n",
+        benchmarks::machine(),
         percentiles(&mut ticks),
         percentiles(&mut fits)
     ));
