@@ -15,8 +15,7 @@ file="$repo/urdf/mechanisms/$mechanism.urdf"
 hook="${2:-$(sed -n 's/.*<epc_mechanism[^>]* hook="\([a-z]*\)".*/\1/p' "$file" | head -n 1)}"
 bash launch_scripts/install_deps.sh
 bash launch_scripts/setup_python.sh "$repo/.venv"
-cargo fetch --locked
-cargo build --locked --offline -p mock_hardware -p arm_impedance -p kinematics_estimator -p cep_controller
+cargo build --locked -p mock_hardware -p arm_impedance -p kinematics_estimator -p cep_controller
 export AMENT_PREFIX_PATH="$repo/.venv" EPC_LOG_DIR="$repo/out/logs"
 echo "== opening $mechanism with the hook $hook (logs in out/logs)"
 bash launch_scripts/netns_run.sh bash -c '

@@ -9,7 +9,7 @@
 # DDS: run it inside launch_scripts/netns_run.sh to keep traffic on a private loopback.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
-bin="${EPC_BIN_DIR:-$repo/target/debug}"
+bin="${EPC_BIN_DIR:-${CARGO_TARGET_DIR:-$repo/target}/debug}"
 mechanism="${1:-right_door_1}"
 shift || true
 [ "${1:-}" = "--" ] && shift

@@ -26,6 +26,6 @@ cargo build --locked --offline --workspace --exclude ik_bench --bins --tests
 step "cargo test (in a private network namespace)"
 bash launch_scripts/netns_run.sh cargo test --locked --offline --workspace --exclude ik_bench
 step "pytest: rclpy harness against the Rust nodes (in a private network namespace)"
-export AMENT_PREFIX_PATH="$repo/.venv" EPC_BIN_DIR="$repo/target/debug"
+export AMENT_PREFIX_PATH="$repo/.venv" EPC_BIN_DIR="${CARGO_TARGET_DIR:-$repo/target}/debug"
 bash launch_scripts/netns_run.sh "$repo/.venv/bin/python" -m pytest -q -p no:cacheprovider tests/python
 step "all tests passed"

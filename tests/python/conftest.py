@@ -106,5 +106,16 @@ def spin_until(node, predicate, timeout=10.0, period=0.02):
     return predicate()
 
 
+def repeat_until(node, action, predicate, timeout=10.0, period=0.05):
+    """Run action() every `period` s, spinning `node` in between, until predicate() is true or
+    `timeout` s have passed; returns whether it became true. For publishing until a node reacts:
+    the first messages may go out before discovery, and a rate-limited log needs repeats."""
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        action()
+        spin_until(node, predicate, period)
+    return predicate()
+
+
 def wait_for_node(node, name, namespace, timeout=10.0):
     return spin_until(node, lambda: (name, namespace) in node.get_node_names_and_namespaces(), timeout)

@@ -114,7 +114,9 @@ def test_a_jep_within_the_margin_is_clamped_beyond_it_or_non_finite_rejected_kee
     np.testing.assert_allclose(c.effort, law(arm, q, np.zeros(7), clamped, kd=kd), atol=1e-6)
     assert "arm_j0" in p.text() and "arm_j3" in p.text()
     for far in (np.radians([200.0, 20.0, 0.0, 10.0, 0.0, 0.0, 0.0]), [1e9, 0.3, 0.0, 0.5, 0.0, 0.0, 0.0]):
-        h.send_jep_until(lambda: "beyond the joint limits" in p.text() and "keeping the previous JEP" in p.text(), far)
+        # The rejection names the value (the core prints it to 4 decimals), so each case waits for its own.
+        words = f"{far[0]:.4f} rad is beyond the joint limits"
+        h.send_jep_until(lambda: words in p.text() and "keeping the previous JEP" in p.text(), far)
         c = h.command_for(q, np.zeros(7))
         np.testing.assert_allclose(c.effort, law(arm, q, np.zeros(7), clamped, kd=kd), atol=1e-6)
     h.send_jep_until(lambda: "not finite" in p.text(), [math.nan] + [0.0] * 6)

@@ -22,7 +22,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from conftest import spin_until
+from conftest import repeat_until, spin_until
 from urdf_gravity import Arm
 
 ARM_JOINTS = [f"arm_j{i}" for i in range(7)]
@@ -299,22 +299,21 @@ def test_malformed_inputs_are_refused_naming_the_field_and_the_pull_goes_on(harn
            (2, od_quat, "not a unit quaternion"), (3, mk_kind, "field `kind` = 7"), (3, mk_frame, "is `map`; expected `odom`"),
            (0, js_short, "joint `torso_lift_joint` is missing")]
     for pub_index, msg, words in bad:
-        deadline = time.monotonic() + 10
-        while words not in h.proc.text() and time.monotonic() < deadline:
-            h.pubs[pub_index].publish(msg)
-            spin_until(h.node, lambda: False, 0.05)
-        assert words in h.proc.text(), (words, h.proc.text()[-3000:])
+        logged = repeat_until(h.node, lambda: h.pubs[pub_index].publish(msg), lambda: words in h.proc.text())
+        assert logged, (words, h.proc.text()[-3000:])
     # A pull with every kind of bad message between the good ones (20 Hz) for 1 s.
     handle = h.send()
     assert handle.accepted
     assert spin_until(h.node, lambda: len(h.jeps) >= 2, 20), h.proc.text()[-2000:]
-    n, end = len(h.jeps), time.monotonic() + 1.0
+    n, k, end = len(h.jeps), len(h.ceps), time.monotonic() + 1.0
     while time.monotonic() < end:
         for pub_index, msg, _ in bad:
             h.pubs[pub_index].publish(msg)
         spin_until(h.node, lambda: False, 0.05)
     assert len(h.jeps) >= n + 7, f"{len(h.jeps) - n} JEPs in 1 s"
-    assert any(c.mode == CartesianEquilibriumPoint.MODE_PULL for c in h.ceps), "the rotary estimate was lost"
+    # Judged on the CEPs of that second only (the ones before it pulled with the estimate already).
+    assert any(c.mode == CartesianEquilibriumPoint.MODE_PULL for c in h.ceps[k:]), (
+        "the rotary estimate was lost", [c.mode for c in h.ceps[k:]])
     cancel = handle.cancel_goal_async()
     assert spin_until(h.node, cancel.done, 10)
     assert h.result(handle).result.stop_reason == R.STOP_CANCELED

@@ -14,7 +14,7 @@ from std_msgs.msg import Float64 as std_msgs_Float64
 from epc_msgs.msg import JointEquilibriumPoint
 from epc_msgs.srv import ApplyWrench, ResetSimulation
 
-from conftest import spin_until
+from conftest import repeat_until, spin_until
 from urdf_gravity import Arm
 
 JOINTS = [f"arm_j{i}" for i in range(7)]
@@ -189,11 +189,8 @@ def test_a_torso_target_out_of_reach_is_refused_and_the_last_one_kept(robot):
     with the reason; the torso keeps its last target (it does not move)."""
     pub, start_z = robot.torso_publisher()
     for bad, words in ((5.0, "torso/command 5 m refused"), (-1.0, "torso/command -1 m refused"), (math.nan, "`data` is NaN")):
-        deadline = time.monotonic() + 10
-        while words not in robot.hw.text() and time.monotonic() < deadline:
-            pub.publish(std_msgs_Float64(data=bad))
-            spin_until(robot.node, lambda: False, 0.05)
-        assert words in robot.hw.text(), robot.hw.text()[-2000:]
+        logged = repeat_until(robot.node, lambda: pub.publish(std_msgs_Float64(data=bad)), lambda: words in robot.hw.text())
+        assert logged, robot.hw.text()[-2000:]
     assert "keeping the last target" in robot.hw.text()
     robot.wait_sim(1.0)
     assert abs(robot.truth[-1].position[7] - start_z) < 1e-3, (robot.truth[-1].position[7], start_z)

@@ -22,7 +22,7 @@ from std_srvs.srv import Trigger
 
 from epc_msgs.msg import MechanismKinematics
 
-from conftest import spin_until
+from conftest import repeat_until, spin_until
 from urdf_gravity import Arm
 
 ARM_JOINTS = [f"arm_j{i}" for i in range(7)]
@@ -270,11 +270,8 @@ def test_bad_joint_states_and_odometry_are_rejected_naming_the_field_and_do_not_
     assert spin_until(node, lambda: "position[4] (arm_j3)" in h.log() and "not finite" in h.log(), 5), h.log()
 
     def until_logged(text, **kw):
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and text not in h.log():
-            h.publish(*poses[half - 1], advance=False, **kw)
-            spin_until(node, lambda: False, 0.1)
-        assert text in h.log(), h.log()
+        assert repeat_until(node, lambda: h.publish(*poses[half - 1], advance=False, **kw), lambda: text in h.log(),
+                            period=0.1), h.log()
 
     until_logged("joint `torso_lift_joint` is missing", joint_msg=JointState(name=ARM_JOINTS, position=list(Q)))
     until_logged("field `position` has 7 values but `name` has 8", joint_msg=JointState(name=NAMES, position=list(Q)))
@@ -301,11 +298,8 @@ def test_odometry_needs_the_exact_frames_and_a_unit_quaternion_the_one_odometry_
     h.start(*poses[0])
 
     def until_logged(text, msg):
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and text not in h.log():
-            h.publish(*poses[0], advance=False, odom_msg=msg, joints=False)
-            spin_until(node, lambda: False, 0.1)
-        assert text in h.log(), h.log()
+        assert repeat_until(node, lambda: h.publish(*poses[0], advance=False, odom_msg=msg, joints=False),
+                            lambda: text in h.log(), period=0.1), h.log()
 
     empty_child = Odometry()
     empty_child.header.frame_id = "odom"

@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header, String
 from std_srvs.srv import SetBool, Trigger
 
-from conftest import spin_until, wait_for_node
+from conftest import repeat_until, spin_until, wait_for_node
 
 
 def start_echo(spawn, ns, *ros_args):
@@ -32,13 +32,8 @@ def call(node, future, timeout=10.0):
 
 
 def publish_until(node, pub, msg, predicate, timeout=15.0):
-    """Publish `msg` every 0.25 s until predicate() holds (discovery may lag the first ones)."""
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        if pub.get_subscription_count() > 0:
-            pub.publish(msg)
-        spin_until(node, predicate, 0.25)
-    return predicate()
+    """Publish `msg` every 0.25 s, once a reader has matched, until predicate() holds."""
+    return repeat_until(node, lambda: pub.get_subscription_count() > 0 and pub.publish(msg), predicate, timeout, 0.25)
 
 
 def echo_once(node, msg_type, in_topic, out_topic, msg, timeout=15.0):
