@@ -21,9 +21,7 @@ fn hinge() -> Point3<f64> {
 fn one_tick_with_radial_force(f_rad: f64) -> (Vector3<f64>, TickOutput) {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let odom_from_w = ctl.odom_from_w().unwrap();
+    let (mut ctl, odom_from_w) = rig.started(&q, HookOrientation::Up);
     let est = rotary_estimate(&odom_from_w, hinge(), Vector3::z(), 0.0, 0.05);
     let force_w = Vector3::new(20.0, -f_rad, 0.0);
     let out = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &odom_from_w, force_w), Some(est))).unwrap();
@@ -34,9 +32,7 @@ fn one_tick_with_radial_force(f_rad: f64) -> (Vector3<f64>, TickOutput) {
 fn frame_w_is_the_documented_frame_at_the_start_hook_tip() {
     for rig in [Rig::identity(), Rig::moved_base()] {
         let q = rig.start_q(HookOrientation::Up);
-        let mut ctl = rig.controller();
-        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-        let got = ctl.odom_from_w().unwrap();
+        let (_, got) = rig.started(&q, HookOrientation::Up);
         let want = rig.documented_odom_from_w(&q);
         assert!((got.translation.vector - want.translation.vector).norm() < 1e-9);
         assert!(got.rotation.angle_to(&want.rotation) < 1e-9);
@@ -104,9 +100,7 @@ fn pulls_straight_towards_the_robot_until_the_estimate_is_usable() {
         vec![None, Some(MechanismEstimate::unknown(50_000_000)), Some(few), Some(stale), Some(nan)]
     };
     for i in 0..5 {
-        let mut ctl = rig.controller();
-        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-        let ow = ctl.odom_from_w().unwrap();
+        let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
         let est = unusable(&ow)[i];
         // Radial force present: with hook Up and no usable estimate there is no radial term.
         let w = rig.wrench(&q, &ow, Vector3::new(20.0, 12.0, 0.0));
@@ -129,9 +123,7 @@ fn tangent_sign_follows_the_estimated_axis() {
     // (hinge y in w, axis z, expected v_tan): right hinge, counter-clockwise from above -> the
     // handle comes towards the robot; flipping the axis flips v_tan; a left hinge needs -z.
     for (hy, az, want_x) in [(-0.5, 1.0, -1.0), (-0.5, -1.0, 1.0), (0.5, -1.0, -1.0), (0.5, 1.0, 1.0)] {
-        let mut ctl = rig.controller();
-        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-        let ow = ctl.odom_from_w().unwrap();
+        let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
         let est = rotary_estimate(&ow, Point3::new(0.0, hy, 0.0), Vector3::new(0.0, 0.0, az), 0.0, 0.05);
         let w = rig.wrench(&q, &ow, Vector3::new(0.0, 5.0 * hy.signum(), 0.0)); // F_rad = 5 N
         let out = ctl.tick(&rig.inputs(0.1, &q, w, Some(est))).unwrap();
@@ -143,9 +135,7 @@ fn tangent_sign_follows_the_estimated_axis() {
         assert!((out.cep_w.translation.x - 0.01 * want_x).abs() < 1e-9);
     }
     // Axis unusable (horizontal): the sign continues the straight pull (-x_w).
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     let est = rotary_estimate(&ow, Point3::new(0.0, 0.5, 0.0), Vector3::x(), 0.0, 0.05);
     let out = ctl.tick(&rig.inputs(0.1, &q, Wrench::zero(), Some(est))).unwrap();
     assert!((out.v_tan_w - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-9, "{:?}", out.v_tan_w);
@@ -155,9 +145,7 @@ fn tangent_sign_follows_the_estimated_axis() {
 fn prismatic_estimate_pulls_along_its_direction_towards_the_robot() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     // Direction given pointing away from the robot: the sign is taken towards the robot.
     let dir = Vector3::new(1.0, 0.2, 0.0).normalize();
     let est = prismatic_estimate(&ow, dir, 0.05, 0.05);
@@ -171,9 +159,7 @@ fn prismatic_estimate_pulls_along_its_direction_towards_the_robot() {
 fn hook_left_presses_towards_its_finger_without_a_rotary_estimate() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Left);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Left), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Left);
     // Finger +y_w, so v_rad = -y_w; no force: F_rad = 0 < 5 N, the CEP moves 1 cm towards the
     // finger side (+y_w) while pulling 1 cm along -x_w.
     let out = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0)), None)).unwrap();
@@ -187,9 +173,7 @@ fn hook_left_presses_towards_its_finger_without_a_rotary_estimate() {
 fn force_threshold_latches_at_t_mv() {
     let rig = Rig::identity();
     let q0 = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q0, HookOrientation::Up);
     // A stiff arm: the measured posture is the previous JEP, so the hook follows the CEP.
     // |F| = 20 N, except 55 N at tick 3 (below 80 N: no stop before t_mv) and 55 N on the tick
     // after t_mv (above the latched 20 + 30 = 50 N: stop).
@@ -228,9 +212,7 @@ fn force_above_80n_stops_before_t_mv_and_holds() {
     assert_eq!(force_threshold_n(Some(70.0), &CepConfig::default()), 80.0);
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     let a = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &ow, Vector3::new(79.0, 0.0, 0.0)), None)).unwrap();
     assert!(a.stop.is_none());
     let b = ctl.tick(&rig.inputs(0.2, &q, rig.wrench(&q, &ow, Vector3::new(81.0, 0.0, 0.0)), None)).unwrap();
@@ -247,9 +229,7 @@ fn force_above_80n_stops_before_t_mv_and_holds() {
 fn hook_slipped_after_more_than_1s_below_1n() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     let low = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, 0.0));
     let firm = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     // 0.8 s low, one firm tick (resets the timer), then low again from t = 1.0 s.
@@ -274,9 +254,7 @@ fn hook_slipped_after_more_than_1s_below_1n() {
 fn non_finite_input_holds_the_cep_then_times_out() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     let a = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
     let mut bad_q = q;
@@ -362,9 +340,7 @@ fn goal_opening_stops_the_pull_and_no_goal_continues() {
 fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
     for rig in [Rig::identity(), Rig::moved_base()] {
         let q0 = rig.start_q(HookOrientation::Up);
-        let mut ctl = rig.controller();
-        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
-        let ow = ctl.odom_from_w().unwrap();
+        let (mut ctl, ow) = rig.started(&q0, HookOrientation::Up);
         let est = rotary_estimate(&ow, hinge(), Vector3::z(), 0.0, 0.05);
         // Stiff arm (q = previous JEP) with F_rad held at 5 N and 15 N resisting the opening:
         // the CEP walks the door's arc. The task frame for the wrench is computed here from the
@@ -412,9 +388,7 @@ fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
 fn cancel_holds_the_last_jep() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     let a = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
     ctl.cancel();
@@ -430,9 +404,7 @@ fn cancel_holds_the_last_jep() {
 fn leaving_the_workspace_stops_after_ik_fail_limit_ticks() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let mut ctl = rig.controller();
-    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
-    let ow = ctl.odom_from_w().unwrap();
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     // Straight pull towards the robot: the CEP reaches the torso after ~45 ticks.
     let mut last_move = None;

@@ -44,6 +44,15 @@ impl Rig {
         CepController::new(&self.model, CepConfig::default()).unwrap()
     }
 
+    /// A default controller started at t = 0 on `goal(hook)` at posture `q` with no force, and its
+    /// frame w (`odom_from_w`).
+    pub fn started(&self, q: &[f64; 7], hook: HookOrientation) -> (CepController, Isometry3<f64>) {
+        let mut ctl = self.controller();
+        ctl.start(goal(hook), &self.inputs(0.0, q, Wrench::zero(), None)).unwrap();
+        let odom_from_w = ctl.odom_from_w().unwrap();
+        (ctl, odom_from_w)
+    }
+
     pub fn controller_with(&self, cfg: CepConfig) -> CepController {
         CepController::new(&self.model, cfg).unwrap()
     }
