@@ -8,6 +8,10 @@ command -v unshare >/dev/null || need+=(util-linux)
 command -v cc >/dev/null || need+=(gcc)
 command -v c++ >/dev/null || need+=(g++)
 command -v python3.11 >/dev/null || command -v python3 >/dev/null || need+=(python3 python3-venv)
+# Visual odometry: the `opencv` crate links the system OpenCV 4.6 and generates its bindings
+# with libclang.
+[ -f /usr/include/opencv4/opencv2/core.hpp ] || need+=(libopencv-dev)
+ls /usr/lib/llvm-*/lib/libclang.so* >/dev/null 2>&1 || need+=(clang libclang-dev)
 if [ ${#need[@]} -gt 0 ]; then
   echo "[install_deps] apt-get install ${need[*]}"
   export DEBIAN_FRONTEND=noninteractive
