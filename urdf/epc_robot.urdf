@@ -44,9 +44,12 @@
 
   Choices not given by the sources (plausible values, documented guesses):
   - masses/inertias: arm ~6.4 kg total (upper arm 2.3 kg, forearm 1.9 kg incl. actuators, wrist
-    0.65 kg, sensor+hook 0.22 kg), torso carriage 8 kg, base 50 kg, wheels 1.5 kg.
+    0.65 kg, sensor+hook 0.22 kg), torso carriage 8 kg, base 80 kg with its batteries (the inertia scaled from 50 kg), wheels
+    1.5 kg.
   - effort limits [40 40 20 20 5 5 5] Nm (MEKA A1 SEA class), velocity 2-3 rad/s.
-  - base 0.60 x 0.50 m footprint incl. four 0.15 m radius Mecanum wheels; torso travel 0.80 m at
+  - base 0.70 x 0.50 m footprint incl. four 0.15 m radius Mecanum wheels at x = +-0.20 m,
+    y = +-0.215 m (a 0.40 m wheelbase: an 80 N pull at the hook's ~1 m height tips the robot
+    at no less than twice that force, measured in mock_hardware_core's tests); torso travel 0.80 m at
     0.08 m/s; front camera pitched down 0.35 rad; laser tilt +-0.8 rad.
 -->
 <robot name="epc_robot">
@@ -61,8 +64,8 @@
   <link name="base_link">
     <inertial>
       <origin xyz="-0.01 0 0.32" rpy="0 0 0"/>
-      <mass value="50"/>
-      <inertia ixx="3.2" ixy="0" ixz="0" iyy="3.6" iyz="0" izz="2.4"/>
+      <mass value="80"/>
+      <inertia ixx="5.1" ixy="0" ixz="0" iyy="5.8" iyz="0" izz="3.8"/>
     </inertial>
     <visual name="base_body">
       <origin xyz="0 0 0.25" rpy="0 0 0"/>
@@ -86,7 +89,7 @@
   <joint name="wheel_fl_joint" type="continuous">
     <parent link="base_link"/>
     <child link="wheel_fl_link"/>
-    <origin xyz="0.15 0.215 0.15" rpy="0 0 0"/>
+    <origin xyz="0.2 0.215 0.15" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit effort="20" velocity="12"/>
   </joint>
@@ -109,7 +112,7 @@
   <joint name="wheel_fr_joint" type="continuous">
     <parent link="base_link"/>
     <child link="wheel_fr_link"/>
-    <origin xyz="0.15 -0.215 0.15" rpy="0 0 0"/>
+    <origin xyz="0.2 -0.215 0.15" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit effort="20" velocity="12"/>
   </joint>
@@ -132,7 +135,7 @@
   <joint name="wheel_rl_joint" type="continuous">
     <parent link="base_link"/>
     <child link="wheel_rl_link"/>
-    <origin xyz="-0.15 0.215 0.15" rpy="0 0 0"/>
+    <origin xyz="-0.2 0.215 0.15" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit effort="20" velocity="12"/>
   </joint>
@@ -155,7 +158,7 @@
   <joint name="wheel_rr_joint" type="continuous">
     <parent link="base_link"/>
     <child link="wheel_rr_link"/>
-    <origin xyz="-0.15 -0.215 0.15" rpy="0 0 0"/>
+    <origin xyz="-0.2 -0.215 0.15" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit effort="20" velocity="12"/>
   </joint>

@@ -4,6 +4,7 @@
 use serde::Deserialize;
 
 use crate::error::{Result, SimError};
+use crate::omni_base::OmniBaseParams;
 
 pub use robot_model::{ARM_DOF, TORQUE_DOF};
 
@@ -37,10 +38,12 @@ impl SeaParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BaseMode {
-    /// Fixed to the world at `base_pose_world` (the only mode so far; a driven omni base would be
-    /// a kinematic root body moved by its wheel model each step).
+    /// Fixed to the world at `base_pose_world` (the fixed-base trials).
     #[default]
     Fixed,
+    /// The omnidirectional base: the free root body of the multibody on its four Mecanum wheel
+    /// contacts, driven by `cmd_vel` ([`crate::omni_base`]).
+    Omni,
 }
 
 /// Configuration of [`crate::Simulation`]. `Default` is the documented model.
@@ -58,6 +61,8 @@ pub struct SimConfig {
     pub base_mode: BaseMode,
     /// Base pose in the world: x (m), y (m), yaw (rad). Default (0, 0, 0).
     pub base_pose_world: [f64; 3],
+    /// The omni base's drive, contacts, slip and odometry (used with `base_mode: omni`).
+    pub base: OmniBaseParams,
     /// SEA parameters of J0..J6 (crate docs for the numbers and their sources).
     pub sea: [SeaParams; ARM_DOF],
     /// Damping ratio of the inner torque loop (J0..J4), joint held. Default 1/sqrt(2), so the
@@ -152,6 +157,7 @@ impl Default for SimConfig {
             urdf_text: None,
             base_mode: BaseMode::Fixed,
             base_pose_world: [0.0; 3],
+            base: OmniBaseParams::default(),
             sea: DEFAULT_SEA,
             torque_loop_damping_ratio: std::f64::consts::FRAC_1_SQRT_2,
             position_servo_bandwidth_hz: 30.0,
@@ -212,6 +218,7 @@ impl SimConfig {
             return Err(bad("urdf_text", "give at most one of urdf_path and urdf_text"));
         }
         finite_all("base_pose_world", &self.base_pose_world)?;
+        self.base.validate()?;
         // A discrete 1 kHz loop is well behaved while omega * dt stays small.
         let max_bw_hz = 0.5 / (2.0 * std::f64::consts::PI * self.dt_s);
         for (i, p) in self.sea.iter().enumerate() {

@@ -7,8 +7,8 @@
 //! # Physics
 //! rapier3d-f64 0.36, `dt_s` = 1 ms set explicitly, gravity (0, 0, -9.81) m/s^2. One
 //! reduced-coordinate multibody built from `urdf/epc_robot.urdf` through
-//! [`robot_model::RobotModel`] ([`world`]): `base_link` is the root body (fixed now,
-//! [`BaseMode::Fixed`]; a driven planar base would make it a kinematic root),
+//! [`robot_model::RobotModel`] ([`world`]): `base_link` is the root body (fixed with [`BaseMode::Fixed`]; with [`BaseMode::Omni`] the free root on four Mecanum wheel
+//! contacts, [`omni_base`]),
 //! `torso_lift_joint` prismatic, `arm_j0..arm_j6` revolute with the URDF limits as rapier joint
 //! limits. Fixed joints (F/T sensor, hook, cameras), the wheels and the laser tilt are frozen
 //! at zero and merged into their parent body (URDF inertials summed, full inertia tensors).
@@ -95,6 +95,7 @@ pub mod config;
 pub mod error;
 pub mod ft;
 pub mod mechanism;
+pub mod omni_base;
 pub mod scenario;
 pub mod sea;
 pub mod sim;
@@ -104,6 +105,7 @@ pub use config::{BaseMode, SeaParams, SimConfig, ARM_DOF, DEFAULT_SEA, TORQUE_DO
 pub use error::{Result, SimError};
 pub use ft::FtAverager;
 pub use mechanism::{MechanismKind, MechanismSpec, PlacedMechanism};
+pub use omni_base::{OmniBase, OmniBaseParams, PlanarPose, PlanarTwist, WheelOdometry};
 pub use scenario::{hooked_simulation, hooked_start, load_mechanism, HookedStart, TargetPosition};
 pub use sim::{ArmCommand, ArmCommandMode, ArmState, GroundTruth, MechanismTruth, Simulation, TORSO_LIMIT_MARGIN_M};
 pub use world::{ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP};

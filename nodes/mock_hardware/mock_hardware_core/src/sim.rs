@@ -10,7 +10,9 @@
 //! 3. the new motor angles become the rest angles of rapier's implicit joint springs
 //!    (stiffness `k_s`), so the joint sees `tau_s = k_s (theta_m - q)` integrated implicitly
 //!    (stable on the light wrist links); the torso's kinematic DoF gets its profile velocity;
-//!    user forces are cleared and the active external wrenches re-applied;
+//!    user forces are cleared and the active external wrenches re-applied; with the omni base,
+//!    its drive, slip process and wheel-floor contacts put their forces on the base body
+//!    ([`crate::omni_base`]);
 //! 4. rapier steps; the sensors are sampled (seeded Gaussian noise) into [`ArmState`].
 
 // Per-joint state lives in parallel fixed-size arrays indexed by joint number.
@@ -22,9 +24,10 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d_f64::prelude::*;
 use robot_model::{epc_arm_chain, frames, RobotModel, SerialChain, GRAVITY_Z_UP_M_PER_S2};
 
-use crate::config::{SimConfig, ARM_DOF, TORQUE_DOF};
+use crate::config::{BaseMode, SimConfig, ARM_DOF, TORQUE_DOF};
 use crate::error::{Result, SimError};
 use crate::mechanism::{self, MechanismBodies, MechanismKind, PlacedMechanism};
+use crate::omni_base::{ContactKinematics, OmniBase, PlanarPose, PlanarTwist, WheelGeometry, WHEELS, WHEEL_JOINTS};
 use crate::sea::{self, MotorState, TorqueLoopGains};
 use crate::world::{to_glam, to_isometry, to_na, RobotWorld};
 
@@ -139,6 +142,10 @@ pub struct GroundTruth {
     pub torso_target_m: f64,
     /// Pose of `base_link` in the world.
     pub world_from_base_link: Isometry3<f64>,
+    /// Velocity of the `base_link` origin (world, m/s).
+    pub base_linear_velocity_world_m_per_s: Vector3<f64>,
+    /// Angular velocity of the base (world, rad/s).
+    pub base_angular_velocity_world_rad_per_s: Vector3<f64>,
     /// Pose of `torso_link` (the paper's frame l) in the world.
     pub world_from_torso_link: Isometry3<f64>,
     /// Pose of `ft_sensor_link` in the world.
@@ -193,6 +200,8 @@ pub struct Simulation {
     wrenches: Vec<ExternalWrench>,
     mechanism: Option<(PlacedMechanism, f64)>,
     mech_bodies: Option<MechanismBodies>,
+    /// The omni base (`BaseMode::Omni`), `None` with the base fixed.
+    base: Option<OmniBase>,
     /// Hook contact wrench of the last step (world force, world torque about the sensor), points.
     hook_contact: (Vector3<f64>, Vector3<f64>, usize),
     /// F/T bias (force, torque) in the sensor frame, drawn at reset.
@@ -275,6 +284,12 @@ impl Simulation {
         let (q0, t0) = (cfg.initial_position_rad, cfg.initial_torso_position_m);
         check_initial_posture(&q0, t0, &limits, torso_limits)?;
         let world = RobotWorld::build(&model, &urdf, &cfg, &q0, t0)?;
+        let base = match cfg.base_mode {
+            BaseMode::Fixed => None,
+            BaseMode::Omni => {
+                Some(OmniBase::new(cfg.base, wheel_geometry(&model)?, base_seed(cfg.seed), start_pose(&cfg))?)
+            }
+        };
         // The tool the F/T sensor carries: the hook (its mass and centre in the sensor frame).
         let hook = &model.links[model.link_id(frames::HOOK)?];
         let sensor_from_hook = model.chain(frames::FT_SENSOR, frames::HOOK)?.fk(&[])?;
@@ -301,6 +316,7 @@ impl Simulation {
             wrenches: Vec::new(),
             mechanism: None,
             mech_bodies: None,
+            base,
             hook_contact: (Vector3::zeros(), Vector3::zeros(), 0),
             ft_bias: [0.0; 6],
             ft_tare: [0.0; 6],
@@ -408,6 +424,10 @@ impl Simulation {
         }
         self.ft_tare = [0.0; 6];
         self.tare_ft();
+        let (seed, start) = (base_seed(self.cfg.seed), start_pose(&self.cfg));
+        if let Some(b) = self.base.as_mut() {
+            b.reset(seed, start);
+        }
         self.step = 0;
         self.rejected = 0;
         self.measured = self.sample_sensors();
@@ -680,6 +700,7 @@ impl Simulation {
         self.set_springs();
         self.drive_torso(dt);
         self.apply_wrenches();
+        self.drive_base(dt);
         self.world.physics.step();
         self.hook_contact = self.hook_contact_wrench();
         self.step += 1;
@@ -710,6 +731,54 @@ impl Simulation {
         if let Some(l) = mb.link_mut(id) {
             l.joint.set_spring(0, k, rest);
         }
+    }
+
+    /// The omni base's wheel-floor forces for this step, applied to the base body at the
+    /// contact points (after [`Self::apply_wrenches`] cleared the previous step's forces).
+    fn drive_base(&mut self, dt: f64) {
+        let now = self.time_s();
+        let Some(base) = self.base.as_mut() else {
+            return;
+        };
+        let Some(rb) = self.world.physics.bodies.get(self.world.base) else {
+            return;
+        };
+        let world_from_base = to_isometry(rb.position());
+        let g = *base.geometry();
+        let point =
+            |i: usize| world_from_base * nalgebra::Point3::new(g.contact_base_m[i][0], g.contact_base_m[i][1], 0.0);
+        let points: [Vector3<f64>; WHEELS] = std::array::from_fn(|i| point(i).coords);
+        let kin = ContactKinematics {
+            point_world_m: points,
+            velocity_world_m_per_s: std::array::from_fn(|i| to_na(rb.velocity_at_point(to_glam(&points[i])))),
+            base_x_world: world_from_base.rotation * Vector3::x(),
+            base_y_world: world_from_base.rotation * Vector3::y(),
+        };
+        let contacts = base.step(now, dt, &kin);
+        if let Some(rb) = self.world.physics.bodies.get_mut(self.world.base) {
+            for (c, p) in contacts.iter().zip(points.iter()) {
+                rb.add_force_at_point(to_glam(&c.force_world_n), to_glam(p), true);
+            }
+        }
+    }
+
+    /// A `cmd_vel` (planar twist in `base_link`) for the omni base, clamped to its speed limits
+    /// (the clamped twist is returned). Errors with the base fixed, or for a non-finite twist
+    /// (refused and counted; the base keeps the previous command until it times out).
+    pub fn command_base(&mut self, twist: PlanarTwist) -> Result<PlanarTwist> {
+        let now = self.time_s();
+        match self.base.as_mut() {
+            Some(b) => b.command(twist, now),
+            None => Err(SimError::InvalidArgument {
+                what: "cmd_vel".into(),
+                reason: "the base is fixed (base_mode: fixed)".into(),
+            }),
+        }
+    }
+
+    /// The omni base's drive, contacts and wheel odometry; `None` with the base fixed.
+    pub fn omni_base(&self) -> Option<&OmniBase> {
+        self.base.as_ref()
     }
 
     fn apply_wrenches(&mut self) {
@@ -784,6 +853,13 @@ impl Simulation {
         let mut f = Vector3::zeros();
         let mut t = Vector3::zeros();
         let now = self.time_s();
+        let (base_v, base_w) = match self.world.physics.bodies.get(self.world.base) {
+            Some(rb) => {
+                let origin = rb.position().translation;
+                (to_na(rb.velocity_at_point(origin)), to_na(rb.angvel()))
+            }
+            None => (Vector3::zeros(), Vector3::zeros()),
+        };
         let mut active = false;
         for w in self.wrenches.iter().filter(|w| now < w.until_s - 1e-12) {
             active = true;
@@ -803,6 +879,8 @@ impl Simulation {
             torso_velocity_m_per_s: torso_v,
             torso_target_m: self.torso_target_m,
             world_from_base_link: self.world_from_link_unchecked(frames::BASE),
+            base_linear_velocity_world_m_per_s: base_v,
+            base_angular_velocity_world_rad_per_s: base_w,
             world_from_torso_link: self.world_from_link_unchecked(frames::TORSO),
             world_from_ft_sensor_link: self.world_from_link_unchecked(frames::FT_SENSOR),
             world_from_hook_tip: self.world_from_link_unchecked(frames::HOOK_TIP),
@@ -821,3 +899,34 @@ impl Simulation {
 /// Sign of rapier's world-frame friction impulse relative to the force on collider 1 (checked
 /// by `tests/hook_contact.rs` against a known applied load).
 const CONTACT_TANGENT_SIGN: f64 = 1.0;
+
+/// The omni base's slip stream: its own generator, so the arm's noise draws (and every fixed-base
+/// result) do not depend on whether the base moves.
+fn base_seed(seed: u64) -> u64 {
+    seed ^ 0x0b5e_ba5e_0000_0001
+}
+
+/// The base's configured start pose (the odometry's origin: `odom` = the world at reset).
+fn start_pose(cfg: &SimConfig) -> PlanarPose {
+    let [x_m, y_m, yaw_rad] = cfg.base_pose_world;
+    PlanarPose { x_m, y_m, yaw_rad }
+}
+
+/// The wheels' contact points and radius from the URDF wheel joints (children of `base_link`; a
+/// wheel's centre height above the floor is its radius).
+fn wheel_geometry(model: &RobotModel) -> Result<WheelGeometry> {
+    let mut contact_base_m = [[0.0; 2]; WHEELS];
+    let mut radius_m = 0.0;
+    for (i, name) in WHEEL_JOINTS.iter().enumerate() {
+        let j = model.joint(name)?;
+        if j.parent != model.root {
+            return Err(SimError::InvalidModel {
+                reason: format!("`{name}` must be a child joint of `{}`", frames::BASE),
+            });
+        }
+        let t = j.parent_from_joint.translation.vector;
+        contact_base_m[i] = [t.x, t.y];
+        radius_m += t.z / WHEELS as f64;
+    }
+    Ok(WheelGeometry { radius_m, contact_base_m })
+}

@@ -1,5 +1,6 @@
 //! The rapier world of the robot, built from the URDF: one reduced-coordinate multibody rooted
-//! at `base_link`, with the torso lift (kinematic prismatic DoF, driven by a speed-limited
+//! at `base_link` (fixed, or with the omni base a free-floating root carried by its wheel
+//! contacts), with the torso lift (kinematic prismatic DoF, driven by a speed-limited
 //! set-point profile) and J0..J6 (revolute, limits enforced, SEA springs as implicit joint
 //! springs). Every other URDF joint (fixed joints, wheels, laser tilt) is frozen at zero and
 //! its child merged into the parent body: mass properties summed, colliders attached.
@@ -11,7 +12,7 @@ use rapier3d_f64::prelude::*;
 use robot_model::{frames, JointKind, RobotModel, GRAVITY_Z_UP_M_PER_S2};
 
 use crate::bodies::{insert_colliders, joint_frames, link_owners, merge_links};
-use crate::config::{SimConfig, ARM_DOF};
+use crate::config::{BaseMode, SimConfig, ARM_DOF};
 use crate::error::{Result, SimError};
 
 /// Collision group of the robot's colliders. They filter only [`ENVIRONMENT_COLLISION_GROUP`],
@@ -210,19 +211,26 @@ fn insert_bodies(
     physics: &mut PhysicsWorld,
 ) -> Bodies {
     let [bx, by, byaw] = cfg.base_pose_world;
-    let world_from_base = Isometry3::from_parts(
-        Translation3::new(bx, by, 0.0),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), byaw),
-    );
+    // The omni base starts on its tyres at their static sag (the robot's weight on four springs).
+    let z0 = match cfg.base_mode {
+        BaseMode::Fixed => 0.0,
+        BaseMode::Omni => {
+            let mass_kg: f64 = model.links.iter().map(|l| l.inertial.mass_kg).sum();
+            -mass_kg * GRAVITY_Z_UP_M_PER_S2.z.abs() / (4.0 * cfg.base.tyre_stiffness_n_per_m)
+        }
+    };
+    let world_from_base =
+        Isometry3::from_parts(Translation3::new(bx, by, z0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), byaw));
     let groups = InteractionGroups::new(ROBOT_COLLISION_GROUP, ENVIRONMENT_COLLISION_GROUP, InteractionTestMode::And);
     let urdf_links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let body_links = std::iter::once(model.root).chain(active.iter().map(|&j| model.joints[j].child));
     let mut out = Bodies { handle_of_link: HashMap::new(), bodies: Vec::new(), link_colliders: HashMap::new() };
     for bl in body_links {
         let merged = merge_links(model, &urdf_links, owner, bl, cfg.robot_colliders);
-        let builder = if bl == model.root {
+        let builder = if bl == model.root && cfg.base_mode == BaseMode::Fixed {
             RigidBodyBuilder::fixed().pose(to_pose(&world_from_base))
         } else {
+            // The arm's links, and the omni base's free root.
             RigidBodyBuilder::dynamic().pose(to_pose(&world_from_base)).additional_mass_properties(merged.mass)
         };
         let h = physics.bodies.insert(builder.can_sleep(false).build());

@@ -103,18 +103,25 @@ fn ft_sensor_reads_a_sideways_load_carried_by_friction() {
     let mut sim = hooked(stuck, SimConfig::default());
     let pull = Vector3::new(-20.0, 6.0, 0.0);
     let mut f_world_mean = Vector3::zeros();
+    let mut truth_mean = Vector3::zeros();
     let n = 500;
     for k in 0..2000 {
         let cmd = pull_command(&sim, pull);
         let s = sim.step(&cmd);
         if k >= 2000 - n {
-            let r = sim.ground_truth().world_from_ft_sensor_link.rotation;
-            f_world_mean += r * Vector3::from(s.ft_force_n) / n as f64;
+            let gt = sim.ground_truth();
+            f_world_mean += gt.world_from_ft_sensor_link.rotation * Vector3::from(s.ft_force_n) / n as f64;
+            truth_mean += gt.hook_contact_force_world_n / n as f64;
         }
     }
     assert!(sim.ground_truth().hook_contact_points > 0, "hook lost contact");
     let f = f_world_mean;
-    assert!((f.x - 20.0).abs() < 2.0 && (f.y + 6.0).abs() < 1.0 && f.z.abs() < 3.0, "sensor: {f:?}");
+    // The sensor reads the contact's friction load (the truth) to within its noise and the
+    // hook's weight model...
+    assert!((f - truth_mean).norm() < 0.5, "sensor {f:?}, contact truth {truth_mean:?}");
+    // ...and that load is the sideways pull, carried by friction: J5, J6 are position-held, so
+    // the wrist adds its own share to the Jacobian-transpose command (+-2 N).
+    assert!((f.x - 20.0).abs() < 2.0 && (f.y + 6.0).abs() < 2.0 && f.z.abs() < 3.0, "sensor: {f:?}");
 }
 
 #[test]

@@ -1,11 +1,12 @@
 //! `sim_bench`: microseconds per `Simulation::step` (median, p99) over 20,000 steps with a
 //! gravity-compensating command computed in the loop (as an impedance controller would), the
 //! resulting real-time factor, and the machine. Not a timed test: run it by hand,
-//! `cargo run -p benchmarks --bin sim_bench [steps] [solver_iterations] [colliders 0|1]`.
+//! `cargo run -p benchmarks --bin sim_bench [steps] [solver_iterations] [colliders 0|1] [fixed|omni]`
+//! (`omni`: the omni base's free root on its wheel contacts, driven at 0.2 m/s forward).
 
 use std::time::Instant;
 
-use mock_hardware_core::{ArmCommand, SimConfig, Simulation, TORQUE_DOF};
+use mock_hardware_core::{ArmCommand, BaseMode, PlanarTwist, SimConfig, Simulation, TORQUE_DOF};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -17,10 +18,13 @@ fn main() {
     if let Some(c) = args.get(3) {
         cfg.robot_colliders = c != "0";
     }
+    if args.get(4).map(String::as_str) == Some("omni") {
+        cfg.base_mode = BaseMode::Omni;
+    }
     println!("machine: {}", benchmarks::machine());
     println!(
-        "config: dt {} s, solver_iterations {}, robot_colliders {}",
-        cfg.dt_s, cfg.solver_iterations, cfg.robot_colliders
+        "config: dt {} s, solver_iterations {}, robot_colliders {}, base {:?}",
+        cfg.dt_s, cfg.solver_iterations, cfg.robot_colliders, cfg.base_mode
     );
     let mut sim = match Simulation::new(cfg.clone()) {
         Ok(s) => s,
@@ -42,6 +46,9 @@ fn main() {
             e[i] = -g[i] - 2.0 * s.velocity_rad_per_s[i];
         }
         let cmd = ArmCommand::effort(e, [q0[5], q0[6]]);
+        if cfg.base_mode == BaseMode::Omni {
+            let _ = sim.command_base(PlanarTwist { vx_m_per_s: 0.2, ..PlanarTwist::ZERO });
+        }
         let t1 = Instant::now();
         s = sim.step(&cmd);
         let t2 = Instant::now();
