@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 
 use epc_msgs::epc_msgs::msg::{ArmCommand as ArmCommandMsg, ArmState as ArmStateMsg};
 use epc_msgs::epc_msgs::srv::{ApplyWrench, ApplyWrenchResponse, ResetSimulation, ResetSimulationResponse};
-use epc_msgs::geometry_msgs::msg::{PointStamped, PoseStamped, WrenchStamped};
+use epc_msgs::geometry_msgs::msg::{PointStamped, PoseStamped, Twist, WrenchStamped};
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::rosgraph_msgs::msg::Clock;
 use epc_msgs::sensor_msgs::msg::JointState;
@@ -39,11 +39,11 @@ use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::{qos, EpcNode};
 use futures::StreamExt;
-use mock_hardware_core::{ArmCommand, FtAverager, GroundTruth, Simulation};
+use mock_hardware_core::{ArmCommand, FtAverager, GroundTruth, PlanarTwist, Simulation, WheelOdometry};
 use msg_conversions::time::{header, ns_to_time};
 use msg_conversions::{
-    arm_state_msg, joint_state_msg, odometry_msg, point_msg, pose_from_isometry, torso_command_m, wrench_msg,
-    ArmCommandRequest,
+    arm_state_msg, joint_state_msg, odometry_sample_msg, planar_twist, point_msg, pose_from_isometry, torso_command_m,
+    wrench_msg, ArmCommandRequest, OdometrySample,
 };
 use nalgebra::Point3;
 use robot_model::frames;
@@ -59,10 +59,20 @@ type Reply = oneshot::Sender<Result<String, String>>;
 
 /// Requests from services and subscriptions, served by the physics thread between steps.
 enum Request {
-    Reset { req: epc_msgs::epc_msgs::srv::ResetSimulationRequest, reply: Reply },
-    Wrench { req: epc_msgs::epc_msgs::srv::ApplyWrenchRequest, reply: Reply },
-    Tare { reply: Reply },
+    Reset {
+        req: epc_msgs::epc_msgs::srv::ResetSimulationRequest,
+        reply: Reply,
+    },
+    Wrench {
+        req: epc_msgs::epc_msgs::srv::ApplyWrenchRequest,
+        reply: Reply,
+    },
+    Tare {
+        reply: Reply,
+    },
     Torso(f64),
+    /// A `cmd_vel` (vx, vy, wz in `base_link`) that passed its conversion rule.
+    CmdVel([f64; 3]),
 }
 
 struct Outputs {
@@ -73,6 +83,7 @@ struct Outputs {
     truth_hook: ros2_client::Publisher<PoseStamped>,
     ft: ros2_client::Publisher<WrenchStamped>,
     truth_odom: ros2_client::Publisher<Odometry>,
+    wheel_odom: ros2_client::Publisher<Odometry>,
     truth_mechanism: ros2_client::Publisher<JointState>,
     truth_axis: ros2_client::Publisher<PointStamped>,
 }
@@ -87,6 +98,7 @@ impl Outputs {
             truth_hook: node.publisher("ground_truth/hook_tip", qos::reliable())?,
             ft: node.publisher("ft/wrench", qos::reliable())?,
             truth_odom: node.publisher("ground_truth/odom", qos::reliable())?,
+            wheel_odom: node.publisher("wheel_odom", qos::reliable())?,
             truth_mechanism: node.publisher("ground_truth/mechanism", qos::reliable())?,
             truth_axis: node.publisher("ground_truth/mechanism_axis", qos::reliable())?,
         })
@@ -104,8 +116,17 @@ impl Outputs {
         let hook =
             PoseStamped { header: header(stamp_ns, WORLD_FRAME), pose: pose_from_isometry(&t.world_from_hook_tip) };
         let _ = self.truth_hook.publish(hook);
-        // The base is fixed: `odom` is `world`.
-        let _ = self.truth_odom.publish(odometry_msg(stamp_ns, "odom", frames::BASE, &t.world_from_base_link));
+        // `odom` is the world: the base starts at its configured pose in it, and every odometry
+        // (wheels, vision) starts there.
+        let r = t.world_from_base_link.rotation.inverse();
+        let truth = OdometrySample {
+            frame_from_child: t.world_from_base_link,
+            linear_child_m_per_s: r * t.base_linear_velocity_world_m_per_s,
+            angular_child_rad_per_s: r * t.base_angular_velocity_world_rad_per_s,
+            pose_covariance: [0.0; 36],
+            twist_covariance: [0.0; 36],
+        };
+        let _ = self.truth_odom.publish(odometry_sample_msg(stamp_ns, "odom", frames::BASE, &truth));
         if let Some(m) = &t.mechanism {
             let _ = self.truth_mechanism.publish(JointState {
                 header: header(stamp_ns, ""),
@@ -256,6 +277,12 @@ impl Physics {
     fn serve_requests(&mut self) {
         while let Ok(r) = self.requests.try_recv() {
             match r {
+                Request::CmdVel([vx, vy, wz]) => {
+                    let twist = PlanarTwist { vx_m_per_s: vx, vy_m_per_s: vy, wz_rad_per_s: wz };
+                    if let Err(e) = self.sim.command_base(twist) {
+                        self.logger.warn_throttled("cmd_vel", &format!("cmd_vel refused: {e}"));
+                    }
+                }
                 Request::Torso(m) => {
                     if let Err(e) = self.sim.set_torso_target(m) {
                         self.logger.warn(&format!("torso/command {m} m refused (keeping the last target): {e}"));
@@ -304,6 +331,9 @@ impl Physics {
             let js = joint_state_msg(now_ns, &s.position_rad, &s.velocity_rad_per_s, &s.effort_nm, s.torso_position_m);
             let _ = self.outputs.joint_states.publish(js);
             self.outputs.publish_truth(now_ns, &self.sim.ground_truth());
+            if let Some(base) = self.sim.omni_base() {
+                let _ = self.outputs.wheel_odom.publish(wheel_odometry_msg(now_ns, &base.odometry()));
+            }
         }
         (step, published)
     }
@@ -404,6 +434,42 @@ fn spawn_torso(node: &mut EpcNode<Params>, tx: mpsc::Sender<Request>) -> anyhow:
     Ok(())
 }
 
+/// `cmd_vel` (geometry_msgs/Twist in `base_link`): a finite planar twist goes to the omni base
+/// (which clamps it to its limits and brakes when they stop for its timeout); a refused one is
+/// logged and the base keeps its last command until that timeout.
+fn spawn_cmd_vel(node: &mut EpcNode<Params>, tx: mpsc::Sender<Request>) -> anyhow::Result<()> {
+    let cmd_vel = node.subscription::<Twist>("cmd_vel", qos::reliable())?;
+    let mut guard = InputGuard::new(&node.resolve("cmd_vel")?.to_string());
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(cmd_vel.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("cmd_vel_rx", "cmd_vel: cannot read sample");
+                continue;
+            };
+            let admitted =
+                guard.admit(planar_twist(&msg), |t| logger.warn(&format!("{t} (the base brakes when commands stop)")));
+            if let Some(t) = admitted {
+                let _ = tx.send(Request::CmdVel(t));
+            }
+        }
+    });
+    Ok(())
+}
+
+/// `wheel_odom`: the base's wheel odometry (drifting with its slip), `base_link` in `odom`.
+fn wheel_odometry_msg(stamp_ns: i64, o: &WheelOdometry) -> Odometry {
+    let t = o.twist;
+    let sample = OdometrySample::planar(
+        [o.pose.x_m, o.pose.y_m, o.pose.yaw_rad],
+        [t.vx_m_per_s, t.vy_m_per_s, t.wz_rad_per_s],
+        [o.position_std_m.max(1e-4), o.yaw_std_rad.max(1e-4)],
+        [0.01, 0.02],
+    );
+    odometry_sample_msg(stamp_ns, "odom", frames::BASE, &sample)
+}
+
 /// Serves `name`: each request goes to the physics thread as `request(req, reply)`, the outcome
 /// back as `response(success, message)`, logged.
 fn spawn_service<S: RosService + 'static>(
@@ -476,6 +542,7 @@ pub async fn run() -> anyhow::Result<()> {
     let (req_tx, requests) = mpsc::channel::<Request>();
     spawn_commands(&mut node, cmd_tx)?;
     spawn_torso(&mut node, req_tx.clone())?;
+    spawn_cmd_vel(&mut node, req_tx.clone())?;
     spawn_services(&mut node, &req_tx)?;
     let shutdown = node.shutdown();
     logger.info(&format!(

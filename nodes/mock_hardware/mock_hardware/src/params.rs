@@ -2,7 +2,7 @@
 //! generated from [`Params::declare`].
 
 use epc_ros::{NodeParams, ParamSpec, ParamValues};
-use mock_hardware_core::SimConfig;
+use mock_hardware_core::{BaseMode, SimConfig};
 
 /// How the simulation is paced.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,6 +37,7 @@ impl NodeParams for Params {
             ParamSpec::string("mode", "lockstep", "lockstep: each step waits for its command; realtime: paced by the wall clock.").read_only(),
             ParamSpec::double("command_timeout_s", 0.1, "s", "Lock step: wall time to wait for a step's command before reusing the last one (a missed deadline).").range(0.0001, 10.0),
             ParamSpec::double("joint_states_rate_hz", 100.0, "Hz", "Rate of /joint_states and the ground-truth topics (sim time).").range(1.0, 1000.0),
+            ParamSpec::string("base_mode", "", "fixed: the base is fixed to the world; omni: the omni base on its Mecanum wheels, driven by cmd_vel; empty = as sim_config_file says (default fixed).").read_only(),
             ParamSpec::string("sim_config_file", "", "YAML file with mock_hardware_core's SimConfig fields (SEA parameters, noise, ...); empty = the documented model.").read_only(),
             ParamSpec::integer("seed", d.seed as i64, "", "Seed of the sensor noise; the same seed and commands give the same run.").range(0.0, 9.0e15).read_only(),
             ParamSpec::double_array("initial_position_deg", &d.initial_position_rad.map(f64::to_degrees), "deg", "Arm configuration J0..J6 at start.").read_only(),
@@ -58,6 +59,12 @@ impl NodeParams for Params {
         } else {
             let text = std::fs::read_to_string(&file).map_err(|e| format!("sim_config_file {file}: {e}"))?;
             serde_yaml::from_str(&text).map_err(|e| format!("sim_config_file {file}: {e}"))?
+        };
+        sim.base_mode = match v.string("base_mode")?.as_str() {
+            "" => sim.base_mode,
+            "fixed" => BaseMode::Fixed,
+            "omni" => BaseMode::Omni,
+            other => return Err(format!("base_mode `{other}`: expected fixed, omni or empty")),
         };
         sim.seed = v.i64("seed")? as u64;
         let q = v.f64_n::<7>("initial_position_deg")?;

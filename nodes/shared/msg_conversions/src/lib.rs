@@ -11,6 +11,7 @@
 //! | epc_msgs/ArmState | [`ArmStateSample`] | every float finite |
 //! | epc_msgs/ArmCommand | [`ArmCommandRequest`] | `mode` EFFORT or HOLD; every float finite |
 //! | std_msgs/Float64 (`torso/command`) | m | finite |
+//! | geometry_msgs/Twist (`cmd_vel`) | `planar_twist` (vx, vy, wz) | `linear.x`, `linear.y`, `angular.z` finite; the other three unused by a planar base |
 //! | OpenMechanism goal's `hook_orientation` | [`robot_model::HookOrientation`] | HOOK_UP or HOOK_LEFT |
 //!
 //! and the other way for what the nodes publish. Nodes report a rejection through
@@ -27,6 +28,7 @@ mod joints;
 mod mechanism;
 mod odometry;
 pub mod time;
+mod twist;
 mod wrench;
 
 pub use arm::{
@@ -39,4 +41,5 @@ pub use geometry::{isometry_from_pose, point_msg, pose_from_isometry, vector_msg
 pub use joints::{joint_state_msg, ArmJoints};
 pub use mechanism::{mechanism_estimate, mechanism_kinematics_msg};
 pub use odometry::{odom_from_base, odometry_msg};
+pub use twist::{odometry_sample_msg, planar_twist, twist_msg, OdometrySample};
 pub use wrench::{wrench_from_msg, wrench_msg};

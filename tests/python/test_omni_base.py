@@ -1,0 +1,95 @@
+"""mock_hardware with the omni base (`base_mode:=omni`) over DDS: `cmd_vel`
+(geometry_msgs/Twist in base_link) drives the base, `wheel_odom` (nav_msgs/Odometry) reports the
+wheel odometry with its covariance, `ground_truth/odom` the physics' pose and twist; when the
+commands stop the base brakes to a stop; a NaN command is refused with the field named; with the
+base fixed `cmd_vel` is refused and no wheel odometry is published (paper sec. III, VI)."""
+import math
+
+from geometry_msgs.msg import Twist, Vector3
+from nav_msgs.msg import Odometry
+
+from conftest import repeat_until, spin_until
+
+
+def stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Base:
+    def __init__(self, node, spawn, ns, mode="omni"):
+        self.node = node
+        self.hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"base_mode:={mode}")
+        self.imp = spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}")
+        self.truth, self.wheel = [], []
+        node.create_subscription(Odometry, f"{ns}/ground_truth/odom", self.truth.append, 100)
+        node.create_subscription(Odometry, f"{ns}/wheel_odom", self.wheel.append, 100)
+        self.cmd = node.create_publisher(Twist, f"{ns}/cmd_vel", 10)
+        assert spin_until(node, lambda: len(self.truth) > 10, 30), self.hw.text()[-2000:]
+
+    def drive(self, vx, vy, wz, sim_seconds):
+        """Publish the twist every 20 ms of wall time until `sim_seconds` of sim time passed."""
+        t0 = stamp(self.truth[-1])
+        msg = Twist(linear=Vector3(x=vx, y=vy), angular=Vector3(z=wz))
+        assert repeat_until(self.node, lambda: self.cmd.publish(msg),
+                            lambda: stamp(self.truth[-1]) - t0 >= sim_seconds, 60, 0.02)
+
+    def wait(self, sim_seconds):
+        t0 = stamp(self.truth[-1])
+        assert spin_until(self.node, lambda: stamp(self.truth[-1]) - t0 >= sim_seconds, 60)
+
+
+def yaw(o):
+    q = o.pose.pose.orientation
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+def test_cmd_vel_drives_the_omni_base_and_wheel_odom_follows_it(node, spawn, ns):
+    b = Base(node, spawn, ns)
+    b.drive(0.3, 0.0, 0.0, 2.0)
+    t, w = b.truth[-1], b.wheel[-1]
+    assert (w.header.frame_id, w.child_frame_id) == ("odom", "base_link")
+    # 0.5 m/s^2 ramp, then 0.3 m/s less the slip: the base moved forward about half a metre.
+    assert 0.3 < t.pose.pose.position.x < 0.6, t.pose.pose.position
+    # Over the last 0.5 s (100 Hz): the truth within the slip (a burst loses 25 % at one wheel for
+    # ~0.3 s), the wheel odometry at the commanded speed (it cannot see the slip).
+    vt = sum(m.twist.twist.linear.x for m in b.truth[-50:]) / 50
+    vw = sum(m.twist.twist.linear.x for m in b.wheel[-50:]) / 50
+    assert abs(vt - 0.3) < 0.04, vt
+    assert abs(vw - 0.3) < 0.01, vw
+    # The wheels count the slipped motion too: the odometry is close to, not at, the truth.
+    err = math.hypot(w.pose.pose.position.x - t.pose.pose.position.x, w.pose.pose.position.y - t.pose.pose.position.y)
+    assert err < 0.05 * t.pose.pose.position.x + 0.005, err
+    assert w.pose.covariance[0] > 0 and w.pose.covariance[35] > 0 and w.pose.covariance[14] >= 1e5
+
+
+def test_the_base_brakes_to_a_stop_when_cmd_vel_stops(node, spawn, ns):
+    b = Base(node, spawn, ns)
+    b.drive(0.0, 0.2, 0.3, 1.5)
+    assert abs(b.truth[-1].twist.twist.angular.z - 0.3) < 0.05, b.truth[-1].twist.twist
+    # The 0.25 s command timeout, then 1 m/s^2 of braking: stopped within 1 s of sim time.
+    b.wait(1.0)
+    x0, y0, a0 = b.truth[-1].pose.pose.position.x, b.truth[-1].pose.pose.position.y, yaw(b.truth[-1])
+    b.wait(0.5)
+    t = b.truth[-1]
+    assert math.hypot(t.twist.twist.linear.x, t.twist.twist.linear.y) < 0.005, t.twist.twist
+    assert math.hypot(t.pose.pose.position.x - x0, t.pose.pose.position.y - y0) < 0.002
+    assert abs(yaw(t) - a0) < 0.002
+    assert t.pose.pose.position.y > 0.1, "it strafed left first"
+
+
+def test_a_nan_cmd_vel_is_refused_naming_the_field_and_the_base_stays(node, spawn, ns):
+    b = Base(node, spawn, ns)
+    bad = Twist(linear=Vector3(x=float("nan")))
+    assert repeat_until(node, lambda: b.cmd.publish(bad), lambda: "field `linear.x`" in b.hw.text(), 20)
+    assert "rejected input:" in b.hw.text() and "cmd_vel" in b.hw.text()
+    b.wait(0.3)
+    assert abs(b.truth[-1].pose.pose.position.x) < 1e-3
+
+
+def test_with_the_base_fixed_cmd_vel_is_refused_and_there_is_no_wheel_odometry(node, spawn, ns):
+    b = Base(node, spawn, ns, mode="fixed")
+    msg = Twist(linear=Vector3(x=0.2))
+    assert repeat_until(node, lambda: b.cmd.publish(msg), lambda: "the base is fixed" in b.hw.text(), 20), \
+        b.hw.text()[-2000:]
+    b.wait(0.3)
+    assert b.truth[-1].pose.pose.position.x == 0.0 and not b.wheel
