@@ -106,6 +106,14 @@ pub enum KinematicsError {
         /// The JSON error.
         message: String,
     },
+    /// A workspace slice with no reachable cell has no boundary to measure from.
+    #[error("the workspace slice at z = {z_m} m for hook {orientation} has no reachable cell")]
+    EmptyWorkspace {
+        /// Hook orientation of the slice.
+        orientation: crate::hook::HookOrientation,
+        /// Height of the slice relative to `torso_link` (m).
+        z_m: f64,
+    },
     /// A workspace worker thread panicked (a bug; the computation is discarded).
     #[error("workspace computation failed: {what}")]
     WorkerFailed {

@@ -11,6 +11,11 @@
 //! found (documented limitation). IK runs without a time budget, so results do not depend on the
 //! machine or on the thread count. Results are cached as JSON keyed by a hash of the URDF text,
 //! the parameters and [`ALGORITHM_VERSION`].
+//!
+//! [`WorkspaceBoundary`] (built once per slice) answers the controllers' 10 Hz questions: the
+//! signed distance of a point to the boundary, the nearest boundary point and outward direction,
+//! the boundary points near a point (eqs. 10-11) and the workspace mean; its module docs state
+//! the 1 cm discretisation error.
 
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::{Path, PathBuf};
@@ -24,6 +29,9 @@ use crate::error::{KinematicsError, Result};
 use crate::hook::HookOrientation;
 use crate::ik::{IkBudget, IkConfig, IkMode, IkSolver};
 use crate::model::{frames, RobotModel};
+
+mod boundary;
+pub use boundary::{BoundaryDistance, BoundaryEdge, WorkspaceBoundary};
 
 /// Bumped whenever the computation changes, so old caches are not reused.
 pub const ALGORITHM_VERSION: u32 = 1;

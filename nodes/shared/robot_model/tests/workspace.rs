@@ -2,8 +2,9 @@
 
 use std::collections::HashSet;
 
+use nalgebra::Point2;
 use nalgebra::Vector3;
-use robot_model::workspace::{cache_key, compute_slice, load_or_compute, WorkspaceParams};
+use robot_model::workspace::{cache_key, compute_slice, load_or_compute, WorkspaceBoundary, WorkspaceParams};
 use robot_model::{epc_arm_chain, HookOrientation, IkConfig, IkSolver, RobotModel};
 
 fn coarse_params() -> WorkspaceParams {
@@ -104,4 +105,39 @@ fn workspace_params_reject_unknown_fields_and_bad_values() {
         other => panic!("{other:?}"),
     }
     assert_eq!(WorkspaceParams::default().heights_m().len(), 46);
+}
+
+#[test]
+fn boundary_of_a_computed_slice_agrees_with_its_cells_and_boundary_cells() {
+    let model = RobotModel::epc_robot().unwrap();
+    let solver = IkSolver::new(epc_arm_chain(&model).unwrap(), IkConfig::default()).unwrap();
+    let params = coarse_params();
+    let slice = compute_slice(&solver, HookOrientation::Up, -0.2, &params);
+    let b = WorkspaceBoundary::new(&slice).unwrap();
+    let step = slice.grid_step_m;
+    // Every reachable cell centre is inside, at least half a step from the boundary; the
+    // boundary cells are exactly half a step from it.
+    for c in &slice.cells {
+        let p = Point2::from(slice.cell_center_m(*c));
+        let d = b.distance(&p).unwrap().signed_distance_m;
+        let on_boundary = slice.boundary.binary_search(c).is_ok();
+        assert!(d >= step / 2.0 - 1e-12, "{c:?}: {d}");
+        assert_eq!(on_boundary, (d - step / 2.0).abs() < 1e-12, "{c:?}: {d}");
+    }
+    // Inside and outside agree with the slice's own test on a grid offset from the cell centres.
+    for i in -40..=90 {
+        for j in -100..=60 {
+            let (x, y) = (i as f64 * 0.01 + 0.003, j as f64 * 0.01 - 0.004);
+            let d = b.distance(&Point2::new(x, y)).unwrap();
+            assert_eq!(d.is_inside(), slice.contains_m(x, y), "({x}, {y}): {d:?}");
+        }
+    }
+    // Each boundary point is half a step from the centre of a boundary cell.
+    for p in b.boundary_points_l_m() {
+        let near = slice.boundary.iter().any(|c| {
+            let q = Point2::from(slice.cell_center_m(*c));
+            ((q - p).norm() - step / 2.0).abs() < 1e-12
+        });
+        assert!(near, "{p}");
+    }
 }
