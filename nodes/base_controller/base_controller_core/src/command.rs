@@ -1,0 +1,73 @@
+//! The per-tick base command of a pull, after the released `segway_motion_local`
+//! (`compliant_trajectories.py`), in `base_link` (REP-103):
+//!
+//! 1. Yaw hold: w_z = `yaw_hold_gain_per_s` (-0.05 /s) x yaw_error, yaw_error = the base's yaw in
+//!    `odom` minus the yaw held since the pull was enabled (wrapped to +-pi), then limited to
+//!    +-`max_yaw_rate_rad_per_s` (2.5 deg/s). The limit is applied before step 3 so the
+//!    compensation matches the rotation actually commanded (the released code computed it from
+//!    the unlimited rate and limited the base elsewhere).
+//! 2. Translation of eq. (12): v = `base_speed_m_per_s` x the unit direction of
+//!    [`crate::repulsion::base_direction`], rotated from l into `base_link` (identity rotation on
+//!    this robot; `base_from_torso` is used, not assumed).
+//! 3. Rotation compensation: turning at w_z about the `base_link` origin moves a point p fixed in
+//!    the world, seen from the base, at -w_z z x p = (w_z p_y, -w_z p_x) minus the base's own
+//!    translation. Adding v_rot = (w_z p_y, -w_z p_x), with p the CEP in `base_link`, cancels
+//!    that: the base turns about the CEP, which the rotation then leaves where it is in l.
+//! 4. No motion towards the mechanism: v_x = min(v_x, 0) (the robot faces it during a pull).
+//! 5. Speed limit: |v| <= `max_speed_m_per_s` (0.1 m/s), scaling v (direction kept).
+
+use nalgebra::{Isometry3, Point3, Vector2, Vector3};
+
+use crate::config::BaseControllerConfig;
+use crate::types::PlanarTwist;
+
+/// How the command was formed (for diagnostics and tests).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PullCommandDetail {
+    /// The eq. (12) translation in `base_link` (m/s).
+    pub v_repulsion_base_m_per_s: Vector2<f64>,
+    /// The rotation-compensating translation in `base_link` (m/s).
+    pub v_rotation_base_m_per_s: Vector2<f64>,
+    /// True when step 4 removed a forward (towards the mechanism) component.
+    pub forward_clamped: bool,
+    /// True when step 1 or 5 limited the command.
+    pub limited: bool,
+}
+
+/// The pull command (module docs): `direction_l` from eq. (12) (unit, l; `None`: no
+/// translation), the CEP in l (m), `base_from_torso`, and the yaw error (rad).
+pub fn pull_command(
+    direction_l: Option<Vector2<f64>>,
+    cep_l_m: &Point3<f64>,
+    base_from_torso: &Isometry3<f64>,
+    yaw_error_rad: f64,
+    cfg: &BaseControllerConfig,
+) -> (PlanarTwist, PullCommandDetail) {
+    let wz_raw = cfg.yaw_hold_gain_per_s * yaw_error_rad;
+    let wz = wz_raw.clamp(-cfg.max_yaw_rate_rad_per_s, cfg.max_yaw_rate_rad_per_s);
+    let v_repulsion = direction_l.map_or(Vector2::zeros(), |d| {
+        let v = base_from_torso.rotation * Vector3::new(d.x, d.y, 0.0) * cfg.base_speed_m_per_s;
+        Vector2::new(v.x, v.y)
+    });
+    let cep_base = base_from_torso * cep_l_m;
+    let v_rotation =
+        if cfg.compensate_rotation { Vector2::new(wz * cep_base.y, -wz * cep_base.x) } else { Vector2::zeros() };
+    let mut v = v_repulsion + v_rotation;
+    let forward_clamped = cfg.forbid_motion_towards_mechanism && v.x > 0.0;
+    if forward_clamped {
+        v.x = 0.0;
+    }
+    let speed = v.norm();
+    let speed_limited = speed > cfg.max_speed_m_per_s;
+    if speed_limited {
+        v *= cfg.max_speed_m_per_s / speed;
+    }
+    let twist = PlanarTwist { vx_m_per_s: v.x, vy_m_per_s: v.y, wz_rad_per_s: wz };
+    let detail = PullCommandDetail {
+        v_repulsion_base_m_per_s: v_repulsion,
+        v_rotation_base_m_per_s: v_rotation,
+        forward_clamped,
+        limited: speed_limited || wz != wz_raw,
+    };
+    (twist, detail)
+}
