@@ -73,6 +73,19 @@ pub struct CepConfig {
     pub seed_table_y_m: [f64; 2],
     /// IK solver settings (tolerances 0.1 mm / 1 mrad by default).
     pub ik: IkConfig,
+    /// Coordination with the base, eq. (13) (only when the pull has a workspace boundary, i.e.
+    /// the base moves): x_close nearer the boundary than this freezes the CEP's motion m
+    /// (only h acts) so the base carries it back inside (m). Default 0.03 (paper sec. VII).
+    pub freeze_distance_m: f64,
+    /// ... and nearer than this while m points outward (the released code's
+    /// `compliant_trajectories.py` rule) (m). Default 0.04.
+    pub freeze_outward_distance_m: f64,
+    /// "Points outward": the angle between m and the inward direction at the boundary is more
+    /// than this (rad). Default 1.745 (100 deg, released code).
+    pub freeze_outward_angle_rad: f64,
+    /// Consecutive frozen ticks after which the pull stops: the base cannot move the CEP away
+    /// from the boundary (STOP_LEFT_WORKSPACE). Default 20 (released code).
+    pub frozen_tick_limit: u32,
 }
 
 impl Default for CepConfig {
@@ -101,6 +114,10 @@ impl Default for CepConfig {
             seed_table_x_m: [0.0, 0.85],
             seed_table_y_m: [-0.85, 0.45],
             ik: IkConfig::default(),
+            freeze_distance_m: 0.03,
+            freeze_outward_distance_m: 0.04,
+            freeze_outward_angle_rad: 100f64.to_radians(),
+            frozen_tick_limit: 20,
         }
     }
 }
@@ -141,6 +158,9 @@ impl CepConfig {
             ("force_margin_n", self.force_margin_n),
             ("slip_force_n", self.slip_force_n),
             ("max_hook_yaw_rad", self.max_hook_yaw_rad),
+            ("freeze_distance_m", self.freeze_distance_m),
+            ("freeze_outward_distance_m", self.freeze_outward_distance_m),
+            ("freeze_outward_angle_rad", self.freeze_outward_angle_rad),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -152,6 +172,12 @@ impl CepConfig {
         }
         if self.max_hook_yaw_rad > std::f64::consts::PI {
             return bad("max_hook_yaw_rad", self.max_hook_yaw_rad, "must be <= pi");
+        }
+        if self.freeze_outward_angle_rad > std::f64::consts::PI {
+            return bad("freeze_outward_angle_rad", self.freeze_outward_angle_rad, "must be <= pi");
+        }
+        if self.frozen_tick_limit == 0 {
+            return bad("frozen_tick_limit", 0.0, "must be >= 1");
         }
         if self.slip_force_n >= self.max_force_n {
             return bad("slip_force_n", self.slip_force_n, "must be below max_force_n");

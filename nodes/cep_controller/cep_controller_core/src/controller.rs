@@ -4,7 +4,11 @@
 //! task frame, the force threshold and stop conditions ([`crate::stops`]), the next CEP (2)(5)(6)
 //! and the JEP by IK (3)(4).
 
+use base_controller_core::repulsion::{repulsion_resultant_per_m, x_close};
+use base_controller_core::BaseControllerConfig;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Point2, Vector2};
+use robot_model::workspace::WorkspaceBoundary;
 use robot_model::{frames, HookOrientation, IkBudget, IkMode, IkSolver, MechanismKind, RobotKinematics, RobotModel};
 
 use crate::config::CepConfig;
@@ -15,7 +19,9 @@ use crate::task::{
     approach_yaw_rad, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW, TaskFrame,
     TaskFrameSource,
 };
-use crate::types::{CepMode, Inputs, MechanismEstimate, PullGoal, Stop, StopReason, TickOutput, ARM_DOF};
+use crate::types::{
+    BoundaryReport, CepMode, ClosePoint, Inputs, MechanismEstimate, PullGoal, Stop, StopReason, TickOutput, ARM_DOF,
+};
 
 /// Why an IK attempt gave no acceptable JEP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,6 +63,9 @@ struct Active {
     seed_table: SeedTable,
     stop: Option<Stop>,
     last: TickOutput,
+    /// The arm's planar workspace boundary at the pull's height (the base moves: eq. 13).
+    boundary: Option<WorkspaceBoundary>,
+    frozen_ticks: u32,
 }
 
 /// Measured quantities of one tick, in w.
@@ -141,6 +150,19 @@ impl CepController {
     /// ([`CepError::InvalidGoal`]), non-finite inputs, and a hook orientation the arm does not
     /// hold ([`CepError::BadStartPose`]).
     pub fn start(&mut self, goal: PullGoal, inputs: &Inputs) -> Result<(), CepError> {
+        self.start_coordinated(goal, inputs, None)
+    }
+
+    /// [`CepController::start`] for a pull whose base moves: with the arm's planar workspace
+    /// `boundary` at the hook's height (torso frame l; the slice of the goal's hook orientation
+    /// nearest the start hook tip's z), every tick applies eq. (13) (see
+    /// [`CepController::tick`]). `None` = the base is fixed (eqs. (2)-(8) only).
+    pub fn start_coordinated(
+        &mut self,
+        goal: PullGoal,
+        inputs: &Inputs,
+        boundary: Option<WorkspaceBoundary>,
+    ) -> Result<(), CepError> {
         check_goal(&goal)?;
         if let Some(what) = inputs.first_non_finite() {
             return Err(CepError::NonFiniteInput { what: what.to_string() });
@@ -183,6 +205,8 @@ impl CepController {
             seed_table,
             stop: None,
             last,
+            boundary,
+            frozen_ticks: 0,
         });
         Ok(())
     }
@@ -218,6 +242,7 @@ impl CepController {
             ik_failures: 0,
             non_finite_ticks: 0,
             stop: None,
+            boundary: None,
         }
     }
 
@@ -355,8 +380,75 @@ impl CepController {
             Self::stop_with(a, reason, message, t);
             return Self::hold(a, out);
         }
-        let (cep_new, yaw_cmd) = self.next_cep(a, &frame, forces.radial_n);
+        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, forces.radial_n);
+        let (cep_new, report) = self.coordinate(a, &m, m_step, h_step);
+        let mut out = out;
+        out.boundary = report;
+        if let Some(r) = report.filter(|r| r.frozen_ticks >= self.cfg.frozen_tick_limit) {
+            let which = match r.close {
+                ClosePoint::Cep => "the CEP",
+                ClosePoint::HookTip => "the hook tip",
+            };
+            let message = format!(
+                "unable to move the equilibrium point away from the workspace boundary for {} ticks ({which} {:.3} m from it, eq. 13)",
+                r.frozen_ticks, r.distance_m
+            );
+            Self::stop_with(a, StopReason::LeftWorkspace, message, t);
+            return Self::hold(a, out);
+        }
         self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd)
+    }
+
+    /// Step 4b, sec. VII eq. (13): with a workspace boundary, x_close (eq. 9: the one of the CEP
+    /// and the hook tip nearer the boundary, in the torso frame l of this tick's base pose, eq.
+    /// 3) within `freeze_distance_m` of it, or within `freeze_outward_distance_m` while m points
+    /// outward (more than `freeze_outward_angle_rad` from the inward direction), freezes m:
+    /// x_eq[t] = x_eq[t-1] + h, and the base carries the CEP back inside. Otherwise eq. (2).
+    fn coordinate(
+        &self,
+        a: &mut Active,
+        m: &Measured,
+        m_step: Vector3<f64>,
+        h_step: Vector3<f64>,
+    ) -> (Point3<f64>, Option<BoundaryReport>) {
+        let moved = |step: Vector3<f64>| {
+            let mut p = a.cep_w + step;
+            p.z = 0.0;
+            p
+        };
+        let Some(boundary) = a.boundary.as_ref() else {
+            return (moved(m_step + h_step), None);
+        };
+        let in_l = |p: &Point3<f64>| {
+            let q = m.torso_from_w * p;
+            Point2::new(q.x, q.y)
+        };
+        let Some(x) = x_close(boundary, &in_l(&a.cep_w), &in_l(&m.hook_tip_w)) else {
+            return (moved(m_step + h_step), None);
+        };
+        // "Points outward", against the inward direction of the boundary nearby: the eq. (10)
+        // resultant over the same neighbourhood as the base controller's (the staircase's own
+        // normal at one edge can be 30 deg off), or the nearest edge's normal without one.
+        let base = BaseControllerConfig::default();
+        let (r, n) =
+            repulsion_resultant_per_m(boundary, &x.x_close_l_m, base.repulsion_min_distance_m, base.repulsion_radius_m);
+        let inward = if n > 0 && r.norm() > 1e-9 { r.normalize() } else { -x.boundary.outward_l };
+        let m_l = m.torso_from_w.rotation * m_step;
+        let m_l = Vector2::new(m_l.x, m_l.y);
+        let outward = m_l.norm() > 1e-12 && m_l.normalize().dot(&inward) < self.cfg.freeze_outward_angle_rad.cos();
+        let dist = x.boundary.signed_distance_m;
+        let frozen = dist < self.cfg.freeze_distance_m || (dist <= self.cfg.freeze_outward_distance_m && outward);
+        a.frozen_ticks = if frozen { a.frozen_ticks + 1 } else { 0 };
+        let report = BoundaryReport {
+            close: x.which,
+            x_close_l_m: [x.x_close_l_m.x, x.x_close_l_m.y],
+            distance_m: dist,
+            inward_l: [inward.x, inward.y],
+            frozen,
+            frozen_ticks: a.frozen_ticks,
+        };
+        let step = if frozen { h_step } else { m_step + h_step };
+        (moved(step), Some(report))
     }
 
     /// Step 1: non-finite input holds (the CEP does not move), is counted, and ends the pull with
@@ -441,19 +533,21 @@ impl CepController {
             ik_failures: a.ik_failures,
             non_finite_ticks: 0,
             stop: None,
+            boundary: a.last.boundary,
         }
     }
 
     /// Step 4, eqs. (2)(5)(6): x_eq[t] = x_eq[t-1] + m + h, horizontal (z_w stays at the start
     /// height), and the hook yaw turned towards -v_tan within its rate and range limits.
-    fn next_cep(&self, a: &Active, frame: &TaskFrame, f_rad: f64) -> (Point3<f64>, f64) {
+    /// Returns m (eq. 5) and h (eq. 6) in w and the new hook yaw; [`Self::coordinate`] adds them
+    /// to the CEP (eq. 2 or 13).
+    fn next_cep(&self, a: &Active, frame: &TaskFrame, f_rad: f64) -> (Vector3<f64>, Vector3<f64>, f64) {
         let cfg = &self.cfg;
-        let step = tangential_step(frame, cfg) + radial_step(frame, f_rad, cfg);
-        let mut cep_new = a.cep_w + step;
-        cep_new.z = 0.0;
+        let m_step = tangential_step(frame, cfg);
+        let h_step = radial_step(frame, f_rad, cfg);
         let yaw_goal = approach_yaw_rad(frame);
         let turn = wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad);
-        (cep_new, (a.yaw_rad + turn).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad))
+        (m_step, h_step, (a.yaw_rad + turn).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad))
     }
 
     /// Step 5, eqs. (3)(4): the JEP for the new CEP by Pose IK in the torso frame; if the turned

@@ -120,5 +120,6 @@ pub use seed_table::{SeedGrid, SeedTable};
 pub use stops::StopMonitor;
 pub use task::{TaskFrame, TaskFrameSource};
 pub use types::{
-    CepMode, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason, TickOutput, Wrench, ARM_DOF,
+    BoundaryReport, CepMode, ClosePoint, Inputs, MechanismEstimate, MechanismKind, PullGoal, Stop, StopReason,
+    TickOutput, Wrench, ARM_DOF,
 };

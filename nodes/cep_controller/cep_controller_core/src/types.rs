@@ -189,4 +189,26 @@ pub struct TickOutput {
     pub non_finite_ticks: u32,
     /// Set when the pull has ended (and on every tick after).
     pub stop: Option<Stop>,
+    /// Coordination with the base (eq. 13), when the pull has a workspace boundary.
+    pub boundary: Option<BoundaryReport>,
+}
+
+pub use base_controller_core::repulsion::ClosePoint;
+
+/// Where the pull stands against the arm's planar workspace boundary (torso frame l), eq. (9)
+/// and (13).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryReport {
+    /// x_close: the one of the CEP and the hook tip nearer the boundary.
+    pub close: ClosePoint,
+    /// Its (x, y) in the torso frame l at the slice height (m).
+    pub x_close_l_m: [f64; 2],
+    /// Its signed distance to the boundary (m; negative = outside).
+    pub distance_m: f64,
+    /// Inward direction of the boundary nearby (l, unit): the eq. (10) resultant's.
+    pub inward_l: [f64; 2],
+    /// This tick froze m (eq. 13).
+    pub frozen: bool,
+    /// Consecutive frozen ticks.
+    pub frozen_ticks: u32,
 }
