@@ -92,8 +92,13 @@ pub struct SimConfig {
     /// Rapier solver iterations without a mechanism (only joint limits use the solver: the robot
     /// never touches itself). Default 1 (see the benchmark in the crate docs).
     pub solver_iterations: usize,
-    /// Rapier solver iterations while a mechanism is loaded (the hook-handle contacts). Default 4.
+    /// Rapier solver substeps while a mechanism is loaded (the hook-handle contacts). Default 1
+    /// (each substep recomputes the multibodies' mass matrices; see `contact_pgs_iterations`).
     pub contact_solver_iterations: usize,
+    /// Gauss-Seidel iterations within each of those substeps while a mechanism is loaded
+    /// (rapier's `num_internal_pgs_iterations`; the multibodies' mass matrices are computed once
+    /// per substep, so iterations here are cheaper than substeps). Default 4.
+    pub contact_pgs_iterations: usize,
     /// Create colliders from the URDF collision shapes (robot group; they never touch each
     /// other). Default true.
     pub robot_colliders: bool,
@@ -169,7 +174,8 @@ impl Default for SimConfig {
             torso_servo_stiffness_n_per_m: 1e7,
             torso_servo_damping_ns_per_m: 2.5e4,
             solver_iterations: 1,
-            contact_solver_iterations: 4,
+            contact_solver_iterations: 1,
+            contact_pgs_iterations: 4,
             robot_colliders: true,
             hook_friction: 0.9,
             ft_force_noise_std_n: 0.06,
@@ -228,6 +234,7 @@ impl SimConfig {
         for (field, v) in [
             ("solver_iterations", self.solver_iterations),
             ("contact_solver_iterations", self.contact_solver_iterations),
+            ("contact_pgs_iterations", self.contact_pgs_iterations),
         ] {
             if v == 0 || v > 100 {
                 return Err(bad(field, format!("{v} must be in 1..=100")));

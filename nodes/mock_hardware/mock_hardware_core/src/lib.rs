@@ -43,8 +43,9 @@
 //!   2.5e4 Ns/m, velocity lag fed forward): holds the arm with ~15 um sag. (A kinematic DoF
 //!   would be the obvious choice, but rapier 0.36 panics in the joint-limit constraints of a
 //!   multibody that has one: LU dimension mismatch.)
-//! - Solver iterations: 1 without a mechanism (only joint limits use the solver), 4 with one
-//!   (`contact_solver_iterations`, the hook-handle contacts). Measured with `sim_bench`
+//! - Solver iterations: 1 substep without a mechanism (only joint limits use the solver); with
+//!   one, 1 substep of 4 Gauss-Seidel iterations (`contact_solver_iterations`,
+//!   `contact_pgs_iterations`, the hook-handle contacts; docs/simulation.md for the measurement). Measured with `sim_bench`
 //!   (2-core Xeon VM, no mechanism, a noisy shared machine): 1 iteration 26-56 us/step, 2 ~46-94
 //!   us, 4 ~82-160 us.
 //!

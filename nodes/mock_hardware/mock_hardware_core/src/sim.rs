@@ -399,6 +399,7 @@ impl Simulation {
         self.mech_bodies = match &self.mechanism {
             Some((placed, q)) => {
                 self.world.physics.integration_parameters.num_solver_iterations = self.cfg.contact_solver_iterations;
+                self.world.physics.integration_parameters.num_internal_pgs_iterations = self.cfg.contact_pgs_iterations;
                 Some(mechanism::build(&mut self.world.physics, placed, *q)?)
             }
             None => None,

@@ -16,22 +16,61 @@
 //! What the nodes add is transport and their input policy (stale streams, the estimator's
 //! `min_publish_travel_m`).
 //!
-//! The base is fixed: the base pose input is the simulation's true `base_link` pose (the
-//! `ground_truth/odom` the nodes are wired to). Everything is deterministic for a seed.
+//! The base is fixed ([`BaseSetup::Fixed`]: the base pose input is the simulation's true
+//! `base_link` pose, the `ground_truth/odom` the nodes are wired to), or it moves
+//! ([`BaseSetup::Moving`]): the omni base of the simulation, the base controller
+//! ([`base_controller_core`], sec. VI, eqs. (9)-(12)) at 10 Hz after each CEP tick, and the CEP
+//! controller's coordination (sec. VII, eq. (13)) against the arm's planar workspace boundary at
+//! the pull's height; the base pose input is then the odometry named by [`OdometrySource`].
+//! Everything is deterministic for a seed.
 //!
 //! Ground truth for the table: the opening is the mechanism joint's true coordinate at the stop;
 //! the true radius is the horizontal distance from the hinge axis to the hook tip at the start
 //! (the circle the estimator fits is the hook tip's, which sits ~1 cm off the bar centre).
 
 use arm_impedance_core::{ImpedanceController, ImpedanceGains};
+use base_controller_core::{BaseController, BaseControllerConfig, BaseInputs, Measurements, Stamped};
 use cep_controller_core::{CepConfig, CepController, Inputs, PullGoal, StopReason, TickOutput};
 use kinematics_estimator_core::{estimate, track_estimate, EstimatorConfig, Tracker};
 use mock_hardware_core::mechanism::MechanismSpec;
-use mock_hardware_core::{hooked_simulation, FtAverager, MechanismTruth, SimConfig, TargetPosition};
-use nalgebra::{Isometry3, Point3, Vector3};
-use robot_model::{HookOrientation, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench};
+use mock_hardware_core::{
+    hooked_simulation, BaseMode, FtAverager, MechanismTruth, PlanarTwist, SimConfig, TargetPosition,
+};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use robot_model::workspace::{compute_slice, WorkspaceBoundary, WorkspaceParams};
+use robot_model::{HookOrientation, IkSolver, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench};
 
 use crate::{ArmLoop, CompositionError, Result};
+
+/// Where the pulling stack's base pose o comes from with the moving base.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OdometrySource {
+    /// The simulation's true `base_link` pose (`ground_truth/odom`): an upper bound.
+    GroundTruth,
+    /// The base's wheel odometry (`wheel_odom`, drifting with the slip).
+    Wheel,
+}
+
+/// Whether the base moves.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BaseSetup {
+    /// Fixed to the world (the authors' earlier fixed-base set-up).
+    Fixed,
+    /// The omni base with the base controller and eq. (13).
+    Moving {
+        /// The base pose input of the CEP controller, the tracker and the base controller.
+        odometry: OdometrySource,
+        /// The base controller's constants.
+        controller: BaseControllerConfig,
+    },
+}
+
+impl BaseSetup {
+    /// The moving base with its default controller, on `odometry`.
+    pub fn moving(odometry: OdometrySource) -> Self {
+        BaseSetup::Moving { odometry, controller: BaseControllerConfig::default() }
+    }
+}
 
 /// A trial's set-up.
 #[derive(Debug, Clone)]
@@ -54,6 +93,8 @@ pub struct TrialConfig {
     pub max_duration_s: f64,
     /// Settling time before the pull starts (s).
     pub settle_s: f64,
+    /// Fixed or moving base.
+    pub base: BaseSetup,
 }
 
 impl Default for TrialConfig {
@@ -68,6 +109,7 @@ impl Default for TrialConfig {
             goal_distance_m: 0.0,
             max_duration_s: 120.0,
             settle_s: 0.5,
+            base: BaseSetup::Fixed,
         }
     }
 }
@@ -97,6 +139,16 @@ pub struct TrialSample {
     pub hook_yaw_true_rad: f64,
     /// Contact points between the hook and anything in the last step (0: the hook is free).
     pub hook_contact_points: usize,
+    /// True base pose in the world: x, y (m), yaw (rad).
+    pub base_true: [f64; 3],
+    /// The base pose the stack used (the odometry): x, y (m), yaw (rad).
+    pub base_odom: [f64; 3],
+    /// x_close's signed distance to the workspace boundary (m; moving base only, else NaN).
+    pub boundary_distance_m: f64,
+    /// The CEP's motion was frozen this tick (eq. 13).
+    pub cep_frozen: bool,
+    /// The base command of this tick (`base_link`: vx, vy m/s, wz rad/s).
+    pub base_cmd: [f64; 3],
 }
 
 /// What a trial did.
@@ -144,6 +196,17 @@ pub struct TrialResult {
     pub center_estimated_m: Option<Point3<f64>>,
     /// True hinge axis point (world, m; rotary).
     pub hinge_true_m: Option<Point3<f64>>,
+    /// The base moved (the omni base with the base controller).
+    pub base_moving: bool,
+    /// Distance the base travelled, truth (m).
+    pub base_distance_m: f64,
+    /// |odometry - truth| of the base position at the stop (m; 0 with the base fixed or on
+    /// ground truth).
+    pub odom_drift_m: f64,
+    /// Largest |F| - F_th over the pull (N; > 0: the force passed its threshold before the stop).
+    pub peak_force_over_threshold_n: f64,
+    /// Largest |F| over the pull (N).
+    pub peak_force_n: f64,
 }
 
 impl TrialResult {
@@ -207,13 +270,21 @@ struct Trial {
     /// The hook tip's true pose at the start.
     world_from_tip0: Isometry3<f64>,
     mech0: MechanismTruth,
+    /// The moving base: its controller and the odometry the stack uses.
+    base: Option<(BaseController, OdometrySource)>,
+    /// Last base command (`base_link`).
+    base_cmd: [f64; 3],
 }
 
 impl Trial {
     /// Hooked at `cfg.target`, settled, frame w defined: the pull starts.
     fn start(spec: MechanismSpec, hook: HookOrientation, cfg: &TrialConfig) -> Result<Self> {
         let model = RobotModel::epc_robot().map_err(|e| CompositionError::Sim(e.into()))?;
-        let (sim, start) = hooked_simulation(&model, &cfg.sim, spec, hook, &cfg.target)?;
+        let mut sim_cfg = cfg.sim.clone();
+        if let BaseSetup::Moving { .. } = cfg.base {
+            sim_cfg.base_mode = BaseMode::Omni;
+        }
+        let (sim, start) = hooked_simulation(&model, &sim_cfg, spec, hook, &cfg.target)?;
         let controller = ImpedanceController::new(sim.model(), ImpedanceGains::default())?;
         let mut arm_loop = ArmLoop::from_parts(sim, controller);
         arm_loop.set_jep_position(start.q_arm)?;
@@ -237,11 +308,66 @@ impl Trial {
             t0: 0.0,
             world_from_tip0: truth0.world_from_hook_tip,
             mech0,
+            base: None,
+            base_cmd: [0.0; 3],
         };
         trial.t0 = trial.arm_loop.time_s();
         let inputs = trial.inputs(trial.t0);
-        trial.cep.start(goal, &inputs).map_err(|e| component(&e))?;
+        match &cfg.base {
+            BaseSetup::Fixed => trial.cep.start(goal, &inputs).map_err(|e| component(&e))?,
+            BaseSetup::Moving { odometry, controller } => {
+                let z = trial.robot.arm().fk(&inputs.q_arm).map_err(|e| component(&e))?.translation.z;
+                let boundary = workspace_boundary(&trial.robot, hook, z)?;
+                let mut base =
+                    BaseController::new(controller.clone(), vec![boundary.clone()]).map_err(|e| component(&e))?;
+                base.enable_pull(None);
+                trial.base = Some((base, *odometry));
+                let inputs = trial.inputs(trial.t0);
+                trial.cep.start_coordinated(goal, &inputs, Some(boundary)).map_err(|e| component(&e))?;
+            }
+        }
         Ok(trial)
+    }
+
+    /// The base pose o the stack uses: the truth with the base fixed or on ground truth, else
+    /// the wheel odometry.
+    fn odom_from_base(&self) -> Isometry3<f64> {
+        let truth = self.arm_loop.ground_truth().world_from_base_link;
+        match (&self.base, self.arm_loop.sim().omni_base()) {
+            (Some((_, OdometrySource::Wheel)), Some(b)) => {
+                let p = b.odometry().pose;
+                Isometry3::from_parts(
+                    Translation3::new(p.x_m, p.y_m, 0.0),
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), p.yaw_rad),
+                )
+            }
+            _ => truth,
+        }
+    }
+
+    /// The base controller's tick after the CEP tick `out` (10 Hz): its twist goes to the omni
+    /// base; after a stop the base is disabled (zero twist).
+    fn drive_base(&mut self, out: &TickOutput, now_s: f64) -> Result<()> {
+        let odom = self.odom_from_base();
+        let s = self.arm_loop.state();
+        let Some((base, _)) = self.base.as_mut() else {
+            return Ok(());
+        };
+        if out.stop.is_some() {
+            base.disable();
+        }
+        let m = Measurements {
+            joints: Some(Stamped::new((s.position_rad, s.torso_position_m), now_s)),
+            odom_from_base: Some(Stamped::new(odom, now_s)),
+            cep_odom_m: Some(Stamped::new(Point3::from(out.cep_odom.translation.vector), now_s)),
+        };
+        let inputs =
+            BaseInputs::from_measurements(&self.robot, &m).map_err(|e| CompositionError::Component(e.to_string()))?;
+        let t = base.tick(now_s, &inputs).twist;
+        self.base_cmd = [t.vx_m_per_s, t.vy_m_per_s, t.wz_rad_per_s];
+        let twist = PlanarTwist { vx_m_per_s: t.vx_m_per_s, vy_m_per_s: t.vy_m_per_s, wz_rad_per_s: t.wz_rad_per_s };
+        self.arm_loop.sim_mut().command_base(twist)?;
+        Ok(())
     }
 
     /// The controller's inputs now: the measured joints, the true base pose (the fixed base's
@@ -252,7 +378,7 @@ impl Trial {
             time_s,
             q_arm: s.position_rad,
             torso_m: s.torso_position_m,
-            odom_from_base: self.arm_loop.ground_truth().world_from_base_link,
+            odom_from_base: self.odom_from_base(),
             wrench_ft: self.wrench,
             estimate: self.estimate,
         }
@@ -264,7 +390,7 @@ impl Trial {
             self.wrench = w;
         }
         let s = self.arm_loop.state();
-        let base = self.arm_loop.ground_truth().world_from_base_link;
+        let base = self.odom_from_base();
         self.tracker.push_joints(&self.robot, &base, s.torso_position_m, &s.position_rad, to_ns(now_s));
     }
 
@@ -308,8 +434,41 @@ impl Trial {
                 .map_or(0.0, |e| e.radius_m),
             hook_contact_points: truth.hook_contact_points,
             hook_yaw_true_rad: (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y),
+            base_true: planar(&truth.world_from_base_link),
+            base_odom: planar(&self.odom_from_base()),
+            boundary_distance_m: out.boundary.map_or(f64::NAN, |b| b.distance_m),
+            cep_frozen: out.boundary.is_some_and(|b| b.frozen),
+            base_cmd: self.base_cmd,
         }
     }
+}
+
+/// x, y (m), yaw (rad) of a pose.
+fn planar(p: &Isometry3<f64>) -> [f64; 3] {
+    [p.translation.x, p.translation.y, p.rotation.euler_angles().2]
+}
+
+/// The arm's planar workspace boundary for `hook` at height `z_m` in the torso frame (the
+/// paper's 1 cm grid, the workspace map's defaults), computed once per (hook, 1 cm of height) and
+/// kept for the process.
+fn workspace_boundary(robot: &RobotKinematics, hook: HookOrientation, z_m: f64) -> Result<WorkspaceBoundary> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static CACHE: OnceLock<Mutex<HashMap<(HookOrientation, i64), WorkspaceBoundary>>> = OnceLock::new();
+    let key = (hook, (z_m * 100.0).round() as i64);
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(b) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+        return Ok(b);
+    }
+    let params = WorkspaceParams::default();
+    let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
+    let solver = IkSolver::new(robot.arm().clone(), params.ik).map_err(|e| component(&e))?;
+    let slice = compute_slice(&solver, hook, key.1 as f64 / 100.0, &params);
+    let boundary = WorkspaceBoundary::new(&slice).map_err(|e| component(&e))?;
+    if let Ok(mut c) = cache.lock() {
+        c.insert(key, boundary.clone());
+    }
+    Ok(boundary)
 }
 
 /// Simulated seconds as the nanosecond stamps the nodes use.
@@ -345,6 +504,7 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         }
         if k % TICK_EVERY == 0 {
             let (out, wall_us) = trial.tick(now)?;
+            trial.drive_base(&out, now)?;
             rec.cep_tick_us.push(wall_us);
             rec.samples.push(trial.record(&out, now));
             let stopped = out.stop.is_some();
@@ -395,11 +555,32 @@ fn finish(
         success,
         hooked_at_stop: truth.hook_contact_points > 0,
         duration_s: trial.arm_loop.time_s() - trial.t0,
-        samples: rec.samples,
         cep_tick_us: rec.cep_tick_us,
         estimate_us: rec.estimate_us,
         jep_slew_limited_periods: trial.arm_loop.controller().slew_limited_periods(),
         center_estimated_m: (final_est.kind == Some(MechanismKind::Rotary)).then_some(final_est.center_odom_m),
         hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(trial.mech0.axis_point_world_m)),
+        base_moving: trial.base.is_some(),
+        base_distance_m: base_path_m(&rec.samples),
+        odom_drift_m: {
+            let o = planar(&trial.odom_from_base());
+            let t = planar(&truth.world_from_base_link);
+            (o[0] - t[0]).hypot(o[1] - t[1])
+        },
+        peak_force_over_threshold_n: rec
+            .samples
+            .iter()
+            .map(|s| s.force_n - s.force_threshold_n)
+            .fold(f64::NEG_INFINITY, f64::max),
+        peak_force_n: rec.samples.iter().map(|s| s.force_n).fold(0.0, f64::max),
+        samples: rec.samples,
     }
+}
+
+/// The length of the true base path over the 10 Hz samples (m).
+fn base_path_m(samples: &[TrialSample]) -> f64 {
+    samples
+        .windows(2)
+        .map(|w| (w[1].base_true[0] - w[0].base_true[0]).hypot(w[1].base_true[1] - w[0].base_true[1]))
+        .sum()
 }

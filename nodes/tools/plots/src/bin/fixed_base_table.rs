@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use composition::trial::{run_trial, TrialConfig, TrialResult};
+use composition::trial::{run_trial, BaseSetup, OdometrySource, TrialConfig, TrialResult};
 use mock_hardware_core::mechanism::{load_directory, REPOSITORY_MECHANISM_DIR};
 use plots::estimate_name;
 use plots::trial::plot_trial;
@@ -23,15 +23,24 @@ struct Args {
     out: PathBuf,
     seed: u64,
     names: Vec<String>,
+    base: BaseSetup,
 }
 
 fn parse_args() -> anyhow::Result<Option<Args>> {
-    let mut a = Args { out: PathBuf::from("docs/fixed_base"), seed: 1, names: Vec::new() };
+    let mut a = Args { out: PathBuf::from("docs/fixed_base"), seed: 1, names: Vec::new(), base: BaseSetup::Fixed };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--out" => a.out = PathBuf::from(args.next().context("--out needs a directory")?),
             "--seed" => a.seed = args.next().context("--seed needs a number")?.parse().context("--seed")?,
+            "--base" => {
+                a.base = match args.next().context("--base needs fixed, truth or wheel")?.as_str() {
+                    "fixed" => BaseSetup::Fixed,
+                    "truth" => BaseSetup::moving(OdometrySource::GroundTruth),
+                    "wheel" => BaseSetup::moving(OdometrySource::Wheel),
+                    other => anyhow::bail!("--base {other}: expected fixed, truth or wheel"),
+                }
+            }
             "-h" | "--help" => {
                 println!("usage: fixed_base_table [--out DIR] [--seed N] [NAME ...]");
                 return Ok(None);
@@ -93,12 +102,16 @@ fn rows(r: &TrialResult, wall_s: f64) -> (String, String, String) {
         r.duration_s
     );
     let line = format!(
-        "{}: opened {open:.2} {unit}, {}, stop {} ({}), estimate {estimate} r {est_r} (true {true_r}), {:.1} s sim in {wall_s:.1} s",
+        "{}: opened {open:.2} {unit}, {}, stop {} ({}), estimate {estimate} r {est_r} (true {true_r}), {:.1} s sim in {wall_s:.1} s, base moved {:.2} m, odom drift {:.3} m, peak |F| {:.1} N ({:+.1} N over F_th)",
         r.name,
         if r.success { "success" } else { "short" },
         stop_name(r),
         r.message,
-        r.duration_s
+        r.duration_s,
+        r.base_distance_m,
+        r.odom_drift_m,
+        r.peak_force_n,
+        r.peak_force_over_threshold_n
     );
     (md, csv, line)
 }
@@ -113,6 +126,7 @@ fn main() -> anyhow::Result<()> {
     }
     let mut cfg = TrialConfig::default();
     cfg.sim.seed = args.seed;
+    cfg.base = args.base.clone();
     let (mut md, mut csv) = (MD_HEADER.to_string(), CSV_HEADER.to_string());
     let (mut ticks, mut fits, mut digests, mut limited) = (Vec::new(), Vec::new(), Vec::new(), 0);
     for spec in specs {
