@@ -61,14 +61,14 @@ pub enum BaseSetup {
         /// The base pose input of the CEP controller, the tracker and the base controller.
         odometry: OdometrySource,
         /// The base controller's constants.
-        controller: BaseControllerConfig,
+        controller: Box<BaseControllerConfig>,
     },
 }
 
 impl BaseSetup {
     /// The moving base with its default controller, on `odometry`.
     pub fn moving(odometry: OdometrySource) -> Self {
-        BaseSetup::Moving { odometry, controller: BaseControllerConfig::default() }
+        BaseSetup::Moving { odometry, controller: Box::default() }
     }
 }
 
@@ -319,7 +319,7 @@ impl Trial {
                 let z = trial.robot.arm().fk(&inputs.q_arm).map_err(|e| component(&e))?.translation.z;
                 let boundary = workspace_boundary(&trial.robot, hook, z)?;
                 let mut base =
-                    BaseController::new(controller.clone(), vec![boundary.clone()]).map_err(|e| component(&e))?;
+                    BaseController::new((**controller).clone(), vec![boundary.clone()]).map_err(|e| component(&e))?;
                 base.enable_pull(None);
                 trial.base = Some((base, *odometry));
                 let inputs = trial.inputs(trial.t0);
