@@ -93,6 +93,7 @@
 mod bodies;
 pub mod config;
 pub mod error;
+pub mod floor_camera;
 pub mod ft;
 pub mod mechanism;
 pub mod scenario;
