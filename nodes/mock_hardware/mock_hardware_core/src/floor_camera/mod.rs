@@ -28,16 +28,17 @@
 //! on first sight and kept in a least-recently-used cache of 96 chunks (1.5 MiB) whatever the
 //! path length; a chunk dropped and seen again is regenerated identically.
 //!
-//! # Resolution and rate (measured, `cargo run -p benchmarks --bin vo_bench`)
+//! # Resolution and rate
 //! Default 160 x 120 px, fx = fy = 120 px (67 deg horizontal field of view, 1.0 mm of floor per
-//! pixel at 0.12 m, a 160 mm x 120 mm footprint), 20 Hz of sim time, 4 ms exposure. A moving-base
-//! trial must run >= 20x real time on one core with the camera and the VO on every frame: the
-//! 1 kHz physics already takes 20-30 ms per simulated second, leaving ~1 ms per frame at 20 Hz
-//! for render + VO. Rendering costs ~linearly in pixels (x time samples): the figures per
-//! resolution are in `docs/visual_odometry.md`; 160 x 120 is the largest that keeps render + VO
-//! near 1 ms while meeting the drift targets. At 20 Hz the base's 1.3 m/s limit would move 65 mm
-//! per frame (over half the footprint's height); the approach and the pull move at 0.05-0.5 m/s,
-//! 2.5-25 mm per frame.
+//! pixel at 0.12 m, a 160 mm x 120 mm footprint), 20 Hz of sim time, 4 ms exposure. Why: a
+//! moving-base trial must run >= 20x real time on one core with the camera and the VO on every
+//! frame; the 1 kHz physics already takes 20-30 ms per simulated second, leaving ~1 ms per frame
+//! at 20 Hz for render + VO, and both cost about linearly in pixels. 160 x 120 is the smallest
+//! of the candidates (160 x 120, 192 x 144, 256 x 192) and the only one near that budget:
+//! measured with `vo_bench` on a loaded 2-core VM, render median 1.6 ms and LK VO median 1.0 ms
+//! per frame (`docs/visual_odometry.md`); the larger sizes were not yet measured. At 20 Hz the
+//! base's 1.3 m/s limit would move 65 mm per frame (over half the footprint's height); the
+//! approach and the pull move at 0.02-0.6 m/s, 1-30 mm per frame.
 
 pub mod config;
 pub mod render;

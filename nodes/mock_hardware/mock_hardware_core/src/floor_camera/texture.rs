@@ -34,9 +34,13 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Hash of a seed, a layer tag and two integer coordinates.
+/// Hash of a seed, a layer tag and two integer coordinates (one multiply-xor per input, one
+/// finaliser: cheap enough for a per-texel call).
 fn hash3(seed: u64, tag: u64, a: i64, b: i64) -> u64 {
-    mix(mix(mix(seed ^ tag.wrapping_mul(0xA24B_AED4_963E_E407)) ^ a as u64) ^ (b as u64).rotate_left(32))
+    mix(seed.wrapping_mul(0xD6E8_FEB8_6659_FD93)
+        ^ tag.wrapping_mul(0xA24B_AED4_963E_E407)
+        ^ (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F))
 }
 
 /// A uniform number in [0, 1) from 24 bits of `h` starting at bit `shift`.
@@ -192,6 +196,9 @@ impl FloorTexture {
         let n = CHUNK_TEXELS as usize;
         let seed = self.cfg.seed;
         let lattice = MOTTLE_LATTICE_TEXELS as f64;
+        // The lattice corners of the last texel's cell (they change every 32 texels).
+        type Cell = (i64, i64, (i64, i64));
+        let mut memo: (Option<Cell>, [f64; 4]) = (None, [0.0; 4]);
         for j in 0..n {
             let ty = ty0 + j as i64;
             let (tile_y, local_y) = self.tile_of(ty);
@@ -208,10 +215,15 @@ impl FloorTexture {
                 let (gx, gy) = (mx / lattice, my / lattice);
                 let (ix, iy) = (gx.floor(), gy.floor());
                 let (fx, fy) = (gx - ix, gy - iy);
-                let v = |a: i64, b: i64| unit(hash3(seed, 2, a + key.0 * 1_000_003, b + key.1 * 999_983), 8) - 0.5;
                 let (ix, iy) = (ix as i64, iy as i64);
-                let top = v(ix, iy) * (1.0 - fx) + v(ix + 1, iy) * fx;
-                let bottom = v(ix, iy + 1) * (1.0 - fx) + v(ix + 1, iy + 1) * fx;
+                let cell = (ix, iy, key);
+                if memo.0 != Some(cell) {
+                    let v = |a: i64, b: i64| unit(hash3(seed, 2, a + key.0 * 1_000_003, b + key.1 * 999_983), 8) - 0.5;
+                    memo = (Some(cell), [v(ix, iy), v(ix + 1, iy), v(ix, iy + 1), v(ix + 1, iy + 1)]);
+                }
+                let c = memo.1;
+                let top = c[0] * (1.0 - fx) + c[1] * fx;
+                let bottom = c[2] * (1.0 - fx) + c[3] * fx;
                 let mottle = top * (1.0 - fy) + bottom * fy;
                 albedo[j * n + i] = (base + 24.0 * mottle) as f32;
             }
