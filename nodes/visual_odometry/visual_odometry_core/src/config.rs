@@ -120,7 +120,8 @@ pub struct VoConfig {
     /// A new keyframe is taken when the image has moved more than this fraction of the smaller
     /// image side from the keyframe (0 = every frame is a keyframe: frame-to-frame). Default 0.25.
     pub keyframe_max_shift_fraction: f64,
-    /// ... or rotated more than this from the keyframe (rad). Default 0.14 (8 deg).
+    /// ... or rotated more than this from the keyframe (rad). Default 0.07 (4 deg; 8 deg
+    /// measured worse: 2.58 vs 2.47 deg of heading error over the `vo_bench` path).
     pub keyframe_max_rotation_rad: f64,
     /// ... or fewer than this many inliers supported the match. Default 40.
     pub keyframe_min_inliers: usize,
@@ -157,7 +158,7 @@ impl Default for VoConfig {
         Self {
             method: Method::LkFlow,
             keyframe_max_shift_fraction: 0.25,
-            keyframe_max_rotation_rad: 0.14,
+            keyframe_max_rotation_rad: 0.07,
             keyframe_min_inliers: 40,
             min_inliers: 12,
             ransac_threshold_m: 0.0015,
