@@ -65,6 +65,12 @@ pub struct CepConfig {
     pub success_angle_rad: f64,
     /// Success without a goal: a prismatic mechanism opened past this (m). Default 0.30.
     pub success_distance_m: f64,
+    /// Seeded random restarts of the IK from the seed table's posture, tried only after the
+    /// previous JEP and the table seed both fail (a solution must still stay within
+    /// `max_jep_step_rad`). Default 20: without them the seeded solver missed reachable CEPs
+    /// (Right Door 3 stopped at 27 deg, 10 cm inside the workspace map; with 20 it opened 81
+    /// deg). Deterministic: the restarts are seeded.
+    pub ik_restarts_from_table: u32,
     /// Grid step of the IK seed table (m). Default 0.05.
     pub seed_table_step_m: f64,
     /// x range of the seed table in `torso_link` (m). Default [0.0, 0.85].
@@ -83,6 +89,13 @@ pub struct CepConfig {
     /// "Points outward": the angle between m and the inward direction at the boundary is more
     /// than this (rad). Default 1.745 (100 deg, released code).
     pub freeze_outward_angle_rad: f64,
+    /// With no goal angle, the pull ends (STOP_GOAL_REACHED) once the rotary estimate's opening
+    /// exceeds this on `max_opening_ticks` consecutive ticks (rad; 0 = never): the released
+    /// code's end of a door pull (`compliant_trajectories.py`: 90 deg for 3 ticks), which
+    /// spares a door its hard stop. Default 1.571 (90 deg).
+    pub max_opening_rad: f64,
+    /// See `max_opening_rad`. Default 3.
+    pub max_opening_ticks: u32,
     /// Consecutive frozen ticks after which the pull stops: the base cannot move the CEP away
     /// from the boundary (STOP_LEFT_WORKSPACE). Default 20 (released code).
     pub frozen_tick_limit: u32,
@@ -110,10 +123,13 @@ impl Default for CepConfig {
             max_jep_step_rad: 0.25,
             success_angle_rad: 60f64.to_radians(),
             success_distance_m: 0.30,
+            ik_restarts_from_table: 20,
             seed_table_step_m: 0.05,
             seed_table_x_m: [0.0, 0.85],
             seed_table_y_m: [-0.85, 0.45],
             ik: IkConfig::default(),
+            max_opening_rad: 90f64.to_radians(),
+            max_opening_ticks: 3,
             freeze_distance_m: 0.03,
             freeze_outward_distance_m: 0.04,
             freeze_outward_angle_rad: 100f64.to_radians(),
@@ -159,6 +175,7 @@ impl CepConfig {
             ("slip_force_n", self.slip_force_n),
             ("max_hook_yaw_rad", self.max_hook_yaw_rad),
             ("freeze_distance_m", self.freeze_distance_m),
+            ("max_opening_rad", self.max_opening_rad),
             ("freeze_outward_distance_m", self.freeze_outward_distance_m),
             ("freeze_outward_angle_rad", self.freeze_outward_angle_rad),
         ];

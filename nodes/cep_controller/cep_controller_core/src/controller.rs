@@ -66,6 +66,8 @@ struct Active {
     /// The arm's planar workspace boundary at the pull's height (the base moves: eq. 13).
     boundary: Option<WorkspaceBoundary>,
     frozen_ticks: u32,
+    /// Consecutive ticks with the tangent turned past `max_opening_rad`.
+    opened_ticks: u32,
 }
 
 /// Measured quantities of one tick, in w.
@@ -207,6 +209,7 @@ impl CepController {
             last,
             boundary,
             frozen_ticks: 0,
+            opened_ticks: 0,
         });
         Ok(())
     }
@@ -332,6 +335,7 @@ impl CepController {
         }
         let t = target.translation.vector;
         let (_, seed) = a.seed_table.nearest(t.x, t.y).ok_or(IkMiss::Unreachable)?;
+        let budget = IkBudget::deterministic(self.cfg.ik_restarts_from_table);
         judge(self.arm_ik.solve(&target, seed, IkMode::Pose, budget))
     }
 
@@ -380,6 +384,10 @@ impl CepController {
             Self::stop_with(a, reason, message, t);
             return Self::hold(a, out);
         }
+        if let Some(message) = self.opened_past_limit(a) {
+            Self::stop_with(a, StopReason::GoalReached, message, t);
+            return Self::hold(a, out);
+        }
         let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, forces.radial_n);
         let (cep_new, report) = self.coordinate(a, &m, m_step, h_step);
         let mut out = out;
@@ -397,6 +405,23 @@ impl CepController {
             return Self::hold(a, out);
         }
         self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd)
+    }
+
+    /// Step 3b: with no goal angle, a rotary estimate opened more than `max_opening_rad` on
+    /// `max_opening_ticks` ticks in a row ends the pull (the released code's end of a door pull).
+    fn opened_past_limit(&self, a: &mut Active) -> Option<String> {
+        let limit = self.cfg.max_opening_rad;
+        let opening = a.estimate.filter(|e| e.kind == Some(MechanismKind::Rotary)).map_or(0.0, |e| e.opening);
+        let past = limit > 0.0 && a.goal.goal_angle_rad == 0.0 && opening > limit;
+        a.opened_ticks = if past { a.opened_ticks + 1 } else { 0 };
+        (a.opened_ticks >= self.cfg.max_opening_ticks).then(|| {
+            format!(
+                "opened {:.1} deg > {:.1} deg for {} ticks with no goal angle (the released code's end of a door pull)",
+                opening.to_degrees(),
+                limit.to_degrees(),
+                a.opened_ticks
+            )
+        })
     }
 
     /// Step 4b, sec. VII eq. (13): with a workspace boundary, x_close (eq. 9: the one of the CEP
