@@ -1,6 +1,6 @@
 //! The picture of one pulling trial, like the paper's figures: left, a top view of the world
-//! frame with the hook-tip trajectory, the CEP trajectory, the fitted circle and its centre and
-//! the true hinge; right, the wrist force magnitude over time with the threshold F_th of eqs.
+//! frame with the hook-tip trajectory, the CEP trajectory, the fitted circle and its centre, the
+//! true hinge and, with the moving base, the base's true path and the odometry's; right, the wrist force magnitude over time with the threshold F_th of eqs.
 //! (7)(8).
 
 use std::path::Path;
@@ -12,6 +12,8 @@ use composition::trial::TrialResult;
 const TIP: Rgb = PALETTE[0];
 const CEP: Rgb = PALETTE[2];
 const FIT: Rgb = PALETTE[1];
+const BASE: Rgb = PALETTE[3];
+const ODOM: Rgb = PALETTE[4];
 
 /// About six ticks over `span`.
 fn nice_tick(span: f64) -> f64 {
@@ -23,10 +25,11 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
     let mut c = Canvas::new(1500, 760);
     let (open, unit) = r.opening_display();
     let title = format!(
-        "{} (HOOK {}): OPENED {open:.2} {unit}, STOP {}, FIXED BASE",
+        "{} (HOOK {}): OPENED {open:.2} {unit}, STOP {}, {}",
         if r.paper_name.is_empty() { &r.name } else { &r.paper_name },
         r.hook,
-        r.stop.map_or_else(|| "TIME LIMIT".to_string(), |s| format!("{s:?}"))
+        r.stop.map_or_else(|| "TIME LIMIT".to_string(), |s| format!("{s:?}")),
+        if r.base_moving { format!("MOVING BASE ({:.2} M)", r.base_distance_m) } else { "FIXED BASE".into() }
     );
     c.text(20, 14, &title.to_uppercase(), 2, BLACK);
 
@@ -35,6 +38,9 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
         r.samples.iter().flat_map(|s| [(s.hook_tip_m.x, s.hook_tip_m.y), (s.cep_m.x, s.cep_m.y)]).collect();
     if let Some(h) = r.hinge_true_m {
         pts.push((h.x, h.y));
+    }
+    if r.base_moving {
+        pts.extend(r.samples.iter().map(|s| (s.base_true[0], s.base_true[1])));
     }
     if let Some(cc) = r.center_estimated_m {
         if (cc.x.abs() + cc.y.abs()) < 5.0 {
@@ -85,7 +91,14 @@ pub fn plot_trial(r: &TrialResult, path: &Path) -> anyhow::Result<()> {
     let cep: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.cep_m.x, s.cep_m.y)).collect();
     ax.polyline(&mut c, &cep, CEP, 2, false);
     ax.polyline(&mut c, &tip, TIP, 2, false);
-    let legend = [(TIP, "HOOK TIP"), (CEP, "CEP"), (FIT, "FITTED CIRCLE, CENTRE"), (RED, "TRUE HINGE")];
+    let mut legend = vec![(TIP, "HOOK TIP"), (CEP, "CEP"), (FIT, "FITTED CIRCLE, CENTRE"), (RED, "TRUE HINGE")];
+    if r.base_moving {
+        let base: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.base_true[0], s.base_true[1])).collect();
+        let odom: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.base_odom[0], s.base_odom[1])).collect();
+        ax.polyline(&mut c, &odom, ODOM, 1, false);
+        ax.polyline(&mut c, &base, BASE, 2, false);
+        legend.extend([(BASE, "BASE (TRUTH)"), (ODOM, "BASE (ODOMETRY)")]);
+    }
     for (i, (col, label)) in legend.iter().enumerate() {
         let y = 100 + 24 * i as i64;
         c.fill_rect(130, y, 150, y + 12, *col);
