@@ -90,12 +90,14 @@ pub fn load_mechanisms(paths: &[PathBuf]) -> anyhow::Result<Vec<MechanismSpec>> 
     Ok(specs)
 }
 
+/// A trial's result and its wall time (s).
+type Timed = anyhow::Result<(TrialResult, f64)>;
+
 /// Run `specs` under `cfg` on `jobs` threads; results in the order of `specs`, each with its
 /// wall time (s).
-fn run_all(specs: &[MechanismSpec], cfg: &TrialConfig, jobs: usize) -> Vec<anyhow::Result<(TrialResult, f64)>> {
+fn run_all(specs: &[MechanismSpec], cfg: &TrialConfig, jobs: usize) -> Vec<Timed> {
     let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<anyhow::Result<(TrialResult, f64)>>>> =
-        Mutex::new((0..specs.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Timed>>> = Mutex::new((0..specs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(specs.len()) {
             scope.spawn(|| loop {
