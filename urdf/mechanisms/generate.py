@@ -6,12 +6,21 @@ ten of them consistent (run it after editing the table below: `python3 urdf/mech
 A new mechanism can be added by writing a URDF file by hand in the same form (see docs/simulation.md,
 "Mechanisms").
 
+`python3 urdf/mechanisms/generate.py --random N --seed S --out DIR` writes N unseen doors and
+drawers instead, drawn from a seeded generator (the same seed gives the same files): 70 % doors
+(hinge on either side, hinge-to-handle radius 0.25-0.85 m, opening limit 100-125 deg, friction,
+damping, a closing spring on a third of them), 30 % drawers (travel 0.35-0.60 m); handle heights
+0.55-1.10 m (the torso lift's reach at the best hook height: below 0.55 m the torso cannot go low
+enough); vertical bars hooked LEFT, horizontal bars hooked UP, bar lengths 0.10-0.40 m.
+
 Mechanism frame (the root link `cabinet`): origin at the centre of the handle bar where the hook
 sits (the grasp point) with the mechanism closed; x into the mechanism (normal to its front
 surface, away from the robot), z up, y = z x x (to the robot's left). Units: m, kg, rad, N, Nm, s.
 """
+import argparse
 import math
 import pathlib
+import random
 
 HERE = pathlib.Path(__file__).resolve().parent
 
@@ -72,8 +81,10 @@ def handle_link(bar_axis, length):
     return out
 
 
-def write(m):
+def write(m, out=HERE, handle_height=None):
     (name, paper, kind, size, side, hook, bar_axis, bar_len, mass, friction, damping, spring, limit, height, table) = m
+    if handle_height is None:
+        handle_height = 0.95 if kind == "rotary" else 0.80
     lines = ['<?xml version="1.0"?>']
     if kind == "rotary":
         ry = math.sqrt(size * size - STANDOFF * STANDOFF)
@@ -94,7 +105,7 @@ def write(m):
         f"     closing spring {spring} {units[2]} (rest at closed). -->",
         f'<robot name="{name}">',
         f'  <epc_mechanism paper_name="{paper}" joint="{"hinge" if kind == "rotary" else "slide"}" grasp_link="handle_grasp"'
-        f' hook="{hook}" bar_radius="{f(BAR_RADIUS)}" spring_stiffness="{f(spring)}" spring_rest="0" handle_height="{f(0.95 if kind == "rotary" else 0.80)}"/>',
+        f' hook="{hook}" bar_radius="{f(BAR_RADIUS)}" spring_stiffness="{f(spring)}" spring_rest="0" handle_height="{f(handle_height)}"/>',
         '  <link name="cabinet"/>',
     ]
     if kind == "rotary":
@@ -158,10 +169,47 @@ def write(m):
         "</robot>",
         "",
     ]
-    (HERE / f"{name}.urdf").write_text("\n".join(lines))
+    (out / f"{name}.urdf").write_text("\n".join(lines))
+
+
+def random_mechanisms(n, seed):
+    """n (row, handle height) pairs drawn from the ranges of the module docs with `seed`."""
+    rng = random.Random(seed)
+    out = []
+    for i in range(n):
+        u = rng.uniform
+        height = round(u(0.55, 1.10), 3)
+        if rng.random() < 0.7:
+            side = rng.choice(["right", "left"])
+            bar_axis = rng.choice(["z", "y"])
+            hook = "left" if bar_axis == "z" else "up"
+            radius = round(u(0.25, 0.85), 3)
+            row = (f"gen_{seed}_{i:03d}", f"Generated door {i}", "rotary", radius, side, hook, bar_axis,
+                   round(u(0.10, 0.40), 3), round(u(2.0, 8.0), 2), round(u(0.1, 1.0), 2), round(u(0.1, 0.6), 2),
+                   round(u(0.5, 2.0), 2) if rng.random() < 1 / 3 else 0.0, math.radians(round(u(100, 125))),
+                   round(u(0.45, 0.95), 2), "not in the paper")
+        else:
+            travel = round(u(0.35, 0.60), 3)
+            row = (f"gen_{seed}_{i:03d}", f"Generated drawer {i}", "prismatic", travel, None, "up", "y",
+                   round(u(0.10, 0.25), 3), round(u(3.0, 10.0), 2), round(u(2.0, 8.0), 2), round(u(3.0, 10.0), 2),
+                   0.0, travel, round(u(0.15, 0.30), 2), "not in the paper")
+        out.append((row, height))
+    return out
 
 
 if __name__ == "__main__":
-    for m in MECHANISMS:
-        write(m)
-    print(f"wrote {len(MECHANISMS)} mechanisms to {HERE}")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--random", type=int, default=0, help="write this many generated mechanisms instead of the ten")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", type=pathlib.Path, default=None, help="directory for --random (default: this one)")
+    args = ap.parse_args()
+    if args.random > 0:
+        out = args.out or HERE
+        out.mkdir(parents=True, exist_ok=True)
+        for row, height in random_mechanisms(args.random, args.seed):
+            write(row, out, height)
+        print(f"wrote {args.random} generated mechanisms (seed {args.seed}) to {out}")
+    else:
+        for m in MECHANISMS:
+            write(m)
+        print(f"wrote {len(MECHANISMS)} mechanisms to {HERE}")

@@ -6,7 +6,8 @@
 //!   transitively (STYLE rule 1), nor a plotting library;
 //! - the tree is the paper's Fig. 5: each block folder `nodes/<block>/` holds exactly its core
 //!   crate `<block>_core` (an algorithm crate) and its node crate `<block>` (a ros crate), or,
-//!   for a block still to come, only a README; the shared libraries live in `nodes/shared/`, the
+//!   for a block still to come, only a README, or, while its node is being written, the core and
+//!   a README that says "The node crate is to come"; the shared libraries live in `nodes/shared/`, the
 //!   tools in `nodes/tools/` (role tool);
 //! - a crate's name is its folder's name (`msgs/`, the ROS 2 package `epc_msgs`, aside);
 //! - product crates (algorithm and ros) never depend on tools.
@@ -17,6 +18,9 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use serde_json::Value;
+
+/// What the README of a block says while its core exists and its node crate does not yet.
+const NODE_TO_COME: &str = "The node crate is to come";
 
 const FORBIDDEN_FOR_ALGORITHMS: &[&str] = &["ros2-client", "rustdds", "epc_ros", "epc_msgs", "png", "plotters"];
 
@@ -187,12 +191,17 @@ fn each_block_folder_holds_its_core_and_its_node_side_by_side() {
             }
             continue;
         }
-        implemented += 1;
         let role = |name: &str| inside.iter().find(|m| m.name == name).and_then(|m| m.role.clone());
         let core = format!("{block}_core");
         if role(&core).as_deref() != Some("algorithm") {
             problems.push(format!("nodes/{block}: no algorithm crate {core}"));
         }
+        // A block whose core exists and whose node is being written says so in its README.
+        let readme = std::fs::read_to_string(root.join("nodes").join(block).join("README.md")).unwrap_or_default();
+        if inside.len() == 1 && readme.contains(NODE_TO_COME) {
+            continue;
+        }
+        implemented += 1;
         if role(block).as_deref() != Some("ros") {
             problems.push(format!("nodes/{block}: no ros crate {block}"));
         }
