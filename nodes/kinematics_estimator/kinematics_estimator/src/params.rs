@@ -41,6 +41,7 @@ impl NodeParams for Params {
             ParamSpec::double("max_radius_m", d.max_radius_m, "m", "Largest radius reported as rotary; a larger circle is a line (must be > min_radius_m).").range(1e-3, 1000.0),
             ParamSpec::double("min_spacing_m", d.min_spacing_m, "m", "Samples closer than this to the current bin's first are averaged into one point (applies from the next reset).").range(0.0, 1.0),
             ParamSpec::integer("max_points", d.max_points as i64, "", "Most stored points, then every other is dropped and the spacing doubled (>= 2 min_points; applies from the next reset).").range(10.0, 1_000_000.0),
+            ParamSpec::double_array("tracked_point_in_hook_tip_m", &d.tracked_point_in_hook_tip_m, "m", "The point of the hook that is tracked and fitted, in the hook_tip frame (x approach, z finger): the centre of a bar of 8 mm radius in the hook's crook; [0, 0, 0] = hook_tip (applies from the next reset).").range(-0.1, 0.1),
         ]
     }
 
@@ -56,6 +57,7 @@ impl NodeParams for Params {
             max_radius_m: v.f64("max_radius_m")?,
             min_spacing_m: v.f64("min_spacing_m")?,
             max_points: v.i64("max_points")? as usize,
+            tracked_point_in_hook_tip_m: v.f64_n("tracked_point_in_hook_tip_m")?,
         };
         estimator.validate().map_err(|e| e.to_string())?;
         Ok(Self {

@@ -108,7 +108,29 @@ pub struct EstimatorConfig {
     /// [`Estimator`]: most stored points; when reached, every other point is dropped and the
     /// spacing doubled (>= 2 * min_points). Default 4000.
     pub max_points: usize,
+    /// [m] [`Tracker`]: the point of the hook that is tracked and fitted, in the `hook_tip` frame
+    /// (x the approach axis, z the finger). [`BAR_IN_CROOK_M`] is where the centre of a handle
+    /// bar of [`NOMINAL_BAR_RADIUS_M`] sits in the hook's crook (against the finger's inner face
+    /// and the shank); it moves on the handle's circle while the hook turns relative to the
+    /// door, which `hook_tip` (18 mm from it) does not (docs/nodes/kinematics_estimator.md,
+    /// "Which point is tracked"). The same for every mechanism: the robot does not know the
+    /// handle's size. Each component within +-0.1. Default [0, 0, 0] (`hook_tip`): with
+    /// [`BAR_IN_CROOK_M`] the fixed-base closed loop changes (Right Door 1 loses the bar at
+    /// 49 deg on seed 1), see the docs page.
+    pub tracked_point_in_hook_tip_m: [f64; 3],
 }
+
+/// [m] The handle bar radius [`BAR_IN_CROOK_M`] assumes (a 16 mm bar, the size of the paper's
+/// mechanisms' bars and of every file in urdf/mechanisms).
+pub const NOMINAL_BAR_RADIUS_M: f64 = 0.008;
+/// [m] Half-thickness of the hook's shank along the finger (urdf/epc_robot.urdf, `hook_link`
+/// collision `hook_shank`, 16 mm): the crook's inner corner is this far from `hook_tip` along z.
+pub const HOOK_SHANK_HALF_THICKNESS_M: f64 = 0.008;
+/// [m] The centre of a bar of [`NOMINAL_BAR_RADIUS_M`] seated in the hook's crook, in the
+/// `hook_tip` frame: behind the finger's inner face by the radius (x), beyond the shank's face
+/// by the radius (z). Measured under load in the fixed-base trials: x -6.2..-9.4 mm, z
+/// 14.6..20.5 mm while the bar stays seated.
+pub const BAR_IN_CROOK_M: [f64; 3] = [-NOMINAL_BAR_RADIUS_M, 0.0, HOOK_SHANK_HALF_THICKNESS_M + NOMINAL_BAR_RADIUS_M];
 
 impl Default for EstimatorConfig {
     fn default() -> Self {
@@ -123,6 +145,7 @@ impl Default for EstimatorConfig {
             max_radius_m: 2.5,
             min_spacing_m: 0.002,
             max_points: 4000,
+            tracked_point_in_hook_tip_m: [0.0; 3],
         }
     }
 }
@@ -161,6 +184,11 @@ impl EstimatorConfig {
         }
         if self.max_points < 2 * self.min_points {
             return bad("max_points", self.max_points as f64, "must be >= 2 * min_points");
+        }
+        for v in self.tracked_point_in_hook_tip_m {
+            if !(v.is_finite() && v.abs() <= 0.1) {
+                return bad("tracked_point_in_hook_tip_m", v, "each component must be finite and within +-0.1");
+            }
         }
         Ok(())
     }

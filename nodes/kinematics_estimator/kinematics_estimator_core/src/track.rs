@@ -1,12 +1,13 @@
 //! The hook-tip track of one pull (paper sec. V-B: the estimator "tracks the hook tip in the
-//! world frame"): every hook-tip sample in `odom` goes into an [`Estimator`] (which bins samples
+//! world frame"; here the point of the hook where a handle bar sits,
+//! [`EstimatorConfig::tracked_point_in_hook_tip_m`]): every sample in `odom` goes into an [`Estimator`] (which bins samples
 //! closer than `min_spacing_m` into one fitted point and keeps the mean height); around it the
 //! track keeps the first sample, the travel (largest distance of a sample from the first), the
 //! stamp of the newest sample, and the jump reset (a sample more than [`JUMP_RESET_M`] from the
 //! previous one is a teleport or a simulator reset, not a mechanism: the track restarts there).
 //! The `kinematics_estimator` node and the in-process composition feed the same [`Tracker`].
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Isometry3, Point3, Vector2, Vector3};
 use robot_model::RobotKinematics;
 
 use crate::{Estimator, EstimatorConfig, EstimatorError};
@@ -85,25 +86,33 @@ impl Tracker {
         dropped
     }
 
-    /// Adds the hook tip of one joint sample: `robot`'s forward kinematics of the arm angles
-    /// `q_arm` (rad) and torso lift `torso_m` (m) moved by the base pose `odom_from_base`
-    /// ([`RobotKinematics::hook_tip_in_odom`]), stamped `stamp_ns`. A sample the kinematics cannot
-    /// evaluate (wrong length, non-finite) is [`Pushed::Rejected`].
+    /// Adds the tracked hook point of one joint sample: `robot`'s forward kinematics of the arm
+    /// angles `q_arm` (rad) and torso lift `torso_m` (m) moved by the base pose `odom_from_base`
+    /// gives the hook pose ([`Tracker::push_hook_pose`]), stamped `stamp_ns`. A sample the
+    /// kinematics cannot evaluate (wrong length, non-finite) is [`Pushed::Rejected`].
     pub fn push_joints(
         &mut self,
         robot: &RobotKinematics,
-        odom_from_base: &nalgebra::Isometry3<f64>,
+        odom_from_base: &Isometry3<f64>,
         torso_m: f64,
         q_arm: &[f64],
         stamp_ns: i64,
     ) -> Pushed {
-        match robot.hook_tip_in_odom(odom_from_base, torso_m, q_arm) {
-            Ok(p) => self.push(p.coords, stamp_ns),
+        let pose = robot.odom_from_torso(odom_from_base, torso_m).and_then(|t| Ok(t * robot.arm().fk(q_arm)?));
+        match pose {
+            Ok(odom_from_hook_tip) => self.push_hook_pose(&odom_from_hook_tip, stamp_ns),
             Err(_) => Pushed::Rejected,
         }
     }
 
-    /// Adds the hook-tip sample `p_m` [m, odom] stamped `stamp_ns` (node clock).
+    /// Adds the tracked point ([`EstimatorConfig::tracked_point_in_hook_tip_m`]) of the hook at
+    /// `odom_from_hook_tip`, stamped `stamp_ns`.
+    pub fn push_hook_pose(&mut self, odom_from_hook_tip: &Isometry3<f64>, stamp_ns: i64) -> Pushed {
+        let point = Point3::from(self.estimator.config().tracked_point_in_hook_tip_m);
+        self.push((odom_from_hook_tip * point).coords, stamp_ns)
+    }
+
+    /// Adds the tracked sample `p_m` [m, odom] stamped `stamp_ns` (node clock).
     pub fn push(&mut self, p_m: Vector3<f64>, stamp_ns: i64) -> Pushed {
         if !p_m.iter().all(|v| v.is_finite()) {
             return Pushed::Rejected;
@@ -186,6 +195,59 @@ mod tests {
         assert_eq!(s.points_xy_m, vec![far.xy()]);
         assert_eq!((s.first_m, s.travel_m, s.samples, s.newest_stamp_ns), (Some(far), 0.0, 1, Some(51)));
         assert!((s.mean_z_m - 1.1).abs() < 1e-12);
+    }
+
+    /// A door of radius `r_bar` about the origin, its bar's centre starting at (0, -r_bar)
+    /// (the hinge on the handle's +y side: the door swings clockwise seen from above), opened by
+    /// 30 deg; the hook (Left: finger along +y_w, approach +x_w) holds the bar at
+    /// [`crate::BAR_IN_CROOK_M`] and turns with the door only up to 20 deg and back to 10 deg
+    /// (as the CEP controller's capped hook yaw did in the fixed-base trials). Returns the hook
+    /// poses.
+    fn rotating_hook_poses(r_bar: f64) -> Vec<Isometry3<f64>> {
+        use nalgebra::{Translation3, UnitQuaternion};
+        let bar_in_hook = Vector3::from(crate::BAR_IN_CROOK_M);
+        let finger_left = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+        let n = 300;
+        (0..n)
+            .map(|i| {
+                let door = -30f64.to_radians() * i as f64 / (n - 1) as f64;
+                let hook_yaw =
+                    if door > -20f64.to_radians() { door } else { -30f64.to_radians() - door - 10f64.to_radians() };
+                let bar = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), door) * Vector3::new(0.0, -r_bar, 0.0);
+                let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), hook_yaw) * finger_left;
+                Isometry3::from_parts(Translation3::from(bar - rot * bar_in_hook + Vector3::new(0.0, 0.0, 0.9)), rot)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn tracking_the_bar_in_the_crook_gives_the_true_radius_while_the_hook_tip_is_biased() {
+        let r_bar = 0.40;
+        let fitted = |point: [f64; 3]| {
+            let cfg = EstimatorConfig { tracked_point_in_hook_tip_m: point, ..EstimatorConfig::default() };
+            let mut t = Tracker::new(cfg.clone()).unwrap();
+            for (i, pose) in rotating_hook_poses(r_bar).iter().enumerate() {
+                assert_eq!(t.push_hook_pose(pose, i as i64), Pushed::Added);
+            }
+            let e = crate::estimate(&t.snapshot().points_xy_m, &cfg);
+            assert_eq!(e.kind, Some(crate::MechanismKind::Rotary), "{e:?}");
+            e
+        };
+        let bar = fitted(crate::BAR_IN_CROOK_M);
+        assert!((bar.radius_m - r_bar).abs() < 0.005, "bar point: radius {}", bar.radius_m);
+        assert!(bar.center_m.norm() < 0.005, "bar point: centre {:?}", bar.center_m);
+        // The hook tip itself, 18 mm from the bar, does not move on a circle: the fixed-base bias.
+        let tip = fitted([0.0; 3]);
+        let r_tip0 = (rotating_hook_poses(r_bar)[0].translation.vector.xy()).norm();
+        assert!((tip.radius_m - r_tip0).abs() > 0.02, "hook tip: radius {} vs {r_tip0}", tip.radius_m);
+    }
+
+    #[test]
+    fn an_invalid_tracked_point_is_refused() {
+        for bad in [[0.2, 0.0, 0.0], [0.0, f64::NAN, 0.0]] {
+            let cfg = EstimatorConfig { tracked_point_in_hook_tip_m: bad, ..EstimatorConfig::default() };
+            assert!(Tracker::new(cfg).is_err(), "{bad:?}");
+        }
     }
 
     #[test]

@@ -97,6 +97,14 @@ pub struct TrialSample {
     pub hook_yaw_true_rad: f64,
     /// Contact points between the hook and anything in the last step (0: the hook is free).
     pub hook_contact_points: usize,
+    /// The hook tip the estimator tracks: forward kinematics of the measured joints with the base
+    /// pose input (odom = world here) (m). Not in the digest.
+    pub hook_tip_measured_m: Point3<f64>,
+    /// True pose of the hook tip in the world. Not in the digest.
+    pub world_from_hook_tip_true: Isometry3<f64>,
+    /// True pose of the handle's grasp point (bar centre; rotary: it turns with the door) in the
+    /// world. Not in the digest.
+    pub world_from_grasp_true: Option<Isometry3<f64>>,
 }
 
 /// What a trial did.
@@ -144,6 +152,8 @@ pub struct TrialResult {
     pub center_estimated_m: Option<Point3<f64>>,
     /// True hinge axis point (world, m; rotary).
     pub hinge_true_m: Option<Point3<f64>>,
+    /// The estimator's fitted track at the stop (world XY, m, trajectory order).
+    pub track_xy_m: Vec<nalgebra::Vector2<f64>>,
 }
 
 impl TrialResult {
@@ -268,6 +278,13 @@ impl Trial {
         self.tracker.push_joints(&self.robot, &base, s.torso_position_m, &s.position_rad, to_ns(now_s));
     }
 
+    /// The hook tip the tracker sees now (forward kinematics of the measured joints).
+    fn measured_hook_tip(&self) -> Option<Point3<f64>> {
+        let s = self.arm_loop.state();
+        let base = self.arm_loop.ground_truth().world_from_base_link;
+        self.robot.hook_tip_in_odom(&base, s.torso_position_m, &s.position_rad).ok()
+    }
+
     /// The 5 Hz estimate, as the estimator node publishes it; returns its wall time (us).
     fn estimate(&mut self, now_s: f64) -> f64 {
         let started = std::time::Instant::now();
@@ -308,6 +325,9 @@ impl Trial {
                 .map_or(0.0, |e| e.radius_m),
             hook_contact_points: truth.hook_contact_points,
             hook_yaw_true_rad: (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y),
+            hook_tip_measured_m: self.measured_hook_tip().unwrap_or(Point3::origin()),
+            world_from_hook_tip_true: truth.world_from_hook_tip,
+            world_from_grasp_true: truth.mechanism.as_ref().map(|m| m.world_from_grasp),
         }
     }
 }
@@ -401,5 +421,6 @@ fn finish(
         jep_slew_limited_periods: trial.arm_loop.controller().slew_limited_periods(),
         center_estimated_m: (final_est.kind == Some(MechanismKind::Rotary)).then_some(final_est.center_odom_m),
         hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(trial.mech0.axis_point_world_m)),
+        track_xy_m: track.points_xy_m,
     }
 }
