@@ -149,6 +149,14 @@ pub struct TrialSample {
     pub cep_frozen: bool,
     /// The base command of this tick (`base_link`: vx, vy m/s, wz rad/s).
     pub base_cmd: [f64; 3],
+    /// The hook tip the estimator tracks: forward kinematics of the measured joints with the base
+    /// pose input (the odometry) (m). Not in the digest.
+    pub hook_tip_measured_m: Point3<f64>,
+    /// True pose of the hook tip in the world. Not in the digest.
+    pub world_from_hook_tip_true: Isometry3<f64>,
+    /// True pose of the handle's grasp point (bar centre; rotary: it turns with the door) in the
+    /// world. Not in the digest.
+    pub world_from_grasp_true: Option<Isometry3<f64>>,
 }
 
 /// What a trial did.
@@ -207,6 +215,8 @@ pub struct TrialResult {
     pub peak_force_over_threshold_n: f64,
     /// Largest |F| over the pull (N).
     pub peak_force_n: f64,
+    /// The estimator's fitted track at the stop (world XY, m, trajectory order).
+    pub track_xy_m: Vec<nalgebra::Vector2<f64>>,
 }
 
 impl TrialResult {
@@ -394,6 +404,14 @@ impl Trial {
         self.tracker.push_joints(&self.robot, &base, s.torso_position_m, &s.position_rad, to_ns(now_s));
     }
 
+    /// The hook tip the tracker sees now (forward kinematics of the measured joints, with the
+    /// base pose input).
+    fn measured_hook_tip(&self) -> Option<Point3<f64>> {
+        let s = self.arm_loop.state();
+        let base = self.odom_from_base();
+        self.robot.hook_tip_in_odom(&base, s.torso_position_m, &s.position_rad).ok()
+    }
+
     /// The 5 Hz estimate, as the estimator node publishes it; returns its wall time (us).
     fn estimate(&mut self, now_s: f64) -> f64 {
         let started = std::time::Instant::now();
@@ -439,6 +457,9 @@ impl Trial {
             boundary_distance_m: out.boundary.map_or(f64::NAN, |b| b.distance_m),
             cep_frozen: out.boundary.is_some_and(|b| b.frozen),
             base_cmd: self.base_cmd,
+            hook_tip_measured_m: self.measured_hook_tip().unwrap_or(Point3::origin()),
+            world_from_hook_tip_true: truth.world_from_hook_tip,
+            world_from_grasp_true: truth.mechanism.as_ref().map(|m| m.world_from_grasp),
         }
     }
 }
@@ -574,6 +595,7 @@ fn finish(
             .fold(f64::NEG_INFINITY, f64::max),
         peak_force_n: rec.samples.iter().map(|s| s.force_n).fold(0.0, f64::max),
         samples: rec.samples,
+        track_xy_m: track.points_xy_m,
     }
 }
 
