@@ -68,6 +68,14 @@ pub enum InputError {
         /// Its norm.
         norm: f64,
     },
+    /// A field whose value breaks a rule of its message (the reason says which).
+    #[error("field `{field}`: {reason}")]
+    Invalid {
+        /// Path of the field.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// An enumeration field with a value that is none of its constants.
     #[error("field `{field}` = {value} is not one of {expected}")]
     UnknownValue {

@@ -12,6 +12,8 @@
 //! | epc_msgs/ArmCommand | [`ArmCommandRequest`] | `mode` EFFORT or HOLD; every float finite |
 //! | std_msgs/Float64 (`torso/command`) | m | finite |
 //! | geometry_msgs/Twist (`cmd_vel`) | `planar_twist` (vx, vy, wz) | `linear.x`, `linear.y`, `angular.z` finite; the other three unused by a planar base |
+//! | epc_msgs/CartesianEquilibriumPoint (`cep`) | [`CepSample`] (pose, [`CepMode`], hook orientation) | `header.frame_id` = the expected frame (`odom`); pose finite, unit quaternion; `mode` a known constant; in a pull mode the finger (pose z) up (HOOK_UP) or within 45 deg of horizontal (HOOK_LEFT), not down |
+//! | epc_msgs/MoveBase goal (`~/move_to`) | [`MoveBaseTarget`] | `target.header.frame_id` = the expected frame (`odom`); pose finite, unit quaternion, roll and pitch within 0.1 rad; tolerances finite and >= 0 (0 = default) |
 //! | OpenMechanism goal's `hook_orientation` | [`robot_model::HookOrientation`] | HOOK_UP or HOOK_LEFT |
 //!
 //! and the other way for what the nodes publish. Nodes report a rejection through
@@ -21,6 +23,7 @@
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
 
 mod arm;
+mod base;
 mod error;
 mod finite;
 mod geometry;
@@ -34,6 +37,10 @@ mod wrench;
 pub use arm::{
     arm_command_msg, arm_state_msg, hook_orientation, jep_msg, torso_command_m, ArmCommandRequest, ArmStateSample,
     JepRequest,
+};
+pub use base::{
+    base_controller_state_msg, cep_sample, hook_orientation_of_finger, move_base_feedback, move_base_result,
+    move_base_target, CepMode, CepSample, MoveBaseTarget, MAX_GOAL_TILT_RAD,
 };
 pub use error::{check_range, InputError};
 pub use finite::{all_finite, first_non_finite};
