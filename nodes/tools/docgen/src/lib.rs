@@ -25,6 +25,7 @@ pub const END: &str = "<!-- END GENERATED: parameters -->";
 pub fn tables() -> Vec<(&'static str, String)> {
     vec![
         ("arm_impedance", markdown_table::<arm_impedance::Params>()),
+        ("base_controller", markdown_table::<base_controller::Params>()),
         ("cep_controller", markdown_table::<cep_controller::Params>()),
         ("kinematics_estimator", markdown_table::<kinematics_estimator::Params>()),
         ("mock_hardware", markdown_table::<mock_hardware::Params>()),
