@@ -15,6 +15,7 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.node import Node
 
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from epc_msgs.action import OpenMechanism
@@ -44,6 +45,8 @@ def main():
     # The simulation's ground truth, when there is one (mock_hardware), to print beside the estimate.
     truth = []
     node.create_subscription(JointState, "ground_truth/mechanism", truth.append, 10)
+    base = []
+    node.create_subscription(Odometry, "ground_truth/odom", lambda m: base.append((m.pose.pose.position.x, m.pose.pose.position.y)), 10)
     if not client.wait_for_server(timeout_sec=30.0):
         print("no open_mechanism action server", file=sys.stderr)
         return 2
@@ -81,7 +84,8 @@ def main():
     if truth and truth[-1].position:
         t = truth[-1]
         value = f"{math.degrees(t.position[0]):.1f} deg" if k.kind == MechanismKinematics.KIND_ROTARY else f"{t.position[0]:.3f} m"
-        print(f"simulation ground truth: {t.name[0] if t.name else 'mechanism'} opened {value}")
+        moved = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(base, base[1:]))
+        print(f"simulation ground truth: {t.name[0] if t.name else 'mechanism'} opened {value}; the base travelled {moved:.2f} m")
     node.destroy_node()
     rclpy.shutdown()
     return 0 if (r.success or not args.require_success) else 1

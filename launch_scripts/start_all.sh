@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# Starts every node of the fixed-base pulling stack on simulated time: mock_hardware (hooked on
-# MECHANISM at target position 2, lock step), arm_impedance (1 kHz), kinematics_estimator (5 Hz)
-# and cep_controller (10 Hz, action `open_mechanism`), with the base pose from the simulation's
-# ground truth (`odom:=ground_truth/odom`: the base is fixed). Runs until SIGINT or
-# SIGTERM, then stops the nodes it started, by PID. Logs go to $EPC_LOG_DIR (default out/logs).
-#   usage: launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
+# Starts every node of the pulling stack on simulated time: mock_hardware (hooked on MECHANISM at
+# target position 2, lock step), arm_impedance (1 kHz), kinematics_estimator (5 Hz) and
+# cep_controller (10 Hz, action `open_mechanism`), and with the moving base (EPC_BASE=moving,
+# the default) base_controller (10 Hz, `cmd_vel`) with mock_hardware's omni base and the CEP
+# controller's eq. (13). The base pose `odom`: with the moving base the base's wheel odometry
+# (`odom:=wheel_odom`; the visual odometry node is still to come), with the base fixed the
+# simulation's ground truth (`odom:=ground_truth/odom`). Runs until SIGINT or SIGTERM, then stops
+# the nodes it started, by PID. Logs go to $EPC_LOG_DIR (default out/logs); the workspace map is
+# cached in $EPC_CACHE_DIR (default out/cache), shared by base_controller and cep_controller.
+#   usage: [EPC_BASE=moving|fixed] launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.
 # DDS: run it inside launch_scripts/netns_run.sh to keep traffic on a private loopback.
 set -euo pipefail
@@ -13,9 +17,17 @@ bin="${EPC_BIN_DIR:-${CARGO_TARGET_DIR:-$repo/target}/debug}"
 mechanism="${1:-right_door_1}"
 shift || true
 [ "${1:-}" = "--" ] && shift
+base="${EPC_BASE:-moving}"
 logs="${EPC_LOG_DIR:-$repo/out/logs}"
-mkdir -p "$logs"
-for b in mock_hardware arm_impedance kinematics_estimator cep_controller; do
+cache="${EPC_CACHE_DIR:-$repo/out/cache}"
+mkdir -p "$logs" "$cache"
+nodes=(mock_hardware arm_impedance kinematics_estimator cep_controller)
+case "$base" in
+  moving) nodes+=(base_controller); odom=wheel_odom; mode=omni; coordinate=true ;;
+  fixed) odom=ground_truth/odom; mode=fixed; coordinate=false ;;
+  *) echo "EPC_BASE=$base: expected moving or fixed" >&2; exit 2 ;;
+esac
+for b in "${nodes[@]}"; do
   [ -x "$bin/$b" ] || { echo "$bin/$b is not built: cargo build" >&2; exit 1; }
 done
 pids=()
@@ -26,11 +38,23 @@ stop() {
 trap stop EXIT
 trap 'exit 0' INT TERM
 sim=(--ros-args -p use_sim_time:=true "$@")
-"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
+ws=(-p "workspace_cache_dir:=$cache")
+if [ "$base" = moving ]; then
+  # First, so that the workspace map is computed once (about 15 s cold) and cep_controller loads
+  # it from the cache.
+  "$bin/base_controller" "${sim[@]}" "${ws[@]}" -r "odom:=$odom" >"$logs/base_controller.log" 2>&1 & pids+=($!)
+  for _ in $(seq 1 600); do
+    grep -q "ready:" "$logs/base_controller.log" 2>/dev/null && break
+    kill -0 "${pids[0]}" 2>/dev/null || { echo "base_controller exited: $logs/base_controller.log" >&2; exit 1; }
+    sleep 0.2
+  done
+fi
+"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
 "$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
-"$bin/kinematics_estimator" "${sim[@]}" -r odom:=ground_truth/odom >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
-"$bin/cep_controller" "${sim[@]}" -r odom:=ground_truth/odom >"$logs/cep_controller.log" 2>&1 & pids+=($!)
-echo "started mock_hardware ($mechanism), arm_impedance, kinematics_estimator, cep_controller: PIDs ${pids[*]}; logs in $logs"
+"$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
+"$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" \
+  >"$logs/cep_controller.log" 2>&1 & pids+=($!)
+echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom): PIDs ${pids[*]}; logs in $logs"
 wait -n "${pids[@]}" || true
 echo "a node exited; stopping the others" >&2
 exit 1

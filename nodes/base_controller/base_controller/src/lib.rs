@@ -26,9 +26,7 @@
 
 pub mod params;
 
-use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
 
 use base_controller_core::{
     planar_pose, BaseCommand, BaseController, BaseInputs, BaseStatus, Input, Measurements, MoveToFailure,
@@ -43,6 +41,7 @@ use epc_ros::action::{GoalContext, GoalOutcome};
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::params::ParamStore;
+use epc_ros::workspace::load_workspace_report;
 use epc_ros::{lock, qos, EpcNode, Rate, RosClock, Shutdown};
 use futures::StreamExt;
 use msg_conversions::{
@@ -50,8 +49,8 @@ use msg_conversions::{
     twist_msg, ArmJoints, CepSample, InputError,
 };
 use nalgebra::{Isometry3, Point3};
-use robot_model::workspace::{compute_workspace, load_or_compute, WorkspaceReport};
-use robot_model::{frames, HookOrientation, KinematicsError, RobotKinematics, RobotModel};
+use robot_model::workspace::WorkspaceReport;
+use robot_model::{frames, HookOrientation, RobotKinematics, RobotModel};
 use tokio::sync::mpsc;
 
 pub use params::Params;
@@ -126,47 +125,14 @@ impl Workspace {
     }
 }
 
-/// The default cache directory: `$XDG_CACHE_HOME/epc`, else `$HOME/.cache/epc`, else the
-/// system temporary directory's `epc`.
-pub fn default_cache_dir() -> PathBuf {
-    let env = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
-    env("XDG_CACHE_HOME")
-        .map(|d| d.join("epc"))
-        .or_else(|| env("HOME").map(|h| h.join(".cache").join("epc")))
-        .unwrap_or_else(|| std::env::temp_dir().join("epc"))
-}
-
-/// Loads the workspace slices from the cache or computes them (and caches them; a cache that
-/// cannot be written is reported and the computed slices are used). Returns the boundaries and
-/// a line saying what happened and how long it took.
+/// Loads the workspace slices from the cache or computes them (and caches them;
+/// [`epc_ros::workspace::load_workspace_report`]). Returns the boundaries and a line saying what
+/// happened and how long it took.
 pub fn load_workspace(model: &RobotModel, p: &Params) -> anyhow::Result<(Workspace, String)> {
-    let dir =
-        if p.workspace_cache_dir.is_empty() { default_cache_dir() } else { PathBuf::from(&p.workspace_cache_dir) };
     let wp = p.workspace();
-    let t0 = Instant::now();
-    let (report, how) = match load_or_compute(model, &wp, &dir, p.workspace_threads) {
-        Ok((r, true)) => (r, format!("loaded from the cache in {}", dir.display())),
-        Ok((r, false)) => {
-            let how =
-                format!("computed in {:.1} s on {} threads, cached in {}", r.compute_seconds, r.threads, dir.display());
-            (r, how)
-        }
-        Err(KinematicsError::Io { path, source }) => {
-            let r = compute_workspace(model, &wp, p.workspace_threads)?;
-            let how = format!("computed in {:.1} s (cannot cache in {}: {source})", r.compute_seconds, path.display());
-            (r, how)
-        }
-        Err(e) => return Err(e.into()),
-    };
+    let (report, how) = load_workspace_report(model, &wp, &p.workspace_cache_dir, p.workspace_threads)?;
     let ws = Workspace::from_report(&report)?;
-    let line = format!(
-        "workspace: {} + {} slices (hook up, left), z {:+.2} .. {:+.2} m, {how}; {:.2} s",
-        ws.up.len(),
-        ws.left.len(),
-        wp.z_min_m,
-        wp.z_max_m,
-        t0.elapsed().as_secs_f64()
-    );
+    let line = format!("workspace: {} + {} slices (hook up, left), {how}", ws.up.len(), ws.left.len());
     Ok((ws, line))
 }
 

@@ -30,6 +30,7 @@ use epc_ros::action::{GoalContext, GoalOutcome};
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::params::ParamStore;
+use epc_ros::workspace::load_workspace_report;
 use epc_ros::{lock, qos, EpcNode, Rate, RosClock};
 use futures::StreamExt;
 use msg_conversions::time::header;
@@ -38,7 +39,8 @@ use msg_conversions::{
     wrench_from_msg, ArmJoints, InputError,
 };
 use nalgebra::Isometry3;
-use robot_model::{frames, MechanismEstimate, RobotModel, Wrench};
+use robot_model::workspace::{WorkspaceBoundary, WorkspaceParams, WorkspaceReport};
+use robot_model::{frames, HookOrientation, MechanismEstimate, RobotModel, Wrench};
 
 pub use params::Params;
 
@@ -97,6 +99,24 @@ struct Ctx {
     logger: Logger,
     store: Arc<ParamStore<Params>>,
     model: RobotModel,
+    /// The arm's workspace map (`coordinate_with_base`), the same sweep the base controller loads.
+    workspace: Option<WorkspaceReport>,
+}
+
+/// The workspace boundary of eq. (13) for a pull with `hook` starting at `inputs`: the slice of
+/// the workspace map nearest the start hook tip's height in the torso frame (the CEP keeps that
+/// height).
+fn boundary_for(ctx: &Ctx, hook: HookOrientation, inputs: &Inputs) -> Result<Option<WorkspaceBoundary>, String> {
+    let Some(report) = ctx.workspace.as_ref() else {
+        return Ok(None);
+    };
+    let arm = ctx.model.chain(frames::TORSO, frames::HOOK_TIP).map_err(|e| e.to_string())?;
+    let z = arm.fk(&inputs.q_arm).map_err(|e| e.to_string())?.translation.z;
+    let slice = report
+        .sweep(hook)
+        .and_then(|s| s.slice_near(z))
+        .ok_or_else(|| format!("no workspace slice for hook {hook} near z = {z:.3} m"))?;
+    WorkspaceBoundary::new(slice).map(Some).map_err(|e| e.to_string())
 }
 
 /// Subscribes `topic`: each message through its conversion rule (`convert`), the accepted value
@@ -248,7 +268,9 @@ async fn begin(
     let mut ctl = CepController::new(&ctx.model, params.cep.clone())
         .map_err(|e| aborted(OpenMechanismResult::STOP_FAULT, format!("controller: {e}"), logger))?;
     let pull = PullGoal { hook, goal_angle_rad: goal.goal_angle, goal_distance_m: goal.goal_distance };
-    if let Err(e) = ctl.start(pull, &inputs) {
+    let boundary = boundary_for(ctx, hook, &inputs)
+        .map_err(|e| aborted(OpenMechanismResult::STOP_FAULT, format!("cannot start: {e}"), logger))?;
+    if let Err(e) = ctl.start_coordinated(pull, &inputs, boundary) {
         let reason = match e {
             CepError::InvalidGoal { .. } | CepError::BadStartPose { .. } => OpenMechanismResult::STOP_INVALID_GOAL,
             CepError::NonFiniteInput { .. } => OpenMechanismResult::STOP_SENSOR_TIMEOUT,
@@ -345,6 +367,18 @@ pub async fn run() -> anyhow::Result<()> {
     let model = RobotModel::epc_robot()?;
     // Fail at start, not at the first goal, if the model or the parameters do not fit.
     CepController::new(&model, node.params().cep.clone())?;
+    let p = node.params().clone();
+    let workspace = if p.coordinate_with_base {
+        let m = model.clone();
+        let (report, line) = tokio::task::spawn_blocking(move || {
+            load_workspace_report(&m, &WorkspaceParams::default(), &p.workspace_cache_dir, p.workspace_threads)
+        })
+        .await??;
+        logger.info(&format!("coordinate_with_base: eq. (13) against the {line}"));
+        Some(report)
+    } else {
+        None
+    };
     let latest = Arc::new(Mutex::new(Latest::default()));
     spawn_inputs(&mut node, &latest)?;
     let ctx = Arc::new(Ctx {
@@ -356,6 +390,7 @@ pub async fn run() -> anyhow::Result<()> {
         logger: logger.clone(),
         store: node.param_store(),
         model,
+        workspace,
     });
     let server = node.action_server::<OpenMechanism>("open_mechanism")?;
     tokio::spawn(epc_ros::action::serve::<OpenMechanism, _, _, _>(

@@ -18,6 +18,12 @@ pub struct Params {
     pub reset_timeout_s: f64,
     /// Wall time without a control tick (the ROS clock stopped) that ends a goal (s).
     pub clock_timeout_s: f64,
+    /// The base moves: apply eq. (13) against the arm's workspace boundary.
+    pub coordinate_with_base: bool,
+    /// Where the workspace map is cached (empty = `$XDG_CACHE_HOME/epc`, `~/.cache/epc`).
+    pub workspace_cache_dir: String,
+    /// Threads to compute the workspace map with when it is not cached.
+    pub workspace_threads: usize,
 }
 
 impl NodeParams for Params {
@@ -45,6 +51,16 @@ impl NodeParams for Params {
             ParamSpec::double("max_jep_step_rad", d.max_jep_step_rad, "rad", "Largest change of any joint between JEPs (refuses IK branch jumps).").range(0.01, 1.0),
             ParamSpec::double("success_angle_rad", d.success_angle_rad, "rad", "Without an angle goal, a rotary mechanism past this is a success (paper: 60 deg).").range(0.01, 3.2),
             ParamSpec::double("success_distance_m", d.success_distance_m, "m", "Without a distance goal, a prismatic mechanism past this is a success (paper: 0.30 m).").range(0.01, 2.0),
+            ParamSpec::double("max_opening_rad", d.max_opening_rad, "rad", "With no angle goal, a rotary estimate opened past this on max_opening_ticks ticks ends the pull (released code: 90 deg); 0 = never.").range(0.0, 3.2),
+            ParamSpec::integer("max_opening_ticks", d.max_opening_ticks as i64, "ticks", "See max_opening_rad (released code: 3).").range(1.0, 100.0),
+            ParamSpec::integer("ik_restarts_from_table", d.ik_restarts_from_table as i64, "", "Seeded IK restarts from the seed table's posture after the previous JEP and the table seed both fail.").range(0.0, 1000.0),
+            ParamSpec::bool("coordinate_with_base", false, "The base moves (a base_controller drives it): eq. (13) freezes m near the arm's workspace boundary. false = the base is fixed.").read_only(),
+            ParamSpec::double("freeze_distance_m", d.freeze_distance_m, "m", "Eq. (13): x_close nearer the workspace boundary than this freezes m (paper sec. VII: 3 cm).").range(0.0, 0.5),
+            ParamSpec::double("freeze_outward_distance_m", d.freeze_outward_distance_m, "m", "Eq. (13): ... or nearer than this while m points outward (released code: 4 cm).").range(0.0, 0.5),
+            ParamSpec::double("freeze_outward_angle_rad", d.freeze_outward_angle_rad, "rad", "Eq. (13): m points outward when more than this from the inward direction (released code: 100 deg).").range(0.0, 3.2),
+            ParamSpec::integer("frozen_tick_limit", d.frozen_tick_limit as i64, "ticks", "Eq. (13): consecutive frozen ticks that stop the pull with STOP_LEFT_WORKSPACE (released code: 20).").range(1.0, 10000.0),
+            ParamSpec::string("workspace_cache_dir", "", "Directory of the workspace map cache shared with base_controller and workspace_report (empty = $XDG_CACHE_HOME/epc, else ~/.cache/epc).").read_only(),
+            ParamSpec::integer("workspace_threads", 2, "", "Threads to compute the workspace map with when it is not cached (coordinate_with_base only).").range(1.0, 64.0).read_only(),
         ]
     }
 
@@ -71,6 +87,13 @@ impl NodeParams for Params {
             max_jep_step_rad: v.f64("max_jep_step_rad")?,
             success_angle_rad: v.f64("success_angle_rad")?,
             success_distance_m: v.f64("success_distance_m")?,
+            max_opening_rad: v.f64("max_opening_rad")?,
+            max_opening_ticks: v.i64("max_opening_ticks")? as u32,
+            ik_restarts_from_table: v.i64("ik_restarts_from_table")? as u32,
+            freeze_distance_m: v.f64("freeze_distance_m")?,
+            freeze_outward_distance_m: v.f64("freeze_outward_distance_m")?,
+            freeze_outward_angle_rad: v.f64("freeze_outward_angle_rad")?,
+            frozen_tick_limit: v.i64("frozen_tick_limit")? as u32,
             ..CepConfig::default()
         };
         cep.validate().map_err(|e| e.to_string())?;
@@ -80,6 +103,9 @@ impl NodeParams for Params {
             sensor_timeout_s,
             reset_timeout_s: v.f64("reset_timeout_s")?,
             clock_timeout_s: v.f64("clock_timeout_s")?,
+            coordinate_with_base: v.bool("coordinate_with_base")?,
+            workspace_cache_dir: v.string("workspace_cache_dir")?,
+            workspace_threads: v.i64("workspace_threads")? as usize,
         })
     }
 }

@@ -626,8 +626,13 @@ impl CepController {
                 a.jep = q;
                 a.ik_failures = 0;
                 a.prev_tan_w = frame.v_tan_w;
-                out.mode =
-                    if frame.source == TaskFrameSource::Straight { CepMode::StraightPull } else { CepMode::Pull };
+                out.mode = if out.boundary.is_some_and(|b| b.frozen) {
+                    CepMode::Boundary
+                } else if frame.source == TaskFrameSource::Straight {
+                    CepMode::StraightPull
+                } else {
+                    CepMode::Pull
+                };
                 out.cep_w = Isometry3::from_parts(Translation3::from(cep_new.coords), Self::hook_rotation_w(a, yaw));
                 out.cep_odom = a.odom_from_w * out.cep_w;
                 out.jep = q;

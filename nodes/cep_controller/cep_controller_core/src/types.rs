@@ -77,6 +77,8 @@ pub enum CepMode {
     StraightPull,
     /// Eq. (2) along the estimated task frame.
     Pull,
+    /// Eq. (13): near the workspace boundary m is frozen (only h acts) while the base moves.
+    Boundary,
 }
 
 impl CepMode {
@@ -86,6 +88,7 @@ impl CepMode {
             CepMode::Hold => 0,
             CepMode::StraightPull => 1,
             CepMode::Pull => 2,
+            CepMode::Boundary => 3,
         }
     }
 }

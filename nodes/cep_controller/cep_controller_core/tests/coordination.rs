@@ -62,6 +62,7 @@ fn within_3cm_of_the_boundary_m_freezes_and_after_20_ticks_the_pull_stops() {
     for (k, o) in outs.iter().take(19).enumerate() {
         let r = o.boundary.unwrap();
         assert!(r.frozen && r.frozen_ticks == k as u32 + 1, "tick {k}: {r:?}");
+        assert_eq!(o.mode, CepMode::Boundary, "tick {k}");
         assert!((r.distance_m - 0.025).abs() < 0.002, "{r:?}");
         // Eq. (13): x_eq[t] = x_eq[t-1] + h, and h = 0 here: the CEP does not move.
         assert!((o.cep_w.translation.vector - start).norm() < 1e-12);

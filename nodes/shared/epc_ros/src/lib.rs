@@ -33,6 +33,7 @@ pub mod param_server;
 pub mod params;
 pub mod qos;
 pub mod service;
+pub mod workspace;
 
 pub use clock::{Rate, RosClock};
 
