@@ -32,6 +32,7 @@ use arm_impedance_core::{ImpedanceController, ImpedanceGains};
 use base_controller_core::{BaseController, BaseControllerConfig, BaseInputs, Measurements, Stamped};
 use cep_controller_core::{CepConfig, CepController, Inputs, PullGoal, StopReason, TickOutput};
 use kinematics_estimator_core::{estimate, track_estimate, EstimatorConfig, Tracker};
+use mock_hardware_core::floor_camera::{base_from_floor_camera, FloorCamera, FloorCameraConfig};
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::{
     hooked_simulation, BaseMode, FtAverager, MechanismTruth, PlanarTwist, SimConfig, TargetPosition,
@@ -39,6 +40,7 @@ use mock_hardware_core::{
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use robot_model::workspace::{compute_slice, WorkspaceBoundary, WorkspaceParams};
 use robot_model::{HookOrientation, IkSolver, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench};
+use visual_odometry_core::{CameraIntrinsics, Frame, VisualOdometry, VoConfig};
 
 use crate::{ArmLoop, CompositionError, Result};
 
@@ -49,6 +51,9 @@ pub enum OdometrySource {
     GroundTruth,
     /// The base's wheel odometry (`wheel_odom`, drifting with the slip).
     Wheel,
+    /// Visual odometry: the floor camera rendered at its rate from the true camera pose, the VO
+    /// core on every frame (`visual_odometry`'s `odom`).
+    Visual,
 }
 
 /// Whether the base moves.
@@ -217,6 +222,12 @@ pub struct TrialResult {
     pub peak_force_n: f64,
     /// The estimator's fitted track at the stop (world XY, m, trajectory order).
     pub track_xy_m: Vec<nalgebra::Vector2<f64>>,
+    /// Wall time of each floor-camera render (us; visual odometry only).
+    pub render_us: Vec<f64>,
+    /// Wall time of each VO frame (us; visual odometry only).
+    pub vo_us: Vec<f64>,
+    /// Frames the VO skipped (visual odometry only).
+    pub vo_skipped: u64,
 }
 
 impl TrialResult {
@@ -284,6 +295,92 @@ struct Trial {
     base: Option<(BaseController, OdometrySource)>,
     /// Last base command (`base_link`).
     base_cmd: [f64; 3],
+    /// The floor camera and the visual odometry (`OdometrySource::Visual`).
+    camera: Option<CameraLoop>,
+}
+
+/// The floor camera rendered at its rate (exposure from the true camera pose at its start to the
+/// one at its end) and the VO on every frame; `odom` = the world at the first frame.
+struct CameraLoop {
+    camera: FloorCamera,
+    vo: VisualOdometry,
+    base_from_camera: Isometry3<f64>,
+    period_steps: u64,
+    exposure_steps: u64,
+    world_from_camera_at_start: Option<Isometry3<f64>>,
+    /// `base_link` at the first frame (the VO's origin) in the world.
+    origin: Option<Isometry3<f64>>,
+    odom_from_base: Isometry3<f64>,
+    render_us: Vec<f64>,
+    vo_us: Vec<f64>,
+    skipped: u64,
+}
+
+impl CameraLoop {
+    fn new(model: &RobotModel, dt_s: f64) -> Result<Self> {
+        let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
+        let cfg = FloorCameraConfig::default();
+        let info = cfg.camera_info();
+        let intrinsics =
+            CameraIntrinsics::from_camera_info(info.width, info.height, &info.k).map_err(|e| component(&e))?;
+        let base_from_camera = base_from_floor_camera(model).map_err(|e| component(&e))?;
+        let vo = VisualOdometry::new(VoConfig::default(), intrinsics, base_from_camera).map_err(|e| component(&e))?;
+        let period_steps = (cfg.period_s() / dt_s).round().max(1.0) as u64;
+        let exposure_steps = ((cfg.exposure_s / dt_s).round() as u64).clamp(1, period_steps - 1);
+        let camera = FloorCamera::new(cfg).map_err(|e| component(&e))?;
+        Ok(Self {
+            camera,
+            vo,
+            base_from_camera,
+            period_steps,
+            exposure_steps,
+            world_from_camera_at_start: None,
+            origin: None,
+            odom_from_base: Isometry3::identity(),
+            render_us: Vec::new(),
+            vo_us: Vec::new(),
+            skipped: 0,
+        })
+    }
+
+    /// After physics step `k` at `now_s` with the base at `world_from_base`: open the shutter,
+    /// or close it, render and run the VO.
+    fn after_step(&mut self, k: u64, now_s: f64, world_from_base: &Isometry3<f64>) -> Result<()> {
+        let phase = k % self.period_steps;
+        let world_from_camera = world_from_base * self.base_from_camera;
+        if phase == 0 {
+            self.world_from_camera_at_start = Some(world_from_camera);
+            return Ok(());
+        }
+        let Some(start) = self.world_from_camera_at_start.filter(|_| phase == self.exposure_steps) else {
+            return Ok(());
+        };
+        let exposure_s = self.camera.config().exposure_s;
+        let t = std::time::Instant::now();
+        let image = self
+            .camera
+            .render(&start, &world_from_camera, now_s - exposure_s)
+            .map_err(|e| CompositionError::Component(e.to_string()))?;
+        self.render_us.push(t.elapsed().as_secs_f64() * 1e6);
+        let t = std::time::Instant::now();
+        let out = self.vo.process(&Frame::mono8(image.width, image.height, &image.data), now_s - 0.5 * exposure_s);
+        self.vo_us.push(t.elapsed().as_secs_f64() * 1e6);
+        self.skipped = out.skipped.total();
+        let origin = *self.origin.get_or_insert_with(|| planar_iso(world_from_base));
+        let o = out.odom_from_base;
+        self.odom_from_base = origin
+            * Isometry3::from_parts(
+                Translation3::new(o.translation.x, o.translation.y, 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), o.rotation.angle()),
+            );
+        Ok(())
+    }
+}
+
+/// The planar part (x, y, yaw) of a pose.
+fn planar_iso(p: &Isometry3<f64>) -> Isometry3<f64> {
+    let [x, y, yaw] = planar(p);
+    Isometry3::from_parts(Translation3::new(x, y, 0.0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw))
 }
 
 impl Trial {
@@ -320,6 +417,7 @@ impl Trial {
             mech0,
             base: None,
             base_cmd: [0.0; 3],
+            camera: None,
         };
         trial.t0 = trial.arm_loop.time_s();
         let inputs = trial.inputs(trial.t0);
@@ -332,6 +430,9 @@ impl Trial {
                     BaseController::new((**controller).clone(), vec![boundary.clone()]).map_err(|e| component(&e))?;
                 base.enable_pull(None);
                 trial.base = Some((base, *odometry));
+                if *odometry == OdometrySource::Visual {
+                    trial.camera = Some(CameraLoop::new(&model, trial.arm_loop.sim().config().dt_s)?);
+                }
                 let inputs = trial.inputs(trial.t0);
                 trial.cep.start_coordinated(goal, &inputs, Some(boundary)).map_err(|e| component(&e))?;
             }
@@ -344,6 +445,7 @@ impl Trial {
     fn odom_from_base(&self) -> Isometry3<f64> {
         let truth = self.arm_loop.ground_truth().world_from_base_link;
         match (&self.base, self.arm_loop.sim().omni_base()) {
+            (Some((_, OdometrySource::Visual)), _) => self.camera.as_ref().map_or(truth, |c| c.odom_from_base),
             (Some((_, OdometrySource::Wheel)), Some(b)) => {
                 let p = b.odometry().pose;
                 Isometry3::from_parts(
@@ -517,6 +619,9 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         let s = trial.arm_loop.step();
         trial.ft.push(&s);
         let now = trial.arm_loop.time_s();
+        if let Some(c) = trial.camera.as_mut() {
+            c.after_step(k, now, &trial.arm_loop.ground_truth().world_from_base_link)?;
+        }
         if k % SAMPLE_EVERY == 0 {
             trial.sample(now);
         }
@@ -594,6 +699,9 @@ fn finish(
             .map(|s| s.force_n - s.force_threshold_n)
             .fold(f64::NEG_INFINITY, f64::max),
         peak_force_n: rec.samples.iter().map(|s| s.force_n).fold(0.0, f64::max),
+        render_us: trial.camera.as_ref().map_or_else(Vec::new, |c| c.render_us.clone()),
+        vo_us: trial.camera.as_ref().map_or_else(Vec::new, |c| c.vo_us.clone()),
+        vo_skipped: trial.camera.as_ref().map_or(0, |c| c.skipped),
         samples: rec.samples,
         track_xy_m: track.points_xy_m,
     }

@@ -3,7 +3,7 @@
 //! base, the base controller of sec. VI and the coordination of sec. VII, eq. (13)), beside the
 //! paper's Table I. Writes `table.md`, `table.csv` and one plot per moving-base trial.
 //!
-//! Usage: `base_table [--out DIR] [--seed N] [--odometry wheel|truth] [--jobs N] [PATH ...]`:
+//! Usage: `base_table [--out DIR] [--seed N] [--odometry wheel|visual|truth] [--jobs N] [PATH ...]`:
 //! PATH = mechanism files (`.urdf`) or directories of them in the format of
 //! `urdf/mechanisms/` (default that directory); `--jobs` trials at once (default 2, the
 //! machine's cores; results do not depend on it). Default out `docs/moving_base`, seed 1,
@@ -56,14 +56,17 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
             "--seed" => a.seed = args.next().context("--seed needs a number")?.parse().context("--seed")?,
             "--jobs" => a.jobs = args.next().context("--jobs needs a number")?.parse().context("--jobs")?,
             "--odometry" => {
-                a.odometry = match args.next().context("--odometry needs wheel or truth")?.as_str() {
+                a.odometry = match args.next().context("--odometry needs wheel, visual or truth")?.as_str() {
                     "wheel" => OdometrySource::Wheel,
                     "truth" => OdometrySource::GroundTruth,
-                    other => anyhow::bail!("--odometry {other}: expected wheel or truth"),
+                    "visual" => OdometrySource::Visual,
+                    other => anyhow::bail!("--odometry {other}: expected wheel, visual or truth"),
                 }
             }
             "-h" | "--help" => {
-                println!("usage: base_table [--out DIR] [--seed N] [--odometry wheel|truth] [--jobs N] [PATH ...]");
+                println!(
+                    "usage: base_table [--out DIR] [--seed N] [--odometry wheel|visual|truth] [--jobs N] [PATH ...]"
+                );
                 return Ok(None);
             }
             path => a.paths.push(PathBuf::from(path)),
@@ -265,6 +268,7 @@ fn write_outputs(
     let odometry = match args.odometry {
         OdometrySource::Wheel => "the base's wheel odometry (drifting with its slip)",
         OdometrySource::GroundTruth => "the simulation's ground truth",
+        OdometrySource::Visual => "visual odometry (the floor camera at 20 Hz, the VO core on every frame)",
     };
     md.push_str(&format!(
         "\n{} mechanisms, seed {}, hooked at target position 2 (the mechanism file's hook). Moving base: base pose from {odometry}. Moving-base trials: {sim:.1} s simulated in {wall:.1} s of wall time per trial summed ({:.1}x real time per trial, one core each, {} at once) on {}.\n",

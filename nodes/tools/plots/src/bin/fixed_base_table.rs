@@ -34,11 +34,12 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
             "--out" => a.out = PathBuf::from(args.next().context("--out needs a directory")?),
             "--seed" => a.seed = args.next().context("--seed needs a number")?.parse().context("--seed")?,
             "--base" => {
-                a.base = match args.next().context("--base needs fixed, truth or wheel")?.as_str() {
+                a.base = match args.next().context("--base needs fixed, truth, wheel or visual")?.as_str() {
                     "fixed" => BaseSetup::Fixed,
                     "truth" => BaseSetup::moving(OdometrySource::GroundTruth),
                     "wheel" => BaseSetup::moving(OdometrySource::Wheel),
-                    other => anyhow::bail!("--base {other}: expected fixed, truth or wheel"),
+                    "visual" => BaseSetup::moving(OdometrySource::Visual),
+                    other => anyhow::bail!("--base {other}: expected fixed, truth, wheel or visual"),
                 }
             }
             "-h" | "--help" => {
