@@ -3,7 +3,8 @@
 //! base, the base controller of sec. VI and the coordination of sec. VII, eq. (13)), beside the
 //! paper's Table I. Writes `table.md`, `table.csv` and one plot per moving-base trial.
 //!
-//! Usage: `base_table [--out DIR] [--seed N] [--odometry wheel|visual|truth] [--jobs N] [PATH ...]`:
+//! Usage: `base_table [--out DIR] [--seed N] [--odometry wheel|visual|truth] [--jobs N] [--track-bar] [PATH ...]`
+//! (`--track-bar`: the estimator tracks the bar's seat in the hook, `BAR_IN_CROOK_M`, not the hook tip):
 //! PATH = mechanism files (`.urdf`) or directories of them in the format of
 //! `urdf/mechanisms/` (default that directory); `--jobs` trials at once (default 2, the
 //! machine's cores; results do not depend on it). Default out `docs/moving_base`, seed 1,
@@ -39,6 +40,7 @@ struct Args {
     odometry: OdometrySource,
     jobs: usize,
     paths: Vec<PathBuf>,
+    track_bar: bool,
 }
 
 fn parse_args() -> anyhow::Result<Option<Args>> {
@@ -48,6 +50,7 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
         odometry: OdometrySource::Wheel,
         jobs: 2,
         paths: Vec::new(),
+        track_bar: false,
     };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -63,9 +66,10 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
                     other => anyhow::bail!("--odometry {other}: expected wheel, visual or truth"),
                 }
             }
+            "--track-bar" => a.track_bar = true,
             "-h" | "--help" => {
                 println!(
-                    "usage: base_table [--out DIR] [--seed N] [--odometry wheel|visual|truth] [--jobs N] [PATH ...]"
+                    "usage: base_table [--out DIR] [--seed N] [--odometry wheel|visual|truth] [--jobs N] [--track-bar] [PATH ...]"
                 );
                 return Ok(None);
             }
@@ -289,6 +293,9 @@ fn main() -> anyhow::Result<()> {
     let specs = load_mechanisms(&args.paths)?;
     let mut cfg = TrialConfig::default();
     cfg.sim.seed = args.seed;
+    if args.track_bar {
+        cfg.estimator.tracked_point_in_hook_tip_m = kinematics_estimator_core::BAR_IN_CROOK_M;
+    }
     let fixed: Vec<TrialResult> =
         run_all(&specs, &cfg, args.jobs).into_iter().map(|r| r.map(|(r, _)| r)).collect::<anyhow::Result<_>>()?;
     cfg.base = BaseSetup::moving(args.odometry);
