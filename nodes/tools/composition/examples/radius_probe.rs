@@ -4,8 +4,9 @@
 //! door's radial/tangential frame, the hook's yaw against the door angle, and circle fits to the
 //! measured hook-tip track, the true grasp-point track and the estimator's own track.
 //!
-//! Usage: `[SEED=N] [BAR=1] [SUMMARY=1] cargo run -p composition --example radius_probe [NAME ...]`
-//! (BAR=1: the estimator tracks `BAR_IN_CROOK_M`; SUMMARY=1: one line per door).
+//! Usage: `[SEED=N] [BAR=1] [SUMMARY=1] [MOVING=1] cargo run -p composition --example radius_probe [NAME ...]`
+//! (BAR=1: the estimator tracks `BAR_IN_CROOK_M`; SUMMARY=1: one line per door; MOVING=1: the
+//! moving base on visual odometry).
 
 use composition::trial::{run_trial, TrialConfig};
 use kinematics_estimator_core::fit_circle;
@@ -47,6 +48,9 @@ fn main() -> anyhow::Result<()> {
     let mut specs = load_directory(REPOSITORY_MECHANISM_DIR)?;
     specs.retain(|s| s.kind == MechanismKind::Rotary && (names.is_empty() || names.contains(&s.name)));
     let mut cfg = TrialConfig::default();
+    if std::env::var("MOVING").is_ok() {
+        cfg.base = composition::trial::BaseSetup::moving(composition::trial::OdometrySource::Visual);
+    }
     if let Ok(seed) = std::env::var("SEED") {
         cfg.sim.seed = seed.parse()?;
     }
