@@ -34,6 +34,7 @@ pub mod camera;
 pub mod config;
 pub mod error;
 pub mod estimator;
+pub mod flat_field;
 pub mod frame;
 pub mod odometry;
 

@@ -20,6 +20,7 @@ use crate::camera::{CameraIntrinsics, FloorCameraModel};
 use crate::config::{Method, VoConfig};
 use crate::error::{CvContext, VoError};
 use crate::estimator::{Correspondences, LkFlow, MotionEstimator, PhaseCorrelation};
+use crate::flat_field::FlatField;
 use crate::frame::{frame_to_mat, gate, measure_quality, Frame, SkipCounts, SkipReason};
 
 /// Planar base velocity in `base_link`.
@@ -96,6 +97,9 @@ pub struct VisualOdometry {
     cfg: VoConfig,
     camera: FloorCameraModel,
     estimator: Box<dyn MotionEstimator + Send>,
+    flat_field: FlatField,
+    /// The current frame after the flat field (reused buffer).
+    normalised: Mat,
     track: Option<Track>,
     last_stamp_s: Option<f64>,
     skipped: SkipCounts,
@@ -127,6 +131,8 @@ impl VisualOdometry {
             cfg,
             camera,
             estimator,
+            flat_field: FlatField::default(),
+            normalised: Mat::default(),
             track: None,
             last_stamp_s: None,
             skipped: SkipCounts::default(),
@@ -203,8 +209,19 @@ impl VisualOdometry {
         if let Some(reason) = gate(&measure_quality(&image)?, &self.cfg.quality) {
             return Ok(FrameOutcome::Skipped(reason));
         }
+        // The estimators see the image with the light ring's shading divided out.
+        let mut normalised = std::mem::take(&mut self.normalised);
+        let intr = self.camera.intrinsics();
+        self.flat_field.apply(&image, intr.cx_px, intr.cy_px, &mut normalised)?;
+        let result = self.track_normalised(&normalised, stamp_s);
+        self.normalised = normalised;
+        result
+    }
+
+    /// Matches a gated, flat-fielded image and updates the track.
+    fn track_normalised(&mut self, image: &Mat, stamp_s: f64) -> Result<FrameOutcome, VoError> {
         let Some(track) = &self.track else {
-            self.estimator.set_keyframe(&image)?;
+            self.estimator.set_keyframe(image)?;
             self.track = Some(Track {
                 odom_from_key: Isometry2::identity(),
                 key_from_current: Isometry2::identity(),
@@ -218,15 +235,15 @@ impl VisualOdometry {
         // Constant velocity first; if that finds no match (the base stopped or turned during a
         // run of skipped frames), no motion since the last good frame.
         let hold = track.key_from_current;
-        let mut matched = self.match_with(&image, &predict(track, dt))?;
+        let mut matched = self.match_with(image, &predict(track, dt))?;
         if matched.is_err() {
-            matched = self.match_with(&image, &hold)?;
+            matched = self.match_with(image, &hold)?;
         }
         let (key_from_current, inliers) = match matched.and_then(|m| self.check_limits(m, dt)) {
             Ok(m) => m,
             Err(reason) if self.in_gap => {
                 // Lost: restart from this frame at the held pose.
-                self.estimator.set_keyframe(&image)?;
+                self.estimator.set_keyframe(image)?;
                 if let Some(t) = &mut self.track {
                     t.odom_from_key = t.odom_from_base;
                     t.key_from_current = Isometry2::identity();
@@ -238,7 +255,7 @@ impl VisualOdometry {
             }
             Err(reason) => return Ok(FrameOutcome::Skipped(reason)),
         };
-        self.accept(&image, stamp_s, key_from_current, inliers)
+        self.accept(image, stamp_s, key_from_current, inliers)
     }
 
     /// Tracks with a predicted key_from_current and fits the motion.

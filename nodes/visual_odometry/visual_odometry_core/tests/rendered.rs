@@ -141,6 +141,51 @@ fn an_arc_while_turning_is_recovered_within_2_mm_and_0_3_deg() {
     }
 }
 
+/// Mean relative error of the rotation read from a keyframe and one image turned in place by
+/// +-`deg` (no blur), over 16 places of the floor, through the whole odometry.
+fn mean_rotation_error_fraction(cfg: FloorCameraConfig, deg: f64) -> f64 {
+    let info = cfg.camera_info();
+    let intrinsics = CameraIntrinsics::from_camera_info(info.width, info.height, &info.k).unwrap();
+    let base_from_camera = base_from_floor_camera(&RobotModel::epc_robot().unwrap()).unwrap();
+    let mut camera = FloorCamera::new(cfg).unwrap();
+    let mut errors = Vec::new();
+    for k in 0..16 {
+        for sign in [-1.0, 1.0] {
+            let (x, y, yaw) = (0.77 + 0.173 * f64::from(k), -0.41 + 0.091 * f64::from(k), 0.3 + 0.7 * f64::from(k));
+            let turn = sign * deg.to_radians();
+            let mut vo = VisualOdometry::new(VoConfig::default(), intrinsics, base_from_camera).unwrap();
+            for (i, yaw) in [yaw, yaw + turn].into_iter().enumerate() {
+                let pose = base_pose(x, y, yaw) * base_from_camera;
+                let img = camera.render(&pose, &pose, 1.0).unwrap();
+                let out = vo.process(&Frame::mono8(img.width, img.height, &img.data), 0.05 * i as f64);
+                if i == 1 {
+                    assert!(matches!(out.outcome, FrameOutcome::Tracked { .. }), "{:?}", out.outcome);
+                    errors.push(out.odom_from_base.rotation.angle() / turn - 1.0);
+                }
+            }
+        }
+    }
+    errors.iter().sum::<f64>() / errors.len() as f64
+}
+
+#[test]
+fn a_4_deg_turn_in_place_is_read_without_bias_under_the_light_ring() {
+    // Before the flat field and the LK border margin: -0.52 % (the light ring's fixed shading
+    // pulled the windows towards no motion, and windows at the edge read the reflected border),
+    // -0.41 % without the shading. Now within 0.1 %, with and without the shading.
+    let shaded = mean_rotation_error_fraction(FloorCameraConfig::default(), 4.0);
+    let flat = mean_rotation_error_fraction(
+        FloorCameraConfig { vignetting_at_corner: 0.0, ..FloorCameraConfig::default() },
+        4.0,
+    );
+    assert!(
+        shaded.abs() < 0.001 && flat.abs() < 0.001,
+        "rotation read {:+.3} % (shaded), {:+.3} % (flat)",
+        shaded * 100.0,
+        flat * 100.0
+    );
+}
+
 /// Each bad frame: skipped with its reason, counted, the pose unchanged, the covariance wider;
 /// tracking goes on afterwards.
 #[test]

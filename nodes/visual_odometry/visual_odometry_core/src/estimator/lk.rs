@@ -20,6 +20,9 @@ pub struct LkFlow {
     key_pyramid: Vector<Mat>,
     key_points: Vector<Point2f>,
     size: Size,
+    /// Corners are detected only where their whole window is inside the image (255), cached
+    /// per image size.
+    inner_mask: Mat,
 }
 
 impl LkFlow {
@@ -32,7 +35,31 @@ impl LkFlow {
             key_pyramid: Vector::new(),
             key_points: Vector::new(),
             size: Size::default(),
+            inner_mask: Mat::default(),
         }
+    }
+
+    /// Distance from the image edge (px) a point needs for its whole LK window (and the
+    /// bilinear neighbour) to lie inside the image. Nearer the edge, LK reads the pyramid's
+    /// reflected border, whose content moves like the mirrored interior: in a turn it moves
+    /// slower than the point, and the rotation is under-read (measured: -0.25 % of the rotation
+    /// with a 15 px window, `docs/visual_odometry.md`).
+    pub fn border_margin_px(&self) -> i32 {
+        (self.window.width - 1) / 2 + 1
+    }
+
+    fn ensure_mask(&mut self, size: Size) -> Result<(), VoError> {
+        if self.inner_mask.size().cv("Mat::size")? == size {
+            return Ok(());
+        }
+        let m = self.border_margin_px();
+        let mut mask = Mat::new_size_with_default(size, core::CV_8UC1, core::Scalar::all(0.0)).cv("Mat::new")?;
+        if size.width > 2 * m && size.height > 2 * m {
+            let inner = core::Rect::new(m, m, size.width - 2 * m, size.height - 2 * m);
+            mask.roi_mut(inner).cv("roi_mut")?.set_to(&core::Scalar::all(255.0), &core::no_array()).cv("setTo")?;
+        }
+        self.inner_mask = mask;
+        Ok(())
     }
 }
 
@@ -44,13 +71,14 @@ impl MotionEstimator for LkFlow {
     fn set_keyframe(&mut self, image: &Mat) -> Result<(), VoError> {
         let mut corners = Vector::<Point2f>::new();
         let min_distance = f64::from(image.cols().min(image.rows())) / 20.0;
+        self.ensure_mask(image.size().cv("Mat::size")?)?;
         imgproc::good_features_to_track(
             image,
             &mut corners,
             self.max_corners,
             0.01,
             min_distance,
-            &core::no_array(),
+            &self.inner_mask,
             5,
             false,
             0.04,
@@ -108,11 +136,13 @@ impl MotionEstimator for LkFlow {
             1e-4,
         )
         .cv("calcOpticalFlowPyrLK")?;
+        // Only points whose window stayed inside the image (see `border_margin_px`).
+        let m = f64::from(self.border_margin_px());
         let (w, h) = (f64::from(self.size.width), f64::from(self.size.height));
         let mut out = Correspondences::default();
         for ((k, c), s) in self.key_points.iter().zip(guess.iter()).zip(status.iter()) {
             let (u, v) = (f64::from(c.x), f64::from(c.y));
-            if s == 1 && u >= 0.0 && v >= 0.0 && u <= w - 1.0 && v <= h - 1.0 {
+            if s == 1 && u >= m && v >= m && u <= w - 1.0 - m && v <= h - 1.0 - m {
                 out.key_px.push([f64::from(k.x), f64::from(k.y)]);
                 out.current_px.push([u, v]);
             }
