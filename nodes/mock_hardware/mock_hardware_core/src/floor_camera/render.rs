@@ -64,6 +64,10 @@ pub struct FloorCamera {
     vignette: Vec<f32>,
     /// JITTER_PATTERNS x n^2 offsets in [-0.5, 0.5) px.
     jitter: Vec<[f32; 2]>,
+    /// The jitter pattern of each pixel (a hash of its position, computed once), row-major.
+    pattern_of_pixel: Vec<u16>,
+    /// The frame's texels, contiguous (reused buffer).
+    texels: Vec<u8>,
     last_stats: Option<RenderStats>,
 }
 
@@ -97,8 +101,23 @@ impl FloorCamera {
                 }
             }
         }
+        let pattern_of_pixel = (0..h)
+            .flat_map(|v| {
+                (0..w).map(move |u| (mix32((u as u32) | ((v as u32) << 16)) as usize % JITTER_PATTERNS) as u16)
+            })
+            .collect();
         let texture = FloorTexture::new(cfg.floor.clone());
-        Ok(Self { cfg, texture, rng, gain_phases_rad, vignette, jitter, last_stats: None })
+        Ok(Self {
+            cfg,
+            texture,
+            rng,
+            gain_phases_rad,
+            vignette,
+            jitter,
+            pattern_of_pixel,
+            texels: Vec::new(),
+            last_stats: None,
+        })
     }
 
     /// The configuration.
@@ -173,8 +192,17 @@ impl FloorCamera {
             hi[1].ceil() as i64 + 2,
         );
         let (ox, oy) = window.origin_texels();
-        // Pixel -> texel (relative to the window origin) homographies, in f32.
+        let (tw, th) = window.size_texels();
+        window.copy_into(&mut self.texels);
+        let (tw, th) = (tw as usize, th as usize);
+        // Pixel -> texel (relative to the window origin) homographies, in f32. Looking straight
+        // down (the usual case) the projective row is constant: the division is then folded
+        // into the first two rows (the same map to ~1e-6 texel).
         let to_texels = Matrix3::new(1.0 / TEXEL_M, 0.0, -(ox as f64), 0.0, 1.0 / TEXEL_M, -(oy as f64), 0.0, 0.0, 1.0);
+        let affine = per_time.iter().all(|hm| {
+            let m = to_texels * hm;
+            m[(2, 0)].abs() * (w as f64) + m[(2, 1)].abs() * (h as f64) < 1e-9 * m[(2, 2)].abs()
+        });
         let hs: Vec<[f32; 9]> = per_time
             .iter()
             .map(|hm| {
@@ -185,6 +213,13 @@ impl FloorCamera {
                         a[r * 3 + c] = m[(r, c)] as f32;
                     }
                 }
+                if affine {
+                    let k = 1.0 / m[(2, 2)];
+                    for c in 0..3 {
+                        a[c] = (m[(0, c)] * k) as f32;
+                        a[3 + c] = (m[(1, c)] * k) as f32;
+                    }
+                }
                 a
             })
             .collect();
@@ -193,25 +228,35 @@ impl FloorCamera {
         let mut data = vec![0u8; w * h];
         let shot = self.cfg.shot_noise_dn2_per_dn as f32;
         let read2 = (self.cfg.read_noise_dn * self.cfg.read_noise_dn) as f32;
+        let texels = &self.texels[..];
+        let (tx_max, ty_max) = ((tw - 1) as f32, (th - 1) as f32);
+        let lookup = |tx: f32, ty: f32| -> u32 {
+            // Clamped to the window (the window has a margin: never reached in practice).
+            let (x, y) = (tx.clamp(0.0, tx_max) as usize, ty.clamp(0.0, ty_max) as usize);
+            u32::from(texels[y * tw + x])
+        };
         for v in 0..h {
             for u in 0..w {
-                let pattern = (mix32((u as u32) | ((v as u32) << 16)) as usize) % JITTER_PATTERNS;
+                let idx = v * w + u;
+                let pattern = usize::from(self.pattern_of_pixel[idx]);
                 let jit = &self.jitter[pattern * n2..(pattern + 1) * n2];
                 let mut acc = 0u32;
                 for m in &hs {
                     for j in jit {
                         let (pu, pv) = (u as f32 + j[0], v as f32 + j[1]);
-                        let iw = 1.0 / (m[6] * pu + m[7] * pv + m[8]);
-                        let tx = (m[0] * pu + m[1] * pv + m[2]) * iw;
-                        let ty = (m[3] * pu + m[4] * pv + m[5]) * iw;
-                        acc += u32::from(window.get(tx as i64, ty as i64));
+                        acc += if affine {
+                            lookup(m[0] * pu + m[1] * pv + m[2], m[3] * pu + m[4] * pv + m[5])
+                        } else {
+                            let iw = 1.0 / (m[6] * pu + m[7] * pv + m[8]);
+                            lookup((m[0] * pu + m[1] * pv + m[2]) * iw, (m[3] * pu + m[4] * pv + m[5]) * iw)
+                        };
                     }
                 }
-                let idx = v * w + u;
                 let signal = acc as f32 * scale * self.vignette[idx];
                 let sigma = (shot * signal + read2).sqrt();
                 let dn = signal + sigma * unit_normal(self.rng.next_u64());
-                data[idx] = dn.round().clamp(0.0, 255.0) as u8;
+                // Round half up and clip: the same as round().clamp() for the result.
+                data[idx] = (dn.clamp(0.0, 255.0) + 0.5) as u8;
             }
         }
         self.last_stats = Some(RenderStats { blur_px, time_samples: t_samples, gain });

@@ -84,6 +84,22 @@ impl TexelWindow<'_> {
         (self.nx as i64 * CHUNK_TEXELS, self.ny as i64 * CHUNK_TEXELS)
     }
 
+    /// Copies the window into one row-major buffer (`size_texels().0` texels per row), so a
+    /// texel is one index away instead of a chunk lookup.
+    pub fn copy_into(&self, buf: &mut Vec<u8>) {
+        let n = CHUNK_TEXELS as usize;
+        let stride = self.nx * n;
+        buf.clear();
+        buf.resize(stride * self.ny * n, 0);
+        for (c, chunk) in self.chunks.iter().enumerate() {
+            let (cx, cy) = (c % self.nx, c / self.nx);
+            for (r, row) in chunk.chunks_exact(n).enumerate() {
+                let start = (cy * n + r) * stride + cx * n;
+                buf[start..start + n].copy_from_slice(row);
+            }
+        }
+    }
+
     /// Albedo at a texel relative to the window origin; clamped to the window.
     #[inline]
     pub fn get(&self, tx: i64, ty: i64) -> u8 {

@@ -8,7 +8,11 @@
 //! drift in % of it, final heading error, max position error, median and p99 frame time, the
 //! skipped frames; the render time per frame; the machine. Writes the paths (truth and each
 //! track, 5 Hz rows) as CSV. Not a timed test: run it by hand,
-//! `cargo run -p benchmarks --bin vo_bench [-- --width 160 --height 120 --rate 20 --csv PATH]`.
+//! `cargo run -p benchmarks --bin vo_bench [-- --width 160 --height 120 --rate 20 --csv PATH
+//! --methods lk_flow,phase_correlation --cv-threads N]`. Times are wall clock and the
+//! thread's CPU time (the machine is shared: CPU time is the steadier figure; with
+//! `--cv-threads 1` OpenCV works on the calling thread only, so CPU time is the whole cost on
+//! one core).
 //!
 //! Another odometry (wheel odometry from the base simulation) is one more [`OdometryTrack`]:
 //! it is handed each frame's stamp and true pose as well as the image.
@@ -151,6 +155,7 @@ struct Column {
     track: Box<dyn OdometryTrack>,
     path: Vec<Isometry2<f64>>,
     frame_ms: Vec<f64>,
+    frame_cpu_ms: Vec<f64>,
     max_error_m: f64,
 }
 
@@ -159,10 +164,27 @@ struct Args {
     height: u32,
     rate_hz: f64,
     csv: String,
+    methods: Vec<Method>,
+    cv_threads: Option<i32>,
+}
+
+/// CPU time of the calling thread (ms).
+fn thread_cpu_ms() -> f64 {
+    match nix::time::clock_gettime(nix::time::ClockId::CLOCK_THREAD_CPUTIME_ID) {
+        Ok(ts) => ts.tv_sec() as f64 * 1e3 + ts.tv_nsec() as f64 * 1e-6,
+        Err(_) => f64::NAN,
+    }
 }
 
 fn parse_args() -> anyhow::Result<Args> {
-    let mut a = Args { width: 160, height: 120, rate_hz: 20.0, csv: "docs/visual_odometry_paths.csv".into() };
+    let mut a = Args {
+        width: 160,
+        height: 120,
+        rate_hz: 20.0,
+        csv: "docs/visual_odometry_paths.csv".into(),
+        methods: vec![Method::LkFlow, Method::PhaseCorrelation],
+        cv_threads: None,
+    };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
         let v = it.next().with_context(|| format!("{k} needs a value"))?;
@@ -171,7 +193,18 @@ fn parse_args() -> anyhow::Result<Args> {
             "--height" => a.height = v.parse().with_context(|| format!("--height {v}"))?,
             "--rate" => a.rate_hz = v.parse().with_context(|| format!("--rate {v}"))?,
             "--csv" => a.csv = v,
-            _ => bail!("unknown argument {k} (--width, --height, --rate, --csv)"),
+            "--methods" => {
+                a.methods = v
+                    .split(',')
+                    .map(|m| match m {
+                        "lk_flow" => Ok(Method::LkFlow),
+                        "phase_correlation" => Ok(Method::PhaseCorrelation),
+                        other => bail!("--methods: unknown method {other} (lk_flow, phase_correlation)"),
+                    })
+                    .collect::<anyhow::Result<_>>()?
+            }
+            "--cv-threads" => a.cv_threads = Some(v.parse().with_context(|| format!("--cv-threads {v}"))?),
+            _ => bail!("unknown argument {k} (--width, --height, --rate, --csv, --methods, --cv-threads)"),
         }
     }
     Ok(a)
@@ -186,6 +219,13 @@ fn median_p99(v: &[f64]) -> (f64, f64) {
 fn main() -> anyhow::Result<()> {
     let args = parse_args()?;
     println!("machine: {}", benchmarks::machine());
+    if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
+        println!("load average at start: {}", load.split_whitespace().take(3).collect::<Vec<_>>().join(" "));
+    }
+    if let Some(n) = args.cv_threads {
+        opencv::core::set_num_threads(n).context("cv::setNumThreads")?;
+    }
+    println!("OpenCV threads: {}", opencv::core::get_num_threads().context("cv::getNumThreads")?);
     let mut cam_cfg = FloorCameraConfig::default().with_resolution(args.width, args.height);
     cam_cfg.rate_hz = args.rate_hz;
     let mut camera = FloorCamera::new(cam_cfg.clone()).context("floor camera")?;
@@ -193,10 +233,16 @@ fn main() -> anyhow::Result<()> {
     let intrinsics = CameraIntrinsics::from_camera_info(info.width, info.height, &info.k)?;
     let base_from_camera = base_from_floor_camera(&RobotModel::epc_robot()?)?;
     let mut columns: Vec<Column> = Vec::new();
-    for method in [Method::LkFlow, Method::PhaseCorrelation] {
+    for &method in &args.methods {
         let vo = VisualOdometry::new(VoConfig::with_method(method), intrinsics, base_from_camera)?;
         let track: Box<dyn OdometryTrack> = Box::new(VoTrack { vo, last_skips: SkipCounts::default() });
-        columns.push(Column { track, path: Vec::new(), frame_ms: Vec::new(), max_error_m: 0.0 });
+        columns.push(Column {
+            track,
+            path: Vec::new(),
+            frame_ms: Vec::new(),
+            frame_cpu_ms: Vec::new(),
+            max_error_m: 0.0,
+        });
     }
     let start = Isometry2::new(Vector2::new(1.37, -0.61), 0.2);
     let truth = Truth::integrate(start);
@@ -218,21 +264,24 @@ fn main() -> anyhow::Result<()> {
     let period = cam_cfg.period_s();
     let half_exposure = 0.5 * cam_cfg.exposure_s;
     let frames = ((truth.duration_s() - half_exposure) / period).floor() as usize;
-    let (mut render_ms, mut truth_path, mut stamps) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut render_ms, mut render_cpu_ms, mut truth_path, mut stamps) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..frames {
         let t = half_exposure + k as f64 * period;
         let a = to_3d(&truth.at(t - half_exposure)) * base_from_camera;
         let b = to_3d(&truth.at(t + half_exposure)) * base_from_camera;
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), thread_cpu_ms());
         let image = camera.render(&a, &b, t - half_exposure).with_context(|| format!("frame {k}"))?;
         render_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        render_cpu_ms.push(thread_cpu_ms() - c0);
         let truth_now = truth.at(t);
         let frame = BenchFrame { image: &image, stamp_s: t, truth: truth_now };
         let truth_rel = truth.at(half_exposure).inverse() * truth_now;
         for c in &mut columns {
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), thread_cpu_ms());
             let pose = c.track.update(&frame);
             c.frame_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+            c.frame_cpu_ms.push(thread_cpu_ms() - c0);
             c.max_error_m = c.max_error_m.max((truth_rel.inverse() * pose).translation.vector.norm());
             c.path.push(pose);
         }
@@ -247,8 +296,13 @@ fn main() -> anyhow::Result<()> {
         camera.texture().generated_chunks(),
         camera.texture().cached_chunks()
     );
-    println!("| track | distance | final drift | drift % of distance | final heading error | max position error | frame median | frame p99 | render + track per sim s | skipped |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let (rc_med, rc_p99) = median_p99(&render_cpu_ms);
+    println!(
+        "render CPU time: median {rc_med:.3} ms, p99 {rc_p99:.3} ms, mean {:.3} ms",
+        render_cpu_ms.iter().sum::<f64>() / frames.max(1) as f64
+    );
+    println!("| track | distance | final drift | drift % of distance | final heading error | max position error | frame median | frame p99 | frame CPU median | frame CPU p99 | render + track CPU per sim s | skipped |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let (Some(last_truth), Some(first_stamp)) = (truth_path.last().copied(), stamps.first().copied()) else {
         bail!("no frames rendered");
     };
@@ -256,11 +310,12 @@ fn main() -> anyhow::Result<()> {
         let Some(last) = c.path.last() else { continue };
         let e = last_truth.inverse() * last;
         let (med, p99) = median_p99(&c.frame_ms);
-        let mean = c.frame_ms.iter().sum::<f64>() / c.frame_ms.len().max(1) as f64;
-        let render_mean = render_ms.iter().sum::<f64>() / render_ms.len().max(1) as f64;
+        let (cpu_med, cpu_p99) = median_p99(&c.frame_cpu_ms);
+        let mean = c.frame_cpu_ms.iter().sum::<f64>() / c.frame_cpu_ms.len().max(1) as f64;
+        let render_mean = render_cpu_ms.iter().sum::<f64>() / render_cpu_ms.len().max(1) as f64;
         let skipped = c.track.skipped().map(|s| format!("{} ({:?})", s.total(), s)).unwrap_or_else(|| "-".into());
         println!(
-            "| {} | {distance:.2} m | {:.1} mm | {:.3} % | {:.3} deg | {:.1} mm | {med:.3} ms | {p99:.3} ms | {:.1} ms | {skipped} |",
+            "| {} | {distance:.2} m | {:.1} mm | {:.3} % | {:.3} deg | {:.1} mm | {med:.3} ms | {p99:.3} ms | {cpu_med:.3} ms | {cpu_p99:.3} ms | {:.1} ms | {skipped} |",
             c.track.name(),
             e.translation.vector.norm() * 1e3,
             100.0 * e.translation.vector.norm() / distance,
