@@ -129,7 +129,8 @@ fn a_50_mm_strafe_is_recovered_within_1_mm_and_0_2_deg() {
 fn a_45_deg_turn_in_place_is_recovered_within_0_5_deg() {
     for m in METHODS {
         // 90 deg/s, the base's limit: 4.5 deg per frame. (Rotation is the weak axis of both
-        // methods: 0.3-0.4 deg here, ~0.8 % of the turn.)
+        // methods: 0.3-0.4 deg here, ~0.8 % of the turn, before LK's bias was removed; see
+        // a_4_deg_turn_in_place_is_read_without_bias_under_the_light_ring.)
         check_motion(m, (0.0, 0.0, 45f64.to_radians()), 10, 0.001, 0.5);
     }
 }

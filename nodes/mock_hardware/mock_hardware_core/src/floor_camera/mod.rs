@@ -35,8 +35,9 @@
 //! frame; the 1 kHz physics already takes 20-30 ms per simulated second, leaving ~1 ms per frame
 //! at 20 Hz for render + VO, and both cost about linearly in pixels. 160 x 120 is the smallest
 //! of the candidates (160 x 120, 192 x 144, 256 x 192) and the only one near that budget:
-//! measured with `vo_bench` on a loaded 2-core VM, render median 1.6 ms and LK VO median 1.0 ms
-//! per frame (`docs/visual_odometry.md`); the larger sizes were not yet measured. At 20 Hz the
+//! measured with `vo_bench` on a loaded 2-core VM, render median 1.1 ms (CPU mean 1.5 ms, with the
+//! floor's chunk generation) and LK VO median 0.9 ms per frame (`docs/visual_odometry.md`); the
+//! larger sizes were not yet measured. At 20 Hz the
 //! base's 1.3 m/s limit would move 65 mm per frame (over half the footprint's height); the
 //! approach and the pull move at 0.02-0.6 m/s, 1-30 mm per frame.
 
