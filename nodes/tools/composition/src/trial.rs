@@ -148,8 +148,8 @@ pub struct TrialSample {
     pub base_true: [f64; 3],
     /// The base pose the stack used (the odometry): x, y (m), yaw (rad).
     pub base_odom: [f64; 3],
-    /// x_close's signed distance to the workspace boundary (m; moving base only, else NaN).
-    pub boundary_distance_m: f64,
+    /// x_close's signed distance to the workspace boundary (m; moving base only).
+    pub boundary_distance_m: Option<f64>,
     /// The CEP's motion was frozen this tick (eq. 13).
     pub cep_frozen: bool,
     /// The base command of this tick (`base_link`: vx, vy m/s, wz rad/s).
@@ -556,7 +556,7 @@ impl Trial {
             hook_yaw_true_rad: (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y),
             base_true: planar(&truth.world_from_base_link),
             base_odom: planar(&self.odom_from_base()),
-            boundary_distance_m: out.boundary.map_or(f64::NAN, |b| b.distance_m),
+            boundary_distance_m: out.boundary.map(|b| b.distance_m),
             cep_frozen: out.boundary.is_some_and(|b| b.frozen),
             base_cmd: self.base_cmd,
             hook_tip_measured_m: self.measured_hook_tip().unwrap_or(Point3::origin()),
