@@ -56,6 +56,20 @@ if [ "$(cat "$venv/.epc_msgs_hash" 2>/dev/null)" != "$hash" ] || ! python -c 'im
     || { tail -40 "$build.log"; echo "[setup_python] epc_msgs build failed (log: $build.log)"; exit 1; }
   echo "$hash" > "$venv/.epc_msgs_hash"
 fi
-AMENT_PREFIX_PATH="$venv" python -c 'import rclpy, epc_msgs.msg, epc_msgs.action, epc_msgs.srv' \
-  || { echo "[setup_python] epc_msgs is not importable"; exit 1; }
+# tf2_msgs (TFMessage, for /tf) has no wheel on PyPI: build the transcribed file the same way.
+tf2="$repo/msgs/ros2_std/tf2_msgs"
+hash="$(cd "$tf2" && cat package.xml CMakeLists.txt msg/*.msg | sha256sum | cut -c1-16)"
+if [ "$(cat "$venv/.tf2_msgs_hash" 2>/dev/null)" != "$hash" ] || ! AMENT_PREFIX_PATH="$venv" python -c 'import tf2_msgs.msg' 2>/dev/null; then
+  echo "[setup_python] building tf2_msgs for Python"
+  build="$venv/build/tf2_msgs"
+  rm -rf "$build"; mkdir -p "$venv/build"
+  export AMENT_PREFIX_PATH="$venv"
+  cmake -S "$tf2" -B "$build" -G Ninja -DCMAKE_PREFIX_PATH="$venv" -DCMAKE_INSTALL_PREFIX="$venv" \
+    -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF >"$build.log" 2>&1 \
+    && cmake --build "$build" >>"$build.log" 2>&1 && cmake --install "$build" >>"$build.log" 2>&1 \
+    || { tail -40 "$build.log"; echo "[setup_python] tf2_msgs build failed (log: $build.log)"; exit 1; }
+  echo "$hash" > "$venv/.tf2_msgs_hash"
+fi
+AMENT_PREFIX_PATH="$venv" python -c 'import rclpy, epc_msgs.msg, epc_msgs.action, epc_msgs.srv, tf2_msgs.msg' \
+  || { echo "[setup_python] epc_msgs or tf2_msgs is not importable"; exit 1; }
 echo "[setup_python] ready: $venv"

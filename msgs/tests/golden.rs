@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use serde_json::Value;
 
 const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
-/// Packages without an rclpy build on PyPI; covered through the types they are made of.
-const NO_PYTHON: &[&str] = &["tf2_msgs"];
+/// Packages without an rclpy build; covered through the types they are made of. (tf2_msgs has no
+/// PyPI wheel, but `launch_scripts/setup_python.sh` builds it from `msgs/ros2_std/tf2_msgs`.)
+const NO_PYTHON: &[&str] = &[];
 
 fn fixtures_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/fixtures")

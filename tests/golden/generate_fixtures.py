@@ -6,7 +6,8 @@ to `fixtures/<pkg>__<kind>__<Name>.cdr`, and its values, as rclpy reads them bac
 The Rust golden test decodes each .cdr, compares with the .json and re-encodes byte for byte.
 
 Run inside the project venv (launch_scripts/setup_python.sh) with AMENT_PREFIX_PATH set:
-    python tests/golden/generate_fixtures.py
+    python tests/golden/generate_fixtures.py                  # every fixture, afresh
+    python tests/golden/generate_fixtures.py pkg/kind/Name ... # only those (e.g. a new type)
 """
 import array
 import importlib
@@ -20,8 +21,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 OUT = pathlib.Path(__file__).resolve().parent / "fixtures"
-# Packages with no rclpy build on PyPI: their layouts are covered by the types they compose.
-NO_PYTHON = {"tf2_msgs"}
+# Packages with no rclpy build: their layouts would be covered by the types they compose.
+# (tf2_msgs has no PyPI wheel, but launch_scripts/setup_python.sh builds it from msgs/ros2_std.)
+NO_PYTHON = set()
 
 INT_RANGES = {
     "int8": (-128, 127), "uint8": (0, 255), "int16": (-32768, 32767), "uint16": (0, 65535),
@@ -121,13 +123,15 @@ def to_plain(value):
     return value
 
 
-def main():
+def main(only):
+    """All fixtures afresh, or with arguments `pkg/kind/Name ...` only those (the others kept)."""
     OUT.mkdir(parents=True, exist_ok=True)
-    for old in OUT.glob("*"):
-        old.unlink()
+    if not only:
+        for old in OUT.glob("*"):
+            old.unlink()
     count = 0
     for package, kind, name in interface_types():
-        if package in NO_PYTHON:
+        if package in NO_PYTHON or (only and f"{package}/{kind}/{name}" not in only):
             continue
         for ros_part, rust_name, cls in python_classes(package, kind, name):
             filler = Filler()
@@ -143,4 +147,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(set(sys.argv[1:])))

@@ -1,0 +1,16 @@
+# tf2_msgs for rclpy (the wheel does not exist on PyPI): the transcribed TFMessage only, built by
+# launch_scripts/setup_python.sh into the test venv. The Rust types come from msg/ via msgs/build.rs.
+cmake_minimum_required(VERSION 3.16)
+project(tf2_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  msg/TFMessage.msg
+  DEPENDENCIES geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>tf2_msgs</name>
+  <version>0.41.0</version>
+  <description>
+    tf2_msgs/TFMessage only, transcribed from ROS 2 geometry2 (Apache-2.0) and built for rclpy by
+    launch_scripts/setup_python.sh: tf2_msgs has no wheel on PyPI. The Rust types come from the
+    same file (msgs/build.rs).
+  </description>
+  <maintainer email="epc@example.invalid">epc</maintainer>
+  <license>Apache-2.0</license>
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+  <depend>geometry_msgs</depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+  <member_of_group>rosidl_interface_packages</member_of_group>
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
