@@ -68,6 +68,16 @@ pub enum InputError {
         /// Its norm.
         norm: f64,
     },
+    /// A field whose value is not the one (or of the form) the rule requires.
+    #[error("field `{field}` is {got}; expected {expected}")]
+    WrongValue {
+        /// Path of the field.
+        field: String,
+        /// What the message said.
+        got: String,
+        /// What the rule requires.
+        expected: String,
+    },
     /// An enumeration field with a value that is none of its constants.
     #[error("field `{field}` = {value} is not one of {expected}")]
     UnknownValue {

@@ -13,6 +13,8 @@
 //! | std_msgs/Float64 (`torso/command`) | m | finite |
 //! | geometry_msgs/Twist (`cmd_vel`) | `planar_twist` (vx, vy, wz) | `linear.x`, `linear.y`, `angular.z` finite; the other three unused by a planar base |
 //! | OpenMechanism goal's `hook_orientation` | [`robot_model::HookOrientation`] | HOOK_UP or HOOK_LEFT |
+//! | sensor_msgs/Image (`floor_camera/image_raw`) | [`ImageView`] (borrowed pixels) | `encoding` `mono8`; `width` x `height` those of camera_info; `step` >= `width`; `data` exactly `step * height` bytes |
+//! | sensor_msgs/CameraInfo | [`PinholeIntrinsics`] | `header.frame_id` the optical frame; size > 0; K finite, [fx 0 cx; 0 fy cy; 0 0 1], fx, fy > 0; D empty or zero; no binning, no ROI |
 //!
 //! and the other way for what the nodes publish. Nodes report a rejection through
 //! `epc_ros::guard::InputGuard` and keep their last good value.
@@ -24,9 +26,11 @@ mod arm;
 mod error;
 mod finite;
 mod geometry;
+mod image;
 mod joints;
 mod mechanism;
 mod odometry;
+mod tf;
 pub mod time;
 mod twist;
 mod wrench;
@@ -38,8 +42,12 @@ pub use arm::{
 pub use error::{check_range, InputError};
 pub use finite::{all_finite, first_non_finite};
 pub use geometry::{isometry_from_pose, point_msg, pose_from_isometry, vector_msg, QUATERNION_NORM_TOLERANCE};
+pub use image::{
+    camera_info_msg, image_view, mono8_image, mono8_image_msg, pinhole_intrinsics, ImageView, PinholeIntrinsics, MONO8,
+};
 pub use joints::{joint_state_msg, ArmJoints};
 pub use mechanism::{mechanism_estimate, mechanism_kinematics_msg};
 pub use odometry::{odom_from_base, odometry_msg};
+pub use tf::{tf_message, transform_stamped_msg};
 pub use twist::{odometry_sample_msg, planar_twist, twist_msg, OdometrySample};
 pub use wrench::{wrench_from_msg, wrench_msg};
