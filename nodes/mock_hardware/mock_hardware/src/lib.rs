@@ -20,6 +20,7 @@
 // Product code: no bare unwrap() (an error carries its context); tests may unwrap.
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
 
+pub mod camera;
 pub mod params;
 pub mod services;
 
@@ -39,7 +40,8 @@ use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::{qos, EpcNode};
 use futures::StreamExt;
-use mock_hardware_core::{ArmCommand, FtAverager, GroundTruth, PlanarTwist, Simulation, WheelOdometry};
+use mock_hardware_core::floor_camera::{base_from_floor_camera, FloorCameraConfig};
+use mock_hardware_core::{ArmCommand, BaseMode, FtAverager, GroundTruth, PlanarTwist, Simulation, WheelOdometry};
 use msg_conversions::time::{header, ns_to_time};
 use msg_conversions::{
     arm_state_msg, joint_state_msg, odometry_sample_msg, planar_twist, point_msg, pose_from_isometry, torso_command_m,
@@ -163,7 +165,7 @@ struct Timing {
 }
 
 /// `, <what> p50 .. us p99 .. us max .. us` of the samples (emptied), or nothing without samples.
-fn distribution(what: &str, samples: &mut Vec<f64>) -> String {
+pub(crate) fn distribution(what: &str, samples: &mut Vec<f64>) -> String {
     let mut v = std::mem::take(samples);
     if v.is_empty() {
         return String::new();
@@ -174,11 +176,11 @@ fn distribution(what: &str, samples: &mut Vec<f64>) -> String {
 }
 
 impl Timing {
-    fn report(&mut self, logger: &Logger, mode: &Mode, elapsed_s: f64) {
+    fn report(&mut self, logger: &Logger, mode: &Mode, elapsed_s: f64, camera: String) {
         let lateness = distribution("wake lateness", &mut self.lateness_us);
         let round_trip = distribution("command round trip", &mut self.round_trip_us);
         logger.info(&format!(
-            "{mode:?}: {} steps in {elapsed_s:.1} s wall ({:.2}x real time), {} missed deadlines{round_trip}{lateness}",
+            "{mode:?}: {} steps in {elapsed_s:.1} s wall ({:.2}x real time), {} missed deadlines{round_trip}{lateness}{camera}",
             self.steps,
             self.steps as f64 * 0.001 / elapsed_s.max(1e-9),
             self.missed
@@ -218,6 +220,8 @@ struct Physics {
     start: Instant,
     rt_step: u64,
     pacing: Pacing,
+    /// The floor camera's schedule (omni base with `floor_camera`), else None.
+    camera: Option<camera::CameraFeed>,
 }
 
 /// What the loop derives from the parameters, recomputed only when they change.
@@ -266,11 +270,18 @@ impl Physics {
             self.timing.steps += 1;
             if Instant::now() >= report_at {
                 let now = Instant::now();
-                self.timing.report(&self.logger, &self.params.mode, now.duration_since(last_report).as_secs_f64());
+                let cam = self.camera.as_mut().map(camera::CameraFeed::report).unwrap_or_default();
+                self.timing.report(&self.logger, &self.params.mode, now.duration_since(last_report).as_secs_f64(), cam);
                 (last_report, report_at) = (now, now + self.pacing.report_period);
             }
         }
-        self.timing.report(&self.logger, &self.params.mode, Instant::now().duration_since(last_report).as_secs_f64());
+        let cam = self.camera.as_mut().map(camera::CameraFeed::report).unwrap_or_default();
+        self.timing.report(
+            &self.logger,
+            &self.params.mode,
+            Instant::now().duration_since(last_report).as_secs_f64(),
+            cam,
+        );
     }
 
     /// The services' and the torso's requests, between two steps.
@@ -300,6 +311,9 @@ impl Physics {
                     let before_step = self.base_step + self.sim.step_count();
                     let result = services::reset(&mut self.sim, &self.params, &req);
                     self.ft.clear();
+                    if let Some(c) = &mut self.camera {
+                        c.clear();
+                    }
                     if result.is_ok() {
                         (self.base_ns, self.base_step) = (before_ns, before_step);
                         self.last_cmd = ArmCommand::hold();
@@ -334,6 +348,10 @@ impl Physics {
             if let Some(base) = self.sim.omni_base() {
                 let _ = self.outputs.wheel_odom.publish(wheel_odometry_msg(now_ns, &base.odometry()));
             }
+        }
+        if let Some(c) = &mut self.camera {
+            let sim = &self.sim;
+            c.on_step(s.step, now_ns, || camera::world_from_base(sim));
         }
         (step, published)
     }
@@ -544,13 +562,23 @@ pub async fn run() -> anyhow::Result<()> {
     spawn_torso(&mut node, req_tx.clone())?;
     spawn_cmd_vel(&mut node, req_tx.clone())?;
     spawn_services(&mut node, &req_tx)?;
+    let (camera, camera_thread) = if params.floor_camera && params.sim.base_mode == BaseMode::Omni {
+        let base_from_camera = base_from_floor_camera(sim.model())?;
+        let period = Duration::from_secs_f64(params.report_period_s);
+        let (feed, thread) =
+            camera::start(&mut node, FloorCameraConfig::default(), base_from_camera, params.sim.dt_s, period)?;
+        (Some(feed), Some(thread))
+    } else {
+        (None, None)
+    };
     let shutdown = node.shutdown();
     logger.info(&format!(
-        "ready: {} ({:?}, seed {}, dt {} s)",
+        "ready: {} ({:?}, seed {}, dt {} s, floor camera {})",
         node.fully_qualified_name(),
         params.mode,
         params.sim.seed,
-        params.sim.dt_s
+        params.sim.dt_s,
+        if camera.is_some() { "on" } else { "off" }
     ));
     let physics = Physics {
         sim,
@@ -569,10 +597,16 @@ pub async fn run() -> anyhow::Result<()> {
         timing: Timing::default(),
         start: Instant::now(),
         rt_step: 0,
+        camera,
     };
     let thread = std::thread::Builder::new().name("physics".into()).spawn(move || physics.run())?;
     shutdown.wait().await;
     logger.info("shutting down");
-    let _ = tokio::task::spawn_blocking(move || thread.join()).await;
+    let _ = tokio::task::spawn_blocking(move || {
+        let _ = thread.join();
+        // The physics thread's end drops the camera's queue: the camera thread ends too.
+        camera_thread.map(std::thread::JoinHandle::join)
+    })
+    .await;
     Ok(())
 }

@@ -28,6 +28,8 @@ pub struct Params {
     pub report_period_s: f64,
     /// The mechanism to start hooked on; empty = none.
     pub mechanism: String,
+    /// Publish the floor camera (with the omni base).
+    pub floor_camera: bool,
 }
 
 impl NodeParams for Params {
@@ -43,6 +45,7 @@ impl NodeParams for Params {
             ParamSpec::double_array("initial_position_deg", &d.initial_position_rad.map(f64::to_degrees), "deg", "Arm configuration J0..J6 at start.").read_only(),
             ParamSpec::double("initial_torso_m", d.initial_torso_position_m, "m", "Torso lift position at start (above its lower limit).").range(0.0, 0.8).read_only(),
             ParamSpec::double("report_period_s", 10.0, "s", "Period of the timing report in the log (wall time).").range(0.5, 3600.0),
+            ParamSpec::bool("floor_camera", true, "With base_mode omni: render and publish the floor camera (floor_camera/image_raw, camera_info; 160 x 120 mono8 at 20 Hz sim time) in its own thread; false = no camera (no render cost).").read_only(),
             ParamSpec::string("mechanism", "", "Mechanism to start hooked on at target position 2: a name in urdf/mechanisms (e.g. right_door_1) or a URDF path; empty = none.").read_only(),
         ]
     }
@@ -78,6 +81,7 @@ impl NodeParams for Params {
             sim,
             report_period_s: v.f64("report_period_s")?,
             mechanism: v.string("mechanism")?,
+            floor_camera: v.bool("floor_camera")?,
         })
     }
 }

@@ -42,6 +42,7 @@
 
 pub mod config;
 pub mod render;
+pub mod schedule;
 pub mod texture;
 
 use nalgebra::Isometry3;
@@ -49,6 +50,7 @@ use thiserror::Error;
 
 pub use config::{CameraInfoNumbers, FloorCameraConfig, FloorStyle, FloorTextureConfig};
 pub use render::{FloorCamera, MonoImage, RenderStats};
+pub use schedule::{Exposure, ExposureSchedule};
 pub use texture::{FloorTexture, TEXEL_M};
 
 /// What can go wrong building or running the floor camera.
