@@ -28,6 +28,7 @@ pub fn tables() -> Vec<(&'static str, String)> {
         ("cep_controller", markdown_table::<cep_controller::Params>()),
         ("kinematics_estimator", markdown_table::<kinematics_estimator::Params>()),
         ("mock_hardware", markdown_table::<mock_hardware::Params>()),
+        ("visual_odometry", markdown_table::<visual_odometry::Params>()),
         ("epc_echo", markdown_table::<epc_echo::EchoParams>()),
     ]
 }
