@@ -68,8 +68,8 @@ class SyntheticCamera:
         self.t_ns = 10 * 10**9
         self.x0, self.y0 = 100, 100
 
-    def header(self, msg):
-        self.t_ns += 50_000_000
+    def header(self, msg, dt_ns=50_000_000):
+        self.t_ns += dt_ns
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.t_ns, 10**9)
         msg.header.frame_id = OPTICAL
 
@@ -81,17 +81,17 @@ class SyntheticCamera:
         m.header.frame_id = OPTICAL
         return m
 
-    def publish(self, pixels, encoding="mono8", width=W, height=H, step=None):
+    def publish(self, pixels, encoding="mono8", width=W, height=H, step=None, dt_ns=50_000_000):
         m = Image(width=width, height=height, encoding=encoding, step=step or width * (3 if encoding == "rgb8" else 1))
-        self.header(m)
+        self.header(m, dt_ns)
         m.data = array.array("B", pixels.tobytes())
         self.infos.publish(self.info())
         self.images.publish(m)
 
-    def good(self, dx_px=0):
-        """The next crop, moved `dx_px` to the right of the last."""
+    def good(self, dx_px=0, dt_ns=50_000_000):
+        """The next crop, moved `dx_px` to the right of the last, `dt_ns` after the last stamp."""
         self.x0 += dx_px
-        self.publish(self.texture[self.y0:self.y0 + H, self.x0:self.x0 + W])
+        self.publish(self.texture[self.y0:self.y0 + H, self.x0:self.x0 + W], dt_ns=dt_ns)
 
     def bad(self, kind):
         if kind == "rgb8":
@@ -101,6 +101,10 @@ class SyntheticCamera:
             self.publish(self.texture[:60, :80], width=80, height=60)
         elif kind == "black":
             self.publish(np.zeros((H, W), np.uint8))
+        elif kind == "saturated":
+            self.publish(np.full((H, W), 255, np.uint8))
+        elif kind == "textureless":
+            self.publish(np.full((H, W), 128, np.uint8))
         else:
             raise ValueError(kind)
 
@@ -213,13 +217,15 @@ def test_bad_images_are_skipped_counted_and_logged_and_the_pose_holds(node, spaw
         ("small", f"rejected input: {topic}: field `width x height` is 80 x 60; expected 160 x 120 (camera_info)",
          "skipped_wrong_size"),
         ("black", "image skipped: too dark (mean 0.0 DN); the pose holds", "skipped_too_dark"),
+        ("saturated", "image skipped: saturated (100 % of pixels >= 250 DN); the pose holds", "skipped_saturated"),
+        ("textureless", "image skipped: textureless (texture 0.0 DN); the pose holds", "skipped_textureless"),
     ]
     for kind, line, counter in cases:
         assert repeat_until(node, lambda: cam.bad(kind),
                             lambda: line in vo.text() and out.status and getattr(out.status[-1], counter) >= 1,
                             10, 0.3), vo.text()[-3000:]
     s = out.status[-1]
-    assert s.outcome == Status.OUTCOME_SKIPPED and s.refused >= 2 and s.skipped_total >= 3, s
+    assert s.outcome == Status.OUTCOME_SKIPPED and s.refused >= 2 and s.skipped_total >= 5, s
     bad = out.odom[n0:]
     assert bad and all(position(o) == held for o in bad), "a skipped image never moves the pose"
     assert bad[-1].pose.covariance[0] > cov0, "skipped images widen the covariance"
@@ -227,6 +233,32 @@ def test_bad_images_are_skipped_counted_and_logged_and_the_pose_holds(node, spaw
     # Good images again: tracking resumes where the pose was held.
     assert repeat_until(node, cam.good, lambda: out.status[-1].outcome == Status.OUTCOME_TRACKED, 10)
     assert math.dist(position(out.odom[-1]), held) < 0.001
+
+
+def test_a_long_gap_and_a_motion_beyond_the_limits_are_reported_and_the_pose_holds(node, spawn, ns):
+    vo = start_vo(spawn, ns)
+    out = Outputs(node, ns)
+    cam = SyntheticCamera(node, ns)
+    assert repeat_until(node, cam.good, lambda: Status.OUTCOME_TRACKED in out.outcomes(), 30), vo.text()[-3000:]
+    held = position(out.odom[-1])
+    # 20 px (20 mm) in 5 ms is 4 m/s, beyond the 1.3 m/s (+25 %) of the base: skipped, held.
+    n = len(out.status)
+    cam.good(20, dt_ns=5_000_000)
+    assert spin_until(node, lambda: len(out.status) > n, 5)
+    s = out.status[-1]
+    assert s.outcome == Status.OUTCOME_SKIPPED and s.skipped_motion_limits == 1, s
+    assert s.reason.startswith("motion beyond the base's limits"), s.reason
+    assert position(out.odom[-1]) == held
+    # 0.75 s of black images (> max_gap_s 0.5 s): a gap, reported once; then tracking again.
+    for _ in range(15):
+        cam.bad("black")
+        spin_until(node, lambda: False, 0.02)
+    assert spin_until(node, lambda: out.status[-1].in_gap and "gap: no good image for" in vo.text(), 5), vo.text()[-2000:]
+    assert out.status[-1].gaps == 1 and position(out.odom[-1]) == held
+    assert repeat_until(node, cam.good, lambda: not out.status[-1].in_gap, 10), vo.text()[-2000:]
+    assert out.status[-1].outcome in (Status.OUTCOME_TRACKED, Status.OUTCOME_RESTARTED)
+    assert "tracking again after the gap" in vo.text() or "tracking restarted after a gap" in vo.text()
+    assert vo.text().count("gap: no good image for") == 1
 
 
 def test_images_before_camera_info_are_refused_and_the_pose_stays_at_the_initial_pose(node, spawn, ns):
