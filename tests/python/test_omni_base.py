@@ -2,11 +2,16 @@
 (geometry_msgs/Twist in base_link) drives the base, `wheel_odom` (nav_msgs/Odometry) reports the
 wheel odometry with its covariance, `ground_truth/odom` the physics' pose and twist; when the
 commands stop the base brakes to a stop; a NaN command is refused with the field named; with the
-base fixed `cmd_vel` is refused and no wheel odometry is published (paper sec. III, VI)."""
+base fixed `cmd_vel` is refused and no wheel odometry is published; the floor camera publishes
+mono8 images and their camera_info at 20 Hz of sim time, stamped mid-exposure, and none with
+`floor_camera:=false` (paper sec. III, VI)."""
 import math
+
+import numpy as np
 
 from geometry_msgs.msg import Twist, Vector3
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Image
 
 from conftest import repeat_until, spin_until
 
@@ -16,9 +21,10 @@ def stamp(msg):
 
 
 class Base:
-    def __init__(self, node, spawn, ns, mode="omni"):
+    def __init__(self, node, spawn, ns, mode="omni", *params):
         self.node = node
-        self.hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"base_mode:={mode}")
+        extra = [a for p in params for a in ("-p", p)]
+        self.hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"base_mode:={mode}", *extra)
         self.imp = spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}")
         self.truth, self.wheel = [], []
         node.create_subscription(Odometry, f"{ns}/ground_truth/odom", self.truth.append, 100)
@@ -93,3 +99,35 @@ def test_with_the_base_fixed_cmd_vel_is_refused_and_there_is_no_wheel_odometry(n
         b.hw.text()[-2000:]
     b.wait(0.3)
     assert b.truth[-1].pose.pose.position.x == 0.0 and not b.wheel
+
+
+def test_the_floor_camera_publishes_mono8_images_stamped_mid_exposure_at_20_hz(node, spawn, ns):
+    images, infos = [], []
+    # rclpy's default subscription (reliable, depth 10) matches the camera's reliable writer.
+    node.create_subscription(Image, f"{ns}/floor_camera/image_raw", images.append, 10)
+    node.create_subscription(CameraInfo, f"{ns}/floor_camera/camera_info", infos.append, 10)
+    Base(node, spawn, ns)
+    assert spin_until(node, lambda: len(images) >= 20 and len(infos) >= 20, 30)
+    m = images[-1]
+    assert (m.width, m.height, m.encoding, m.step, len(m.data)) == (160, 120, "mono8", 160, 19200)
+    assert m.header.frame_id == "floor_camera_optical_frame"
+    # Frame k is exposed from 50 k to 50 k + 4 ms of sim time and stamped at 50 k + 2 ms.
+    ms = [round(stamp(i) * 1000) for i in images]
+    assert all(t % 50 == 2 for t in ms), ms[:10]
+    gaps = [b - a for a, b in zip(ms, ms[1:])]
+    assert all(g % 50 == 0 and g > 0 for g in gaps) and gaps.count(50) >= 0.8 * len(gaps), gaps
+    pixels = np.frombuffer(bytes(m.data), np.uint8)
+    assert 60 < pixels.mean() < 200 and pixels.std() > 5, (pixels.mean(), pixels.std())
+    info = infos[-1]
+    assert (info.width, info.height, info.distortion_model) == (160, 120, "plumb_bob")
+    assert list(info.k) == [120.0, 0.0, 79.5, 0.0, 120.0, 59.5, 0.0, 0.0, 1.0] and list(info.d) == [0.0] * 5
+    assert info.header.frame_id == "floor_camera_optical_frame"
+    assert {stamp(i) for i in infos[-5:]} <= {stamp(i) for i in images}, "camera_info carries its image's stamp"
+
+
+def test_without_the_floor_camera_no_images_are_published(node, spawn, ns):
+    images = []
+    node.create_subscription(Image, f"{ns}/floor_camera/image_raw", images.append, 10)
+    b = Base(node, spawn, ns, "omni", "floor_camera:=false")
+    b.wait(1.0)
+    assert not images and "floor camera off" in b.hw.text()
