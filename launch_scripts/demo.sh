@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is needed and runs the main job: a simulated door opening, end to end over DDS.
 # mock_hardware starts hooked on Right Door 1 (target position 2) on its omni base;
-# arm_impedance, kinematics_estimator, cep_controller (with eq. 13) and base_controller run on its
+# arm_impedance, kinematics_estimator, cep_controller (with eq. 13), base_controller and
+# visual_odometry (its floor camera) run on its
 # simulated clock; an rclpy client sends the OpenMechanism goal and prints the feedback and the
 # result (opening, stop reason, estimated radius). Everything runs in a private loopback-only
 # network namespace. EPC_BASE=fixed runs the fixed-base stack instead.
@@ -16,7 +17,7 @@ file="$repo/urdf/mechanisms/$mechanism.urdf"
 hook="${2:-$(sed -n 's/.*<epc_mechanism[^>]* hook="\([a-z]*\)".*/\1/p' "$file" | head -n 1)}"
 bash launch_scripts/install_deps.sh
 bash launch_scripts/setup_python.sh "$repo/.venv"
-cargo build --locked -p mock_hardware -p arm_impedance -p kinematics_estimator -p cep_controller -p base_controller
+cargo build --locked -p mock_hardware -p arm_impedance -p kinematics_estimator -p cep_controller -p base_controller -p visual_odometry
 export AMENT_PREFIX_PATH="$repo/.venv" EPC_LOG_DIR="$repo/out/logs"
 echo "== opening $mechanism with the hook $hook, base ${EPC_BASE:-moving} (logs in out/logs)"
 bash launch_scripts/netns_run.sh bash -c '

@@ -2,10 +2,10 @@
 # Starts every node of the pulling stack on simulated time: mock_hardware (hooked on MECHANISM at
 # target position 2, lock step), arm_impedance (1 kHz), kinematics_estimator (5 Hz) and
 # cep_controller (10 Hz, action `open_mechanism`), and with the moving base (EPC_BASE=moving,
-# the default) base_controller (10 Hz, `cmd_vel`) with mock_hardware's omni base and the CEP
-# controller's eq. (13). The base pose `odom`: with the moving base the base's wheel odometry
-# (`odom:=wheel_odom`; the visual odometry node is still to come), with the base fixed the
-# simulation's ground truth (`odom:=ground_truth/odom`). Runs until SIGINT or SIGTERM, then stops
+# the default) base_controller (10 Hz, `cmd_vel`) and visual_odometry (20 Hz, on mock_hardware's
+# floor camera) with mock_hardware's omni base and the CEP controller's eq. (13). The base pose
+# `odom`: with the moving base the visual odometry's (EPC_ODOM=wheel_odom for the wheel odometry
+# instead), with the base fixed the simulation's ground truth (`odom:=ground_truth/odom`). Runs until SIGINT or SIGTERM, then stops
 # the nodes it started, by PID. Logs go to $EPC_LOG_DIR (default out/logs); the workspace map is
 # cached in $EPC_CACHE_DIR (default out/cache), shared by base_controller and cep_controller.
 #   usage: [EPC_BASE=moving|fixed] launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
@@ -23,7 +23,7 @@ cache="${EPC_CACHE_DIR:-$repo/out/cache}"
 mkdir -p "$logs" "$cache"
 nodes=(mock_hardware arm_impedance kinematics_estimator cep_controller)
 case "$base" in
-  moving) nodes+=(base_controller); odom=wheel_odom; mode=omni; coordinate=true ;;
+  moving) nodes+=(base_controller visual_odometry); odom="${EPC_ODOM:-odom}"; mode=omni; coordinate=true ;;
   fixed) odom=ground_truth/odom; mode=fixed; coordinate=false ;;
   *) echo "EPC_BASE=$base: expected moving or fixed" >&2; exit 2 ;;
 esac
@@ -51,6 +51,9 @@ if [ "$base" = moving ]; then
 fi
 "$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
 "$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
+if [ "$base" = moving ]; then
+  "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)
+fi
 "$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
 "$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" \
   >"$logs/cep_controller.log" 2>&1 & pids+=($!)

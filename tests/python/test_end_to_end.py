@@ -1,7 +1,7 @@
 """End to end over DDS: mock_hardware (hooked on a mechanism at target position 2),
 arm_impedance, kinematics_estimator and cep_controller, all on simulated time, with the base
-fixed; and the same with the moving base (mock_hardware's omni base, base_controller, the CEP
-controller's eq. (13), the base pose from the wheel odometry). The OpenMechanism action pulls a
+fixed; and the same with the moving base through all six nodes (mock_hardware's omni base and
+floor camera, visual_odometry, base_controller, the CEP controller's eq. (13)). The OpenMechanism action pulls a
 right door, a left door and a drawer open until a stop condition ends the pull, and the result
 reports the opening and the estimated kinematics, checked against the simulation's truth.
 """
@@ -28,7 +28,8 @@ def start_stack(node, spawn, ns, mechanism, moving=False):
     reliably). With the moving base, base_controller first: it computes the workspace map once
     (cached) before cep_controller loads it."""
     common = ["--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true"]
-    odom = "wheel_odom" if moving else "ground_truth/odom"
+    # The moving base's pose: the visual odometry on mock_hardware's floor camera.
+    odom = "odom" if moving else "ground_truth/odom"
     procs = []
     if moving:
         ws = ["-p", f"workspace_cache_dir:={CACHE}"]
@@ -41,6 +42,7 @@ def start_stack(node, spawn, ns, mechanism, moving=False):
         ("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"mechanism:={mechanism}",
          "-p", f"base_mode:={'omni' if moving else 'fixed'}"),
         ("arm_impedance", *common),
+        *([("visual_odometry", *common)] if moving else []),
         ("kinematics_estimator", *common, "-r", f"odom:={odom}"),
         cep,
     ]
