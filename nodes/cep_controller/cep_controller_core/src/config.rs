@@ -25,6 +25,28 @@ pub struct CepConfig {
     /// stop, eq. (6) alone could ask for 7.5 cm in one tick; 3 cm is above anything (6) asks
     /// for below 35 N of radial force.
     pub max_radial_step_m: f64,
+    /// Hook UP only (our extension, not in the paper): the upward force the hook's crook keeps
+    /// on a horizontal bar (N); 0 = none (the CEP stays at its start height). Default 2. Eq. (6)
+    /// keeps a LEFT hook on its vertical bar; on a horizontal bar the radial direction runs along
+    /// the bar, where only friction ties the hook to the door, and the lightest seeded doors
+    /// (0.13-0.9 Nm of friction at 0.55-0.85 m) need 0.3-1 N. Without a preload the bar slid
+    /// 25-180 mm through the hook, the track was the straight pull (estimates prismatic, or r =
+    /// 0.12-0.2 m for 0.6-0.8 m doors), |F| stayed at 0.1-1.4 N (HookSlipped while touching the
+    /// bar) and F_th latched at 31 N (ForceThreshold once the hook met a post): 14 of the 16
+    /// moving-base failures of `generate.py --random 100 --seed 1`. 2 N keeps |F| above the 1 N
+    /// slip floor and gives ~1.4 N of friction along the bar (hook 0.9 with the bar's 0.5: 0.7);
+    /// 3-5 N needed 3-5 cm of lift on the arm's ~125 N/m vertical springs (measured), and the
+    /// raised hook ran out of reach near the robot (IkFailed at 0.3 m of pull).
+    pub lift_force_target_n: f64,
+    /// Gain of that regulation (m/N): each tick the CEP rises by gain x (target - upward force
+    /// on the bar), |step| capped at `max_radial_step_m`. Default 0.002 (the released code's
+    /// eq. (6) slack gain, 0.2 cm/N): on the arm's ~125 N/m vertical springs a loop gain of 0.25
+    /// per tick, no overshoot, 94 % of the lift in the 10 ticks before t_mv, so F_th of eq. (7)
+    /// is latched with it (0.1 cm/N: 72 %).
+    pub lift_gain_m_per_n: f64,
+    /// Largest height of the CEP above its start for the lift (m); after a real slip the CEP
+    /// rises to this and stays. Default 0.03 (2 N needs ~1.6 cm; 4 cm and more cost reach).
+    pub max_lift_m: f64,
     /// Force threshold before t_mv and upper bound after it, eq. (7) (N). Default 80.
     pub max_force_n: f64,
     /// Margin over |F(t_mv)| of the threshold after t_mv, eq. (7) (N). Default 30.
@@ -109,6 +131,9 @@ impl Default for CepConfig {
             radial_gain_push_m_per_n: 0.001,
             radial_gain_slack_m_per_n: 0.002,
             max_radial_step_m: 0.03,
+            lift_force_target_n: 2.0,
+            lift_gain_m_per_n: 0.002,
+            max_lift_m: 0.03,
             max_force_n: 80.0,
             force_margin_n: 30.0,
             moved_distance_m: 0.10,
@@ -171,6 +196,9 @@ impl CepConfig {
         }
         let non_negative = [
             ("radial_force_target_n", self.radial_force_target_n),
+            ("lift_force_target_n", self.lift_force_target_n),
+            ("lift_gain_m_per_n", self.lift_gain_m_per_n),
+            ("max_lift_m", self.max_lift_m),
             ("force_margin_n", self.force_margin_n),
             ("slip_force_n", self.slip_force_n),
             ("max_hook_yaw_rad", self.max_hook_yaw_rad),

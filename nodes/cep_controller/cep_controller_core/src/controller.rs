@@ -16,7 +16,7 @@ use crate::error::CepError;
 use crate::seed_table::{SeedGrid, SeedTable};
 use crate::stops::StopMonitor;
 use crate::task::{
-    approach_yaw_rad, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW, TaskFrame,
+    approach_yaw_rad, lift_step_m, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW, TaskFrame,
     TaskFrameSource,
 };
 use crate::types::{
@@ -388,7 +388,7 @@ impl CepController {
             Self::stop_with(a, StopReason::GoalReached, message, t);
             return Self::hold(a, out);
         }
-        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, forces.radial_n);
+        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, forces.radial_n, m.force_w.z);
         let (cep_new, report) = self.coordinate(a, &m, m_step, h_step);
         let mut out = out;
         out.boundary = report;
@@ -436,9 +436,10 @@ impl CepController {
         m_step: Vector3<f64>,
         h_step: Vector3<f64>,
     ) -> (Point3<f64>, Option<BoundaryReport>) {
+        let max_lift_m = self.cfg.max_lift_m;
         let moved = |step: Vector3<f64>| {
             let mut p = a.cep_w + step;
-            p.z = 0.0;
+            p.z = p.z.clamp(0.0, max_lift_m);
             p
         };
         let Some(boundary) = a.boundary.as_ref() else {
@@ -562,14 +563,22 @@ impl CepController {
         }
     }
 
-    /// Step 4, eqs. (2)(5)(6): x_eq[t] = x_eq[t-1] + m + h, horizontal (z_w stays at the start
-    /// height), and the hook yaw turned towards -v_tan within its rate and range limits.
-    /// Returns m (eq. 5) and h (eq. 6) in w and the new hook yaw; [`Self::coordinate`] adds them
-    /// to the CEP (eq. 2 or 13).
-    fn next_cep(&self, a: &Active, frame: &TaskFrame, f_rad: f64) -> (Vector3<f64>, Vector3<f64>, f64) {
+    /// Step 4, eqs. (2)(5)(6): x_eq[t] = x_eq[t-1] + m + h, m and the eq. (6) part of h
+    /// horizontal; for hook UP h also carries the lift ([`lift_step_m`], from the force's z in
+    /// w, `force_w_z_n`), so z_w goes from the start height up to `max_lift_m` (hook LEFT: z_w
+    /// stays 0). The hook yaw turns towards -v_tan within its rate and range limits. Returns m
+    /// (eq. 5) and h in w and the new hook yaw; [`Self::coordinate`] adds them to the CEP (eq. 2
+    /// or 13).
+    fn next_cep(
+        &self,
+        a: &Active,
+        frame: &TaskFrame,
+        f_rad: f64,
+        force_w_z_n: f64,
+    ) -> (Vector3<f64>, Vector3<f64>, f64) {
         let cfg = &self.cfg;
         let m_step = tangential_step(frame, cfg);
-        let h_step = radial_step(frame, f_rad, cfg);
+        let h_step = radial_step(frame, f_rad, cfg) + Vector3::z() * lift_step_m(a.goal.hook, force_w_z_n, cfg);
         let yaw_goal = approach_yaw_rad(frame);
         let turn = wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad);
         (m_step, h_step, (a.yaw_rad + turn).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad))

@@ -16,8 +16,9 @@
 //! - Hook tip in odom: p = T_odom_base(o) T_base_torso(torso) FK(q).
 //!
 //! # The update (sec. V-A), every tick
-//! - (2) x_eq^w[t] = x_eq^w[t-1] + m^w[t] + h^w[t]; both increments are horizontal, so the CEP
-//!   stays at the start height (z_w = 0): the mechanism moves in a plane parallel to the floor.
+//! - (2) x_eq^w[t] = x_eq^w[t-1] + m^w[t] + h^w[t]; m and the eq. (6) part of h are
+//!   horizontal (the mechanism moves in a plane parallel to the floor). For hook LEFT the CEP
+//!   stays at the start height (z_w = 0); for hook UP h also lifts it (see "Hook Up: the lift").
 //! - (5) m = `step_m` (1 cm) * v_tan.
 //! - (6) h = k (F_rad - 5 N) v_rad, k = 0.001 m/N when F_rad - 5 N > 0 and 0.002 m/N when < 0
 //!   (the released code's asymmetry: losing the handle is corrected twice as fast as pressing
@@ -56,6 +57,13 @@
 //! - **Hook Up with a rotary estimate**: (6) acts along v_rad as above; on a horizontal bar that
 //!   direction runs along the bar, where only friction or a standoff post can carry the force,
 //!   so the hook slides along the bar until one does (the paper's Right Door 2 behaviour).
+//! - **Hook Up: the lift** (our extension, [`CepConfig::lift_force_target_n`]): each tick the
+//!   CEP's height changes by `lift_gain_m_per_n` (`lift_force_target_n` - (-F_z)), F_z the
+//!   force on the hook along z_w (the bar pressing down on the crook: negative), capped per tick
+//!   at `max_radial_step_m`, kept within 0..`max_lift_m` above the start height. The crook then
+//!   presses the bar up with 2 N, as the hooking of sec. VIII-C ends with the hook pressing the
+//!   handle along the hook direction; that gives friction along the bar and keeps |F| above the
+//!   1 N slip floor on doors that need less than 1 N to swing.
 //! - **Prismatic estimate**: v_tan = the horizontal direction of motion, signed to continue the
 //!   previous v_tan (so it points towards the robot at start).
 //! - **No usable estimate** (none yet, UNKNOWN, too few points, stamped before this goal's

@@ -153,6 +153,19 @@ pub fn radial_step(frame: &TaskFrame, f_rad_n: f64, cfg: &CepConfig) -> Vector3<
     }
 }
 
+/// The CEP's vertical step of the lift (hook UP only; our extension, see
+/// [`CepConfig::lift_force_target_n`]): `lift_gain_m_per_n` x (target - the upward force the
+/// hook presses the bar with), capped at `max_radial_step_m`; `force_w_z_n` is the z of the
+/// force on the hook in w (the bar pressing down on it: negative). 0 for hook LEFT or a target
+/// of 0.
+pub fn lift_step_m(hook: HookOrientation, force_w_z_n: f64, cfg: &CepConfig) -> f64 {
+    if hook != HookOrientation::Up || cfg.lift_force_target_n <= 0.0 {
+        return 0.0;
+    }
+    let error_n = cfg.lift_force_target_n - (-force_w_z_n);
+    (cfg.lift_gain_m_per_n * error_n).clamp(-cfg.max_radial_step_m, cfg.max_radial_step_m)
+}
+
 /// Yaw (about z_w, from x_w) that points the hook's approach axis along -v_tan.
 pub fn approach_yaw_rad(frame: &TaskFrame) -> f64 {
     (-frame.v_tan_w.y).atan2(-frame.v_tan_w.x)

@@ -16,14 +16,21 @@ fn hinge() -> Point3<f64> {
     Point3::new(HINGE_W[0], HINGE_W[1], HINGE_W[2])
 }
 
-/// Start with hook Up and tick once with a force (in w) of `f_rad` along v_rad = -y_w and a
-/// resisting 20 N along +x_w; returns the CEP displacement in w and the output.
+/// The force on an Up hook whose bar presses down with the lift target (no lift step), so the
+/// CEP's motion is eqs. (5)(6) alone: -`lift_force_target_n` along z_w (N).
+fn seated_z_n() -> f64 {
+    -CepConfig::default().lift_force_target_n
+}
+
+/// Start with hook Up and tick once with a force (in w) of `f_rad` along v_rad = -y_w, a
+/// resisting 20 N along +x_w and the bar seated (`seated_z_n`); returns the CEP displacement
+/// in w and the output.
 fn one_tick_with_radial_force(f_rad: f64) -> (Vector3<f64>, TickOutput) {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let (mut ctl, odom_from_w) = rig.started(&q, HookOrientation::Up);
     let est = rotary_estimate(&odom_from_w, hinge(), Vector3::z(), 0.0, 0.05);
-    let force_w = Vector3::new(20.0, -f_rad, 0.0);
+    let force_w = Vector3::new(20.0, -f_rad, seated_z_n());
     let out = ctl.tick(&rig.inputs(0.1, &q, rig.wrench(&q, &odom_from_w, force_w), Some(est))).unwrap();
     (out.cep_w.translation.vector, out)
 }
@@ -103,7 +110,7 @@ fn pulls_straight_towards_the_robot_until_the_estimate_is_usable() {
         let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
         let est = unusable(&ow)[i];
         // Radial force present: with hook Up and no usable estimate there is no radial term.
-        let w = rig.wrench(&q, &ow, Vector3::new(20.0, 12.0, 0.0));
+        let w = rig.wrench(&q, &ow, Vector3::new(20.0, 12.0, seated_z_n()));
         let mut prev = Vector3::zeros();
         for k in 1..=3 {
             let out = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, est)).unwrap();
@@ -149,7 +156,8 @@ fn prismatic_estimate_pulls_along_its_direction_towards_the_robot() {
     // Direction given pointing away from the robot: the sign is taken towards the robot.
     let dir = Vector3::new(1.0, 0.2, 0.0).normalize();
     let est = prismatic_estimate(&ow, dir, 0.05, 0.05);
-    let out = ctl.tick(&rig.inputs(0.1, &q, Wrench::zero(), Some(est))).unwrap();
+    let seated = rig.wrench(&q, &ow, Vector3::z() * seated_z_n());
+    let out = ctl.tick(&rig.inputs(0.1, &q, seated, Some(est))).unwrap();
     assert_eq!(out.mode, CepMode::Pull);
     assert!((out.v_tan_w + dir).norm() < 1e-9, "{:?}", out.v_tan_w);
     assert!((out.cep_w.translation.vector + 0.01 * dir).norm() < 1e-9, "hook Up: no radial term");
@@ -352,7 +360,7 @@ fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
             let outward = (p_w - hinge()).xy().normalize();
             let v_rad = -Vector3::new(outward.x, outward.y, 0.0);
             let v_tan = Vector3::z().cross(&-v_rad);
-            let w = rig.wrench(&q, &ow, 5.0 * v_rad - 15.0 * v_tan);
+            let w = rig.wrench(&q, &ow, 5.0 * v_rad - 15.0 * v_tan + Vector3::z() * seated_z_n());
             let o = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, Some(est))).unwrap();
             assert!(o.stop.is_none(), "tick {k}: {:?}", o.stop);
             assert_eq!(
@@ -537,4 +545,43 @@ fn a_cep_reachable_only_on_another_ik_branch_stops_as_ik_failed() {
         }
     }
     panic!("never stopped");
+}
+
+/// Hook Up on a horizontal bar (our extension, `CepConfig::lift_force_target_n`): the CEP rises
+/// by `lift_gain_m_per_n` x (target - the upward force on the bar) per tick, up to `max_lift_m`
+/// and never below the start height; a Left hook stays at the start height. Without the lift an
+/// Up hook pulling a door that needs 0.5 N kept the CEP at z_w = 0 and |F| at 0.5 N, under the
+/// 1 N slip floor (the seeded unseen doors' false HookSlipped).
+#[test]
+fn an_up_hook_lifts_the_cep_until_the_bar_presses_down_with_the_lift_target() {
+    let cfg = CepConfig::default();
+    let rig = Rig::identity();
+    let q = rig.start_q(HookOrientation::Up);
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
+    // A light door: 0.5 N along the pull, nothing pressing down on the hook.
+    let light = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, 0.0));
+    let out = ctl.tick(&rig.inputs(0.1, &q, light, None)).unwrap();
+    let z1 = out.cep_w.translation.z;
+    let want = cfg.lift_gain_m_per_n * cfg.lift_force_target_n;
+    assert!(want > 0.0, "the default lifts");
+    assert!((z1 - want).abs() < 1e-9, "first lift step {z1} m, want {want} m");
+    let mut z = z1;
+    for k in 2..=60 {
+        z = ctl.tick(&rig.inputs(0.1 * k as f64, &q, light, None)).unwrap().cep_w.translation.z;
+    }
+    assert!((z - cfg.max_lift_m).abs() < 1e-9, "capped at max_lift_m: {z}");
+    // The bar presses down with the target: no step; harder: down, but not below the start.
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Up);
+    let seated = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, -cfg.lift_force_target_n));
+    let out = ctl.tick(&rig.inputs(0.1, &q, seated, None)).unwrap();
+    assert!(out.cep_w.translation.z.abs() < 1e-9, "at the target: {}", out.cep_w.translation.z);
+    let pressed = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, -cfg.lift_force_target_n - 5.0));
+    let out = ctl.tick(&rig.inputs(0.2, &q, pressed, None)).unwrap();
+    assert!(out.cep_w.translation.z.abs() < 1e-9, "never below the start height: {}", out.cep_w.translation.z);
+    // Hook Left: no lift.
+    let q = rig.start_q(HookOrientation::Left);
+    let (mut ctl, ow) = rig.started(&q, HookOrientation::Left);
+    let light = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, 0.0));
+    let out = ctl.tick(&rig.inputs(0.1, &q, light, None)).unwrap();
+    assert!(out.cep_w.translation.z.abs() < 1e-12, "hook Left stays at the start height");
 }

@@ -11,6 +11,10 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use robot_model::workspace::{WorkspaceBoundary, WorkspaceSlice};
 use robot_model::{IkBudget, IkConfig, IkMode, IkSolver};
 
+/// The bar pressing down on the Up hook with the default lift target (2 N): no lift step, so
+/// the CEP's motion is eqs. (2)(13) alone.
+const SEATED_Z_N: f64 = -2.0;
+
 /// A slice of 1 cm cells i in `xs`, j in -60..=20 (y -0.60..0.20 m) in the torso frame: its
 /// edges are at x = (min - 0.5) cm and (max + 0.5) cm.
 fn boundary(xs: std::ops::RangeInclusive<i32>) -> WorkspaceBoundary {
@@ -35,7 +39,7 @@ fn pull(rig: &Rig, boundary: Option<WorkspaceBoundary>, n: usize) -> Vec<TickOut
     let mut ctl = rig.controller();
     ctl.start_coordinated(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None), boundary).unwrap();
     let ow = ctl.odom_from_w().unwrap();
-    let w = rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0));
+    let w = rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, SEATED_Z_N));
     (1..=n).map(|k| ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, None)).unwrap()).collect()
 }
 
@@ -102,7 +106,7 @@ fn the_base_carrying_the_cep_inside_unfreezes_it() {
     let b = boundary(43..=90);
     ctl.start_coordinated(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None), Some(b)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
-    let w = rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0));
+    let w = rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, SEATED_Z_N));
     let frozen = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
     assert!(frozen.boundary.unwrap().frozen);
     // The hook stays on the handle: the arm reaches 3 cm further forward in the torso frame.
@@ -112,7 +116,7 @@ fn the_base_carrying_the_cep_inside_unfreezes_it() {
     let solver = IkSolver::new(rig.arm.clone(), IkConfig::default()).unwrap();
     let sol = solver.solve(&target, &q, IkMode::Pose, IkBudget::deterministic(200)).unwrap();
     let q2: [f64; 7] = std::array::from_fn(|i| sol.q[i]);
-    let mut moved = rig.inputs(0.2, &q2, rig.wrench(&q2, &ow, Vector3::new(20.0, 0.0, 0.0)), None);
+    let mut moved = rig.inputs(0.2, &q2, rig.wrench(&q2, &ow, Vector3::new(20.0, 0.0, SEATED_Z_N)), None);
     moved.odom_from_base = Isometry3::from_parts(Translation3::new(-0.03, 0.0, 0.0), Default::default());
     let out = ctl.tick(&moved).unwrap();
     let r = out.boundary.unwrap();
@@ -120,4 +124,9 @@ fn the_base_carrying_the_cep_inside_unfreezes_it() {
     assert!((r.distance_m - 0.055).abs() < 0.002, "{r:?}");
     let d = out.cep_w.translation.vector - frozen.cep_w.translation.vector;
     assert!((d - Vector3::new(-0.01, 0.0, 0.0)).norm() < 1e-9, "m acts again: {d:?}");
+}
+
+#[test]
+fn the_seated_force_of_these_tests_is_the_default_lift_target() {
+    assert_eq!(SEATED_Z_N, -CepConfig::default().lift_force_target_n);
 }
