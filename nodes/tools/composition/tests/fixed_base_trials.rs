@@ -64,6 +64,5 @@ fn trials_are_deterministic_for_a_seed() {
     let a = run("drawer_3");
     let b = run("drawer_3");
     assert_eq!(a.opening_true, b.opening_true);
-    // Compared as text: a fixed-base sample's `boundary_distance_m` is NaN, and NaN != NaN.
-    assert_eq!(format!("{:?}", a.samples), format!("{:?}", b.samples));
+    assert_eq!(a.samples, b.samples);
 }
