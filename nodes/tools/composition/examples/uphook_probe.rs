@@ -69,7 +69,7 @@ fn main() -> anyhow::Result<()> {
                 s.radius_estimated_m,
                 s.base_cmd[0],
                 s.base_cmd[1],
-                s.boundary_distance_m,
+                s.boundary_distance_m.unwrap_or(f64::NAN),
                 if s.cep_frozen { " F" } else { "" }
             );
         }
