@@ -179,18 +179,23 @@ def check_jeps_reach_ceps(h, frames):
     assert n >= 3
 
 
+# The hook is Up: its bar presses down on it with the lift target (lift_force_target_n, 2 N), so
+# the CEP's height does not change and its motion is eqs. (5)(6) alone.
+SEATED_Z_N = -2.0
+
+
 def test_radial_force_above_5n_moves_the_cep_inward_compared_to_no_radial_force(harness, frames):
     # v_rad at the handle is -y_w (towards the hinge): F_rad = 10 N is a force along -y_w.
-    steps_in, res_in = run_pull(harness, [20.0, -10.0, 0.0])
+    steps_in, res_in = run_pull(harness, [20.0, -10.0, SEATED_Z_N])
     assert res_in.status == STATUS_CANCELED and res_in.result.stop_reason == R.STOP_CANCELED
     check_jeps_reach_ceps(harness, frames)
     fb = [f for f in harness.feedback if f.phase == OpenMechanism.Feedback.PHASE_PULL]
     assert fb and abs(fb[-1].force_threshold - 80.0) < 1e-9
-    assert abs(fb[-1].force_magnitude - math.hypot(20.0, 10.0)) < 1e-3
+    assert abs(fb[-1].force_magnitude - math.sqrt(20.0 ** 2 + 10.0 ** 2 + SEATED_Z_N ** 2)) < 1e-3
     assert fb[-1].estimate.kind == MechanismKinematics.KIND_ROTARY
     assert harness.resets, "kinematics_estimator/reset was not called at goal start"
     harness.ceps.clear()
-    steps_zero, _ = run_pull(harness, [20.0, 0.0, 0.0])
+    steps_zero, _ = run_pull(harness, [20.0, 0.0, SEATED_Z_N])
     v_rad = np.array([0.0, -1.0, 0.0])
     inward = steps_in @ v_rad
     zero = steps_zero @ v_rad
@@ -204,12 +209,12 @@ def test_radial_force_above_5n_moves_the_cep_inward_compared_to_no_radial_force(
 
 
 def test_zero_radial_force_moves_the_cep_outward(harness):
-    steps, _ = run_pull(harness, [20.0, 0.0, 0.0])
+    steps, _ = run_pull(harness, [20.0, 0.0, SEATED_Z_N])
     # F_rad = 0: h = 0.002 m/N * (0 - 5 N) along v_rad = -y_w, i.e. 1 cm per tick away from the hinge.
     np.testing.assert_allclose(steps[:, 1], 0.010, atol=1e-6)
     # F_rad = 5 N: no radial motion at all.
     harness.ceps.clear()
-    steps5, _ = run_pull(harness, [20.0, -5.0, 0.0])
+    steps5, _ = run_pull(harness, [20.0, -5.0, SEATED_Z_N])
     np.testing.assert_allclose(steps5[:, 1], 0.0, atol=1e-6)
 
 
