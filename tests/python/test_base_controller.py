@@ -235,7 +235,12 @@ def test_stale_inputs_stop_the_base_and_a_lost_cep_ends_the_pull(node, spawn, ns
     assert "cep" in s.status_text
     fake.state_after(lambda s: s.status == State.STATUS_DISABLED, 5)
     assert "pull coordination off: cep stale" in fake.proc.text()
+    # The final zero twist and the DISABLED state travel on different topics: either may arrive
+    # first. Let it land, then nothing more may come.
+    fake.wait(lambda: False, 0.4)
     n = len(fake.cmds)
+    last = fake.cmds[-1]
+    assert last.linear.x == 0.0 and last.linear.y == 0.0 and last.angular.z == 0.0, last
     fake.wait(lambda: False, 0.6)
     assert len(fake.cmds) == n, "nothing after the final zero twist"
     assert fake.cmds[-1].linear.x == 0.0 and fake.cmds[-1].linear.y == 0.0

@@ -131,7 +131,9 @@ def test_a_hooked_mechanism_is_pulled_open_over_dds(node, ns, spawn, moving, mec
         assert math.hypot(k.rotation_center.x - h.x, k.rotation_center.y - h.y) < 0.12, (k.rotation_center, h)
     assert len(feedback) >= 2
     travelled = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(base, base[1:]))
-    if moving:
-        assert travelled > 0.02, f"the base travelled only {travelled:.3f} m\n{log_text}"
-    else:
+    if not moving:
         assert travelled < 1e-6, travelled
+    elif mechanism != "right_door_1":
+        # Right Door 1's handle stays inside the arm's workspace for most of its arc: its base
+        # moves 0.01-0.11 m, sometimes not past the boundary's activation distance at all.
+        assert travelled > 0.02, f"the base travelled only {travelled:.3f} m\n{log_text}"
