@@ -14,8 +14,12 @@
 //! - damping lambda = mu (E + w_bar) with E = 1/2 e^T W e, after T. Sugihara, "Solvability-
 //!   unconcerned inverse kinematics by the Levenberg-Marquardt method", IEEE T-RO 27(5), 2011;
 //!   mu adapts (halved on an accepted step, x10 on a rejected one, as in Marquardt 1963);
-//! - joint limits by projection: every iterate is clamped into the limits, so a returned
-//!   solution is always within limits;
+//! - joint limits by clamping (P. Baerlocher and R. Boulic, "An inverse kinematics
+//!   architecture enforcing an arbitrary number of strict priority levels", The Visual Computer
+//!   20, 2004, sec. 4.1): a joint at a limit whose step would push it further is taken out of
+//!   the Jacobian and the step recomputed, so the other joints (the arm's redundancy) take up
+//!   its share instead of the step being cut by projection; every iterate is then clamped into
+//!   the limits, so a returned solution is always within limits;
 //! - the error e = (p_target - p, log(R_target R^T)) in the chain's root frame; `IkMode::Position`
 //!   drops the three rotation rows.
 //!
@@ -318,6 +322,60 @@ impl IkSolver {
         0.5 * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + w * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]))
     }
 
+    /// The task-space solution y of (J_f J_f^T + lambda W^-1) y = e, where J_f holds the columns
+    /// of the joints not in `s.locked` (the joint step is dq_j = c_j . y for a free joint j).
+    /// A free joint at (within 1e-9 rad of) a limit whose step points past it is locked and the
+    /// step recomputed, at most once per joint (module docs: clamping). `None` when the system
+    /// is singular.
+    fn clamped_step(
+        &self,
+        q: &[f64],
+        e: &Vector6<f64>,
+        lambda: f64,
+        inv_w_rot: f64,
+        mode: IkMode,
+        s: &mut Scratch,
+    ) -> Option<Vector6<f64>> {
+        const AT_LIMIT_RAD: f64 = 1e-9;
+        loop {
+            // A = J_f J_f^T + lambda W^-1 (rotation block replaced by identity in Position mode).
+            let mut a = Matrix6::zeros();
+            for (c, _) in s.cols.iter().zip(&s.locked).filter(|(_, l)| !**l) {
+                a += c * c.transpose();
+            }
+            if mode == IkMode::Position {
+                for i in 0..6 {
+                    for j in 0..6 {
+                        if i >= 3 || j >= 3 {
+                            a[(i, j)] = if i == j { 1.0 } else { 0.0 };
+                        }
+                    }
+                }
+            }
+            for i in 0..3 {
+                a[(i, i)] += lambda;
+                if mode == IkMode::Pose {
+                    a[(i + 3, i + 3)] += lambda * inv_w_rot;
+                }
+            }
+            let y = a.cholesky()?.solve(e);
+            let mut newly_locked = false;
+            for (((joint, &v), c), locked) in self.chain.joints().iter().zip(q).zip(&s.cols).zip(s.locked.iter_mut()) {
+                if *locked {
+                    continue;
+                }
+                let dq = c.dot(&y);
+                if (dq > 0.0 && v >= joint.upper - AT_LIMIT_RAD) || (dq < 0.0 && v <= joint.lower + AT_LIMIT_RAD) {
+                    *locked = true;
+                    newly_locked = true;
+                }
+            }
+            if !newly_locked {
+                return Some(y);
+            }
+        }
+    }
+
     fn converged(&self, p_err: f64, r_err: f64, mode: IkMode) -> bool {
         p_err <= self.config.tolerance.position_m
             && (mode == IkMode::Position || r_err <= self.config.tolerance.rotation_rad)
@@ -345,32 +403,10 @@ impl IkSolver {
             }
             iterations += 1;
             let lambda = mu * (cost + cfg.damping_bias_m2);
-            // A = J J^T + lambda W^-1 (rotation block replaced by identity in Position mode).
-            let mut a = Matrix6::zeros();
-            for c in &s.cols {
-                a += c * c.transpose();
-            }
-            if mode == IkMode::Position {
-                for i in 0..6 {
-                    for j in 0..6 {
-                        if i >= 3 || j >= 3 {
-                            a[(i, j)] = if i == j { 1.0 } else { 0.0 };
-                        }
-                    }
-                }
-            }
-            for i in 0..3 {
-                a[(i, i)] += lambda;
-                if mode == IkMode::Pose {
-                    a[(i + 3, i + 3)] += lambda * inv_w_rot;
-                }
-            }
-            let y = match a.cholesky() {
-                Some(ch) => ch.solve(&e),
-                None => break,
-            };
-            for ((t, v), c) in s.trial.iter_mut().zip(q.iter()).zip(&s.cols) {
-                *t = v + c.dot(&y);
+            s.locked.iter_mut().for_each(|l| *l = false);
+            let Some(y) = self.clamped_step(q, &e, lambda, inv_w_rot, mode, s) else { break };
+            for (((t, v), c), &locked) in s.trial.iter_mut().zip(q.iter()).zip(&s.cols).zip(&s.locked) {
+                *t = if locked { *v } else { v + c.dot(&y) };
             }
             self.chain.clamp_to_limits(&mut s.trial);
             let tip_t = self.chain.fk_and_jacobian_into(&s.trial, &mut s.trial_cols);
@@ -404,10 +440,17 @@ struct Scratch {
     cols: Vec<Vector6<f64>>,
     trial_cols: Vec<Vector6<f64>>,
     trial: Vec<f64>,
+    /// Joints taken out of this iteration's step (at a limit, pushed past it).
+    locked: Vec<bool>,
 }
 
 impl Scratch {
     fn new(n: usize) -> Self {
-        Self { cols: vec![Vector6::zeros(); n], trial_cols: vec![Vector6::zeros(); n], trial: vec![0.0; n] }
+        Self {
+            cols: vec![Vector6::zeros(); n],
+            trial_cols: vec![Vector6::zeros(); n],
+            trial: vec![0.0; n],
+            locked: vec![false; n],
+        }
     }
 }

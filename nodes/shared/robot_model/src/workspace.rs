@@ -34,7 +34,8 @@ mod boundary;
 pub use boundary::{BoundaryDistance, BoundaryEdge, WorkspaceBoundary};
 
 /// Bumped whenever the computation changes, so old caches are not reused.
-pub const ALGORITHM_VERSION: u32 = 1;
+/// 2: the IK locks joints at their limits out of the step (joint clamping).
+pub const ALGORITHM_VERSION: u32 = 2;
 
 /// Parameters of a workspace sweep (all lengths in `torso_link`, m).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
