@@ -70,8 +70,10 @@ pub struct CepConfig {
     /// A rotary or prismatic estimate is used (task frame, PULL mode) once it is fitted to at
     /// least this many points. Default 10 (the estimator's own minimum).
     pub min_estimate_points: u32,
-    /// Largest rotation of the hook about z_w away from its start orientation (rad), to stay
-    /// inside the wrist's joint limits. Default 0.349 (20 deg): J5 and J6 have +-45 deg, and
+    /// Largest rotation of the hook about z_w away from its start orientation relative to the
+    /// torso (rad: the hook's yaw minus the base's turn since the start, so a base that turns
+    /// with the door lets the hook follow it), to stay inside the wrist's joint limits.
+    /// Default 0.349 (20 deg): J5 and J6 have +-45 deg, and
     /// beyond ~20 deg of hook yaw the seeded IK walks a wrist joint into its limit as a door
     /// swings, so the next JEP must come from another IK branch (jumps of up to 0.5 rad on J2
     /// measured with 60 deg in `fixed_base_table`); with 20 deg the largest JEP step there is
@@ -79,6 +81,15 @@ pub struct CepConfig {
     pub max_hook_yaw_rad: f64,
     /// Largest change of that rotation per tick (rad). Default 0.0873 (5 deg).
     pub max_hook_yaw_step_rad: f64,
+    /// The hook's yaw goal (from the estimate's tangent) is kept within this of the chord
+    /// rule's (rad; 0 = no bound): a handle starts moving along the straight pull's direction
+    /// (a door's handle leaves the panel along its normal), and a chord from the start to the
+    /// hook tip now subtends half the turn of the tangent, so the door has turned twice the
+    /// chord's angle from the straight pull (the chord counts once it is 3 cm long; shorter,
+    /// the rule's turn is 0). Default 0.175 (10 deg). Our addition: the first
+    /// estimates of a large door have small radii and ask the hook (and, following it, the base)
+    /// to turn 20 deg at 8 deg of door.
+    pub max_yaw_lead_rad: f64,
     /// A new JEP may differ from the previous one by at most this on any joint (rad); an IK
     /// solution beyond it is a branch jump and is refused. Default 0.25.
     pub max_jep_step_rad: f64,
@@ -145,6 +156,7 @@ impl Default for CepConfig {
             min_estimate_points: 10,
             max_hook_yaw_rad: 20f64.to_radians(),
             max_hook_yaw_step_rad: 5f64.to_radians(),
+            max_yaw_lead_rad: 10f64.to_radians(),
             max_jep_step_rad: 0.25,
             success_angle_rad: 60f64.to_radians(),
             success_distance_m: 0.30,
@@ -202,6 +214,7 @@ impl CepConfig {
             ("force_margin_n", self.force_margin_n),
             ("slip_force_n", self.slip_force_n),
             ("max_hook_yaw_rad", self.max_hook_yaw_rad),
+            ("max_yaw_lead_rad", self.max_yaw_lead_rad),
             ("freeze_distance_m", self.freeze_distance_m),
             ("max_opening_rad", self.max_opening_rad),
             ("freeze_outward_distance_m", self.freeze_outward_distance_m),

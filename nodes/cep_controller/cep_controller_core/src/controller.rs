@@ -52,7 +52,11 @@ struct Active {
     hook_rot_start_w: UnitQuaternion<f64>,
     hook_tip_start_w: Point3<f64>,
     cep_w: Point3<f64>,
+    /// Hook yaw about z_w from `hook_rot_start_w` (rad).
     yaw_rad: f64,
+    /// Yaw of the torso frame in w at the start (rad): the base's turn since then is the yaw
+    /// of the torso now minus this ([`torso_yaw_w`]).
+    torso_yaw_start_w: f64,
     jep: [f64; ARM_DOF],
     prev_tan_w: Vector3<f64>,
     stops: StopMonitor,
@@ -93,6 +97,29 @@ impl Forces {
             tangential_n: force_w.dot(&frame.v_tan_w),
         }
     }
+}
+
+/// [m] A chord shorter than this gives no turn in [`chord_turn_rad`].
+const CHORD_MIN_M: f64 = 0.03;
+
+/// The turn of a circle's tangent (rad, about z_w) from the straight pull's direction (-x_w) at
+/// the end of `chord_w` (the hook tip's horizontal displacement since the start, m), for a
+/// circle through the start tangent to -x_w there: twice the chord's angle from -x_w (a chord
+/// subtends half the tangent's turn). 0 for a chord shorter than [`CHORD_MIN_M`]. It is also
+/// the yaw the hook's approach axis needs to stay square to such a door.
+pub fn chord_turn_rad(chord_w: &Vector2<f64>) -> f64 {
+    if chord_w.norm() < CHORD_MIN_M {
+        return 0.0;
+    }
+    // The angle of the chord from -x_w: atan2(cross(-x, c), dot(-x, c)).
+    2.0 * (-chord_w.y).atan2(-chord_w.x)
+}
+
+/// Yaw about z of a pose's x axis projected on the xy plane (rad): for `w_from_torso`, the
+/// torso's (the base's) heading in w.
+fn torso_yaw_w(w_from_torso: &Isometry3<f64>) -> f64 {
+    let x = w_from_torso.rotation * Vector3::x();
+    x.y.atan2(x.x)
 }
 
 fn arr7(q: &[f64]) -> [f64; ARM_DOF] {
@@ -197,6 +224,7 @@ impl CepController {
             hook_tip_start_w: hook_tip_w,
             cep_w: hook_tip_w,
             yaw_rad: 0.0,
+            torso_yaw_start_w: torso_yaw_w(&(w_from_odom * odom_from_torso)),
             jep: q0,
             prev_tan_w: -Vector3::x(),
             stops: StopMonitor::default(),
@@ -388,7 +416,8 @@ impl CepController {
             Self::stop_with(a, StopReason::GoalReached, message, t);
             return Self::hold(a, out);
         }
-        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, forces.radial_n, m.force_w.z);
+        let base_turn = wrap_angle(torso_yaw_w(&m.torso_from_w.inverse()) - a.torso_yaw_start_w);
+        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, &m, forces.radial_n, base_turn);
         let (cep_new, report) = self.coordinate(a, &m, m_step, h_step);
         let mut out = out;
         out.boundary = report;
@@ -404,7 +433,7 @@ impl CepController {
             Self::stop_with(a, StopReason::LeftWorkspace, message, t);
             return Self::hold(a, out);
         }
-        self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd)
+        self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd, base_turn)
     }
 
     /// Step 3b: with no goal angle, a rotary estimate opened more than `max_opening_rad` on
@@ -566,26 +595,38 @@ impl CepController {
     /// Step 4, eqs. (2)(5)(6): x_eq[t] = x_eq[t-1] + m + h, m and the eq. (6) part of h
     /// horizontal; for hook UP h also carries the lift ([`lift_step_m`], from the force's z in
     /// w, `force_w_z_n`), so z_w goes from the start height up to `max_lift_m` (hook LEFT: z_w
-    /// stays 0). The hook yaw turns towards -v_tan within its rate and range limits. Returns m
+    /// stays 0). The hook yaw turns towards -v_tan, kept within `max_yaw_lead_rad` of the chord
+    /// rule's turn ([`chord_turn_rad`]), within its rate limit and within
+    /// `max_hook_yaw_rad` of the torso's own turn since the start, `base_turn_rad` (the wrist's
+    /// joint limits are in the arm's frame: when the base turns with the door, the hook can
+    /// follow the door further). Returns m
     /// (eq. 5) and h in w and the new hook yaw; [`Self::coordinate`] adds them to the CEP (eq. 2
     /// or 13).
     fn next_cep(
         &self,
         a: &Active,
         frame: &TaskFrame,
+        m: &Measured,
         f_rad: f64,
-        force_w_z_n: f64,
+        base_turn_rad: f64,
     ) -> (Vector3<f64>, Vector3<f64>, f64) {
         let cfg = &self.cfg;
         let m_step = tangential_step(frame, cfg);
-        let h_step = radial_step(frame, f_rad, cfg) + Vector3::z() * lift_step_m(a.goal.hook, force_w_z_n, cfg);
-        let yaw_goal = approach_yaw_rad(frame);
+        let h_step = radial_step(frame, f_rad, cfg) + Vector3::z() * lift_step_m(a.goal.hook, m.force_w.z, cfg);
+        let mut yaw_goal = approach_yaw_rad(frame);
+        if cfg.max_yaw_lead_rad > 0.0 {
+            let chord = (m.hook_tip_w - a.hook_tip_start_w).xy();
+            let turn = chord_turn_rad(&chord);
+            yaw_goal = yaw_goal.clamp(turn - cfg.max_yaw_lead_rad, turn + cfg.max_yaw_lead_rad);
+        }
         let turn = wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad);
-        (m_step, h_step, (a.yaw_rad + turn).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad))
+        let relative = wrap_angle(a.yaw_rad + turn - base_turn_rad).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad);
+        (m_step, h_step, base_turn_rad + relative)
     }
 
     /// Step 5, eqs. (3)(4): the JEP for the new CEP by Pose IK in the torso frame; if the turned
-    /// hook is not reachable, the previous yaw, then half of it, then none. Continuity first:
+    /// hook is not reachable, the previous yaw, then half of it relative to the torso
+    /// (`base_turn_rad`: the base's turn since the start), then none. Continuity first:
     /// every yaw seeded with the previous JEP before any seed-table solution (a table seed is
     /// another IK branch: a jump of the compliant arm). `Err(jump_needed)` when none is
     /// acceptable.
@@ -595,9 +636,11 @@ impl CepController {
         torso_from_w: &Isometry3<f64>,
         cep_new: &Point3<f64>,
         yaw_cmd: f64,
+        base_turn_rad: f64,
     ) -> Result<(f64, [f64; ARM_DOF]), bool> {
         let mut candidates = vec![yaw_cmd];
-        for y in [a.yaw_rad, 0.5 * a.yaw_rad, 0.0] {
+        let relative = a.yaw_rad - base_turn_rad;
+        for y in [a.yaw_rad, base_turn_rad + 0.5 * relative, base_turn_rad] {
             if candidates.iter().all(|c: &f64| (c - y).abs() > 1e-6) {
                 candidates.push(y);
             }
@@ -626,9 +669,10 @@ impl CepController {
         frame: &TaskFrame,
         cep_new: Point3<f64>,
         yaw_cmd: f64,
+        base_turn_rad: f64,
     ) -> TickOutput {
         let cfg = &self.cfg;
-        match self.solve_jep(a, &m.torso_from_w, &cep_new, yaw_cmd) {
+        match self.solve_jep(a, &m.torso_from_w, &cep_new, yaw_cmd, base_turn_rad) {
             Ok((yaw, q)) => {
                 a.cep_w = cep_new;
                 a.yaw_rad = yaw;
@@ -717,4 +761,28 @@ fn check_hook_matches(hook: HookOrientation, odom_from_hook: &Isometry3<f64>) ->
             finger.x, finger.y, finger.z
         ),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chord_rule_gives_the_tangents_turn_on_circles_of_any_radius_and_side() {
+        // A circle through the origin tangent to -x there, centre (0, +-r): after an arc of
+        // theta the point is (-r sin theta, +-r (1 - cos theta)). Moving along -x and curving
+        // towards +y, the tangent turns clockwise (-theta about z); towards -y, +theta.
+        for r in [0.25, 0.5, 0.85] {
+            for theta in [10f64, 45.0, 90.0] {
+                let t = theta.to_radians();
+                let left = Vector2::new(-r * t.sin(), r * (1.0 - t.cos()));
+                assert!((chord_turn_rad(&left) + t).abs() < 1e-12, "r {r} theta {theta}: {}", chord_turn_rad(&left));
+                let right = Vector2::new(-r * t.sin(), -r * (1.0 - t.cos()));
+                assert!((chord_turn_rad(&right) - t).abs() < 1e-12);
+            }
+        }
+        // A drawer's straight line: no turn; a chord under 3 cm: no turn.
+        assert_eq!(chord_turn_rad(&Vector2::new(-0.3, 0.0)), 0.0);
+        assert_eq!(chord_turn_rad(&Vector2::new(-0.02, 0.01)), 0.0);
+    }
 }

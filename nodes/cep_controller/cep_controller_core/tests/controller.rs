@@ -502,7 +502,11 @@ fn start_and_config_refuse_bad_values() {
 fn hook_yaw_is_rate_limited_and_clamped() {
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
-    let cfg = CepConfig { max_hook_yaw_rad: 10f64.to_radians(), ..Default::default() };
+    let cfg = CepConfig {
+        max_hook_yaw_rad: 10f64.to_radians(),
+        max_hook_yaw_step_rad: 5f64.to_radians(),
+        ..Default::default()
+    };
     let mut ctl = rig.controller_with(cfg.clone());
     ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
@@ -520,6 +524,43 @@ fn hook_yaw_is_rate_limited_and_clamped() {
         yaws.push(o.hook_yaw_rad.to_degrees());
     }
     for (i, want) in [5.0, 10.0, 10.0, 10.0].iter().enumerate() {
+        assert!((yaws[i] - want).abs() < 1e-6, "yaws {yaws:?}");
+    }
+}
+
+#[test]
+fn the_hook_yaw_limit_is_relative_to_the_torso() {
+    // The base turns 8 deg (counter-clockwise) after the start: the 10 deg limit then allows
+    // hook yaws in w from -2 to 18 deg, and the hook, asked for +135 deg, goes 5, 10, 15, 18.
+    let mut rig = Rig::identity();
+    let q = rig.start_q(HookOrientation::Up);
+    let cfg = CepConfig {
+        max_hook_yaw_rad: 10f64.to_radians(),
+        max_hook_yaw_step_rad: 5f64.to_radians(),
+        ..Default::default()
+    };
+    let mut ctl = rig.controller_with(cfg.clone());
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
+    let ow = ctl.odom_from_w().unwrap();
+    let c = Point3::new(0.3, 0.3, 0.0);
+    let est = rotary_estimate(&ow, c, Vector3::z(), 0.0, 0.05);
+    // Turn the base about the hook tip (as the base controller's rotation compensation does),
+    // so the CEP stays reachable.
+    let tip_odom = ow.translation.vector;
+    let turn = Isometry3::rotation(Vector3::z() * 8f64.to_radians());
+    rig.odom_from_base = Isometry3::translation(tip_odom.x, tip_odom.y, 0.0)
+        * turn
+        * Isometry3::translation(-tip_odom.x, -tip_odom.y, 0.0)
+        * rig.odom_from_base;
+    let mut yaws = vec![];
+    for k in 1..=5 {
+        let o = ctl
+            .tick(&rig.inputs(0.1 * k as f64, &q, rig.wrench(&q, &ow, Vector3::new(5.0, 5.0, 0.0)), Some(est)))
+            .unwrap();
+        assert!(o.stop.is_none(), "{:?}", o.stop);
+        yaws.push(o.hook_yaw_rad.to_degrees());
+    }
+    for (i, want) in [5.0, 10.0, 15.0, 18.0, 18.0].iter().enumerate() {
         assert!((yaws[i] - want).abs() < 1e-6, "yaws {yaws:?}");
     }
 }
