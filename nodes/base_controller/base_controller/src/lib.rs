@@ -88,6 +88,7 @@ impl Latest {
             cep_odom_m: self
                 .cep
                 .map(|r| Stamped::new(Point3::from(r.value.frame_from_cep.translation.vector), s_of(r.rx_ns))),
+            cep_odom_rotation: self.cep.map(|r| r.value.frame_from_cep.rotation),
         }
     }
 

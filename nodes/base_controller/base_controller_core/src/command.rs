@@ -6,6 +6,12 @@
 //!    +-`max_yaw_rate_rad_per_s` (2.5 deg/s). The limit is applied before step 3 so the
 //!    compensation matches the rotation actually commanded (the released code computed it from
 //!    the unlimited rate and limited the base elsewhere).
+//!    Following the hook instead (our addition; `follow_hook_yaw_gain_per_s` > 0 and the CEP's
+//!    hook yaw psi in l known): w_z = `follow_hook_yaw_gain_per_s` (4 /s) x psi, limited to
+//!    +-`max_follow_yaw_rate_rad_per_s` (20 deg/s). The CEP controller turns the hook towards
+//!    the door's tangent by at most 5 deg a tick and 20 deg from the torso's heading; the base
+//!    turning after it keeps the hook square to the door (the handle stays in the hook's crook,
+//!    so the hook-tip track is the handle's circle) with the wrist away from its limits.
 //! 2. Translation of eq. (12): v = `base_speed_m_per_s` x the unit direction of
 //!    [`crate::repulsion::base_direction`], rotated from l into `base_link` (identity rotation on
 //!    this robot; `base_from_torso` is used, not assumed).
@@ -35,16 +41,22 @@ pub struct PullCommandDetail {
 }
 
 /// The pull command (module docs): `direction_l` from eq. (12) (unit, l; `None`: no
-/// translation), the CEP in l (m), `base_from_torso`, and the yaw error (rad).
+/// translation), the CEP in l (m), `base_from_torso`, the yaw error (rad), and the hook's yaw in
+/// l (rad; `Some` with `follow_hook_yaw_gain_per_s` > 0: the base turns with the hook instead of
+/// holding its yaw).
 pub fn pull_command(
     direction_l: Option<Vector2<f64>>,
     cep_l_m: &Point3<f64>,
     base_from_torso: &Isometry3<f64>,
     yaw_error_rad: f64,
+    hook_yaw_l_rad: Option<f64>,
     cfg: &BaseControllerConfig,
 ) -> (PlanarTwist, PullCommandDetail) {
-    let wz_raw = cfg.yaw_hold_gain_per_s * yaw_error_rad;
-    let wz = wz_raw.clamp(-cfg.max_yaw_rate_rad_per_s, cfg.max_yaw_rate_rad_per_s);
+    let (wz_raw, max_rate) = match hook_yaw_l_rad.filter(|y| y.is_finite() && cfg.follow_hook_yaw_gain_per_s > 0.0) {
+        Some(psi) => (cfg.follow_hook_yaw_gain_per_s * psi, cfg.max_follow_yaw_rate_rad_per_s),
+        None => (cfg.yaw_hold_gain_per_s * yaw_error_rad, cfg.max_yaw_rate_rad_per_s),
+    };
+    let wz = wz_raw.clamp(-max_rate, max_rate);
     let v_repulsion = direction_l.map_or(Vector2::zeros(), |d| {
         let v = base_from_torso.rotation * Vector3::new(d.x, d.y, 0.0) * cfg.base_speed_m_per_s;
         Vector2::new(v.x, v.y)

@@ -55,6 +55,25 @@ pub struct BaseControllerConfig {
     /// (1/s, i.e. rad/s per rad). Default -0.05. Source: released `segway_motion_local`
     /// (`avel = -sa * 0.05`, "maintaining the orientation of the segway"). Must be <= 0.
     pub yaw_hold_gain_per_s: f64,
+    /// Turn the base with the hook (our addition, not in the paper): while the CEP's hook is
+    /// yawed by psi about z in the torso frame l (its approach axis away from +x of l),
+    /// w_z = gain * psi, clamped to `max_follow_yaw_rate_rad_per_s`, in place of the yaw hold
+    /// (1/s). The wrist's +-45 deg limits keep the hook within ~20 deg of the torso's heading
+    /// (`cep_controller`'s `max_hook_yaw_rad`), so with the paper's yaw hold the hook lags a door
+    /// past ~45 deg of opening, the handle bar slides out of the crook and the hook-tip track (and
+    /// the radius estimated from it) bends inwards; a base that turns with the hook lets it stay
+    /// square to the door. Default 1.0; 0 = the paper's yaw hold only. Must be >= 0.
+    pub follow_hook_yaw_gain_per_s: f64,
+    /// Largest yaw rate while following the hook (rad/s). Default 0.26 (15 deg/s: a door pulled
+    /// at the CEP's 10 cm/s turns 16 deg/s at 0.35 m radius). The omni base's own limit is 1 rad/s
+    /// (mock_hardware).
+    pub max_follow_yaw_rate_rad_per_s: f64,
+    /// Follow an Up hook's yaw too (bool). Default false: an Up hook holds a horizontal bar,
+    /// which slides along the hook when the yaws differ instead of leaving it, and the early
+    /// estimates of such a pull are off by up to 8 cm (the bar slides 4 cm before the hook finds
+    /// the bar's post), so a base turning after the hook's estimate-driven yaw overturned
+    /// Right Door 4 into the workspace boundary (51 deg; 73 deg with the yaw held).
+    pub follow_up_hooks: bool,
     /// Never translate towards the mechanism: the command's +x (forward in `base_link`) is
     /// clamped to 0 (bool). Default true. Source: released `segway_motion_local`
     /// (`st[0,0] = min(st[0,0], 0.)`, "disallowing +ve translation"): the robot faces the
@@ -92,6 +111,9 @@ impl Default for BaseControllerConfig {
             fallback_min_resultant_per_m: 0.01,
             compensate_rotation: true,
             yaw_hold_gain_per_s: -0.05,
+            follow_hook_yaw_gain_per_s: 4.0,
+            max_follow_yaw_rate_rad_per_s: 20f64.to_radians(),
+            follow_up_hooks: false,
             forbid_motion_towards_mechanism: true,
             max_speed_m_per_s: 0.1,
             max_yaw_rate_rad_per_s: 2.5f64.to_radians(),
@@ -204,6 +226,7 @@ impl BaseControllerConfig {
             ("base_speed_m_per_s", self.base_speed_m_per_s),
             ("max_speed_m_per_s", self.max_speed_m_per_s),
             ("max_yaw_rate_rad_per_s", self.max_yaw_rate_rad_per_s),
+            ("max_follow_yaw_rate_rad_per_s", self.max_follow_yaw_rate_rad_per_s),
             ("cep_timeout_s", self.cep_timeout_s),
             ("joints_timeout_s", self.joints_timeout_s),
             ("odom_timeout_s", self.odom_timeout_s),
@@ -212,6 +235,7 @@ impl BaseControllerConfig {
             ("repulsion_min_distance_m", self.repulsion_min_distance_m),
             ("fallback_distance_m", self.fallback_distance_m),
             ("fallback_min_resultant_per_m", self.fallback_min_resultant_per_m),
+            ("follow_hook_yaw_gain_per_s", self.follow_hook_yaw_gain_per_s),
         ])?;
         if self.repulsion_min_distance_m >= self.repulsion_radius_m {
             return Err(bad(

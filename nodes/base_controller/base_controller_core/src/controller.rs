@@ -5,9 +5,9 @@
 //! stale, non-finite -> zero twist and the reason), the slice choice, eq. (9), eqs. (10)-(12),
 //! the command.
 
-use nalgebra::{Isometry2, Isometry3, Point2, Point3, Vector2};
+use nalgebra::{Isometry2, Isometry3, Point2, Point3, UnitQuaternion, Vector2, Vector3};
 use robot_model::workspace::WorkspaceBoundary;
-use robot_model::{RobotKinematics, ARM_DOF};
+use robot_model::{HookOrientation, RobotKinematics, ARM_DOF};
 
 use crate::command::{pull_command, PullCommandDetail};
 use crate::config::BaseControllerConfig;
@@ -28,6 +28,10 @@ pub struct BaseInputs {
     pub odom_from_base: Option<Stamped<Isometry2<f64>>>,
     /// `base_from_torso` (the torso lift; its planar part does not depend on the lift).
     pub base_from_torso: Isometry3<f64>,
+    /// psi: the CEP's hook yaw about z in l (rad; the angle of its approach axis from +x of l,
+    /// where both hook orientations point it), when the CEP's orientation is known. With
+    /// `follow_hook_yaw_gain_per_s` > 0 the base turns with it.
+    pub hook_yaw_l_rad: Option<f64>,
 }
 
 /// Measurements as the node receives them, for [`BaseInputs::from_measurements`].
@@ -39,6 +43,8 @@ pub struct Measurements {
     pub odom_from_base: Option<Stamped<Isometry3<f64>>>,
     /// The CEP in `odom` (`cep`, published in odom by the CEP controller), stamped.
     pub cep_odom_m: Option<Stamped<Point3<f64>>>,
+    /// The CEP's (hook's) orientation in `odom`, from the same message, when known.
+    pub cep_odom_rotation: Option<UnitQuaternion<f64>>,
 }
 
 /// The planar pose (x, y, yaw about z) of a 3-D pose.
@@ -66,8 +72,15 @@ impl BaseInputs {
             (Some(c), Some(o)) => Some(Stamped::new((o.value * base_from_torso).inverse() * c.value, c.stamp_s)),
             _ => None,
         };
+        let hook_yaw_l_rad = match (m.cep_odom_rotation, m.odom_from_base) {
+            (Some(r), Some(o)) => {
+                let approach_l = (o.value * base_from_torso).rotation.inverse() * (r * Vector3::x());
+                Some(approach_l.y.atan2(approach_l.x)).filter(|y| y.is_finite())
+            }
+            _ => None,
+        };
         let odom_from_base = m.odom_from_base.map(|o| Stamped::new(planar_pose(&o.value), o.stamp_s));
-        Ok(Self { cep_l_m, hook_tip_l_m, odom_from_base, base_from_torso })
+        Ok(Self { cep_l_m, hook_tip_l_m, odom_from_base, base_from_torso, hook_yaw_l_rad })
     }
 }
 
@@ -188,6 +201,11 @@ impl BaseController {
         Ok(Self { cfg, boundaries, mode: Mode::Disabled })
     }
 
+    /// The hook orientation of the workspace slices.
+    pub fn orientation(&self) -> HookOrientation {
+        self.boundaries[0].orientation()
+    }
+
     /// The configuration.
     pub fn config(&self) -> &BaseControllerConfig {
         &self.cfg
@@ -287,7 +305,13 @@ impl BaseController {
             (Err(s), _, _) | (_, Err(s), _) | (_, _, Err(s)) => return BaseCommand::stop(s),
         };
         let yaw_rad = odom.rotation.angle();
+        // Following the hook, the yaw held (should the hook's yaw go missing) is the current one.
+        let follows_this_hook = cfg.follow_up_hooks || self.orientation() != HookOrientation::Up;
+        let follow = inputs
+            .hook_yaw_l_rad
+            .filter(|y| y.is_finite() && cfg.follow_hook_yaw_gain_per_s > 0.0 && follows_this_hook);
         let held = match &mut self.mode {
+            Mode::Pull { held_yaw_odom_rad } if follow.is_some() => *held_yaw_odom_rad.insert(yaw_rad),
             Mode::Pull { held_yaw_odom_rad } => *held_yaw_odom_rad.get_or_insert(yaw_rad),
             _ => yaw_rad,
         };
@@ -302,7 +326,7 @@ impl BaseController {
         };
         let repulsion = base_direction(boundary, &x, &self.cfg);
         let (twist, detail) =
-            pull_command(repulsion.direction_l, &cep, &inputs.base_from_torso, yaw_error_rad, &self.cfg);
+            pull_command(repulsion.direction_l, &cep, &inputs.base_from_torso, yaw_error_rad, follow, &self.cfg);
         if !twist.is_finite() {
             return BaseCommand::stop(BaseStatus::InputNonFinite { input: Input::Odom });
         }

@@ -62,6 +62,37 @@ fn yaw_hold_turns_the_base_back_at_0_05_per_s_and_translates_to_turn_about_the_c
 }
 
 #[test]
+fn following_the_hook_turns_the_base_at_4_per_s_of_its_yaw_limited_to_20_deg_per_s_about_the_cep() {
+    // The hook is yawed +1.5 deg in l: w_z = 4 x 1.5 deg, and the yaw hold (the base turned
+    // -10 deg since the start) no longer acts; then +10 deg asks for more than 20 deg/s. (The
+    // test workspace is an Up hook's: followed only with `follow_up_hooks`.)
+    let follow_up = BaseControllerConfig { follow_up_hooks: true, ..Default::default() };
+    let mut c = BaseController::new(follow_up, vec![rectangle()]).unwrap();
+    c.enable_pull(Some(0.0));
+    let yaw = -10f64.to_radians();
+    let psi = 1.5f64.to_radians();
+    let cmd = c.tick(1.0, &BaseInputs { hook_yaw_l_rad: Some(psi), ..inputs(1.0, [0.5, -0.2], [0.5, -0.2], yaw) });
+    let wz = 4.0 * psi;
+    assert!(close(cmd.twist.wz_rad_per_s, wz, 1e-15), "{:?}", cmd.twist);
+    assert!(close(cmd.twist.vx_m_per_s, wz * -0.2, 1e-15), "{:?}", cmd.twist);
+    assert!(close(cmd.twist.vy_m_per_s, -wz * 0.5, 1e-15), "{:?}", cmd.twist);
+    let big = BaseInputs { hook_yaw_l_rad: Some(10f64.to_radians()), ..inputs(1.1, [0.5, -0.2], [0.5, -0.2], yaw) };
+    let cmd = c.tick(1.1, &big);
+    assert!(close(cmd.twist.wz_rad_per_s, 20f64.to_radians(), 1e-15), "{:?}", cmd.twist);
+    // The hook's yaw lost: the yaw now held is the last one followed (no turn back to the start).
+    let cmd = c.tick(1.2, &inputs(1.2, [0.5, -0.2], [0.5, -0.2], yaw));
+    assert!(close(cmd.twist.wz_rad_per_s, 0.0, 1e-15), "{:?}", cmd.twist);
+    // Gain 0, or an Up hook by default: the paper's yaw hold, whatever the hook does.
+    let no_gain = BaseControllerConfig { follow_hook_yaw_gain_per_s: 0.0, follow_up_hooks: true, ..Default::default() };
+    for cfg in [no_gain, BaseControllerConfig::default()] {
+        let mut c = BaseController::new(cfg, vec![rectangle()]).unwrap();
+        c.enable_pull(Some(0.0));
+        let cmd = c.tick(1.0, &BaseInputs { hook_yaw_l_rad: Some(psi), ..inputs(1.0, [0.5, -0.2], [0.5, -0.2], yaw) });
+        assert!(close(cmd.twist.wz_rad_per_s, -0.05 * yaw, 1e-15), "{:?}", cmd.twist);
+    }
+}
+
+#[test]
 fn yaw_rate_is_limited_to_2_5_deg_per_s() {
     let mut c = pulling();
     let cmd = c.tick(1.0, &inputs(1.0, [0.5, -0.2], [0.5, -0.2], -90f64.to_radians()));
@@ -201,8 +232,15 @@ fn measurements_in_odom_become_the_cep_and_hook_tip_in_the_torso_frame() {
         joints: Some(Stamped::new((q, torso_m), 3.0)),
         odom_from_base: Some(Stamped::new(odom_from_base, 3.05)),
         cep_odom_m: Some(Stamped::new(odom_from_torso * cep_l, 2.95)),
+        // A hook yawed 0.3 rad in l (about z of l), then the Left orientation's roll.
+        cep_odom_rotation: Some(
+            odom_from_torso.rotation
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)
+                * robot_model::HookOrientation::Left.target_rotation_in_torso(),
+        ),
     };
     let inp = BaseInputs::from_measurements(&kin, &m).unwrap();
+    assert!((inp.hook_yaw_l_rad.unwrap() - 0.3).abs() < 1e-12, "{:?}", inp.hook_yaw_l_rad);
     let got = inp.cep_l_m.unwrap();
     assert!((got.value - cep_l).norm() < 1e-12 && got.stamp_s == 2.95);
     let tip = inp.hook_tip_l_m.unwrap().value;

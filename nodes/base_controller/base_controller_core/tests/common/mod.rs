@@ -47,6 +47,7 @@ pub fn inputs(now_s: f64, cep_xy: [f64; 2], tip_xy: [f64; 2], yaw_rad: f64) -> B
         hook_tip_l_m: Some(Stamped::new(Point3::new(tip_xy[0], tip_xy[1], -0.2), now_s)),
         odom_from_base: Some(Stamped::new(Isometry2::new(Vector2::zeros(), yaw_rad), now_s)),
         base_from_torso: base_from_torso(),
+        hook_yaw_l_rad: None,
     }
 }
 
