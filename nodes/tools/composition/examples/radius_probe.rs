@@ -5,7 +5,8 @@
 //! measured hook-tip track, the true grasp-point track and the estimator's own track.
 //!
 //! Usage: `[SEED=N] [BAR=1] [SUMMARY=1] [MOVING=1] cargo run -p composition --example radius_probe [NAME ...]`
-//! (BAR=1: the estimator tracks `BAR_IN_CROOK_M`; SUMMARY=1: one line per door; MOVING=1: the
+//! (BAR=1: the estimator tracks `BAR_IN_CROOK_M`; SUMMARY=1: one line per door; DIR=path: the
+//! mechanisms of another directory; MOVING=1: the
 //! moving base on visual odometry).
 
 use composition::trial::{run_trial, TrialConfig};
@@ -45,7 +46,9 @@ fn fit_on_line(points: &[Vector2<f64>], dir: Vector2<f64>, hinge: Vector2<f64>) 
 
 fn main() -> anyhow::Result<()> {
     let names: Vec<String> = std::env::args().skip(1).collect();
-    let mut specs = load_directory(REPOSITORY_MECHANISM_DIR)?;
+    // DIR=path: mechanisms from another directory in the same format.
+    let dir = std::env::var("DIR").unwrap_or_else(|_| REPOSITORY_MECHANISM_DIR.to_string());
+    let mut specs = load_directory(&dir)?;
     specs.retain(|s| s.kind == MechanismKind::Rotary && (names.is_empty() || names.contains(&s.name)));
     let mut cfg = TrialConfig::default();
     if std::env::var("MOVING").is_ok() {
@@ -119,10 +122,11 @@ fn main() -> anyhow::Result<()> {
             bars.push((s.world_from_hook_tip_true * nalgebra::Point3::from(bar_in_hook)).coords.xy());
             if i % 3 == 0 || i + 1 == r.samples.len() {
                 println!(
-                    "  {:4.1} {:7.2} {:7.2} {:5.3} {:5.1} | {:6.1} {:6.1} {:6.1} | {:6.1} {:6.1} | {:6.1} {:6.1} | {:5.1} | tracked-c {:6.1}",
+                    "  {:4.1} {:7.2} {:7.2} {:7.2} {:5.3} {:5.1} | {:6.1} {:6.1} {:6.1} | {:6.1} {:6.1} | {:6.1} {:6.1} | {:5.1} | tracked-c {:6.1} | base yaw {:6.1} wz {:6.1} v {:5.3} {:5.3} d {:?}",
                     s.t_s,
                     s.opening_true.to_degrees(),
                     s.hook_yaw_true_rad.to_degrees(),
+                    s.hook_yaw_cmd_rad.to_degrees(),
                     s.radius_estimated_m,
                     s.force_radial_n,
                     1e3 * in_hook.x,
@@ -133,7 +137,12 @@ fn main() -> anyhow::Result<()> {
                     1e3 * (tip.xy() - hinge).norm(),
                     1e3 * (meas.xy() - hinge).norm(),
                     1e3 * (meas - tip).norm(),
-                    1e3 * (bars[bars.len() - 1] - hinge).norm()
+                    1e3 * (bars[bars.len() - 1] - hinge).norm(),
+                    s.base_true[2].to_degrees(),
+                    s.base_cmd[2].to_degrees(),
+                    s.base_cmd[0],
+                    s.base_cmd[1],
+                    s.boundary_distance_m.map(|d| (d * 1e3).round())
                 );
             }
         }

@@ -142,6 +142,9 @@ pub struct TrialSample {
     pub radius_estimated_m: f64,
     /// True hook yaw about z from its start orientation (rad), from the simulation.
     pub hook_yaw_true_rad: f64,
+    /// The hook yaw the CEP controller commanded about z_w from its start orientation (rad). Not
+    /// in the digest.
+    pub hook_yaw_cmd_rad: f64,
     /// Contact points between the hook and anything in the last step (0: the hook is free).
     pub hook_contact_points: usize,
     /// True base pose in the world: x, y (m), yaw (rad).
@@ -472,6 +475,7 @@ impl Trial {
             joints: Some(Stamped::new((s.position_rad, s.torso_position_m), now_s)),
             odom_from_base: Some(Stamped::new(odom, now_s)),
             cep_odom_m: Some(Stamped::new(Point3::from(out.cep_odom.translation.vector), now_s)),
+            cep_odom_rotation: Some(out.cep_odom.rotation),
         };
         let inputs =
             BaseInputs::from_measurements(&self.robot, &m).map_err(|e| CompositionError::Component(e.to_string()))?;
@@ -554,6 +558,7 @@ impl Trial {
                 .map_or(0.0, |e| e.radius_m),
             hook_contact_points: truth.hook_contact_points,
             hook_yaw_true_rad: (x0.x * x.y - x0.y * x.x).atan2(x0.x * x.x + x0.y * x.y),
+            hook_yaw_cmd_rad: out.hook_yaw_rad,
             base_true: planar(&truth.world_from_base_link),
             base_odom: planar(&self.odom_from_base()),
             boundary_distance_m: out.boundary.map(|b| b.distance_m),
