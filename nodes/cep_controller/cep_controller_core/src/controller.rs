@@ -80,6 +80,8 @@ struct Measured {
     hook_tip_odom: Point3<f64>,
     force_w: Vector3<f64>,
     torso_from_w: Isometry3<f64>,
+    /// The base's (torso's) turn about z_w since the start (rad).
+    base_turn_rad: f64,
 }
 
 /// The wrist force split along the task frame (N).
@@ -330,7 +332,8 @@ impl CepController {
         let hook_tip_odom = self.robot.hook_tip_in_odom(&inputs.odom_from_base, inputs.torso_m, &inputs.q_arm)?;
         let hook_tip_w = a.w_from_odom * hook_tip_odom;
         let force_w = w_from_torso.rotation * (torso_from_ft.rotation * inputs.wrench_ft.force_n);
-        Ok(Measured { hook_tip_w, hook_tip_odom, force_w, torso_from_w })
+        let base_turn_rad = wrap_angle(torso_yaw_w(&w_from_torso) - a.torso_yaw_start_w);
+        Ok(Measured { hook_tip_w, hook_tip_odom, force_w, torso_from_w, base_turn_rad })
     }
 
     /// Desired hook orientation in w for a yaw about z_w.
@@ -416,8 +419,7 @@ impl CepController {
             Self::stop_with(a, StopReason::GoalReached, message, t);
             return Self::hold(a, out);
         }
-        let base_turn = wrap_angle(torso_yaw_w(&m.torso_from_w.inverse()) - a.torso_yaw_start_w);
-        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, &m, forces.radial_n, base_turn);
+        let (m_step, h_step, yaw_cmd) = self.next_cep(&*a, &frame, &m, forces.radial_n);
         let (cep_new, report) = self.coordinate(a, &m, m_step, h_step);
         let mut out = out;
         out.boundary = report;
@@ -433,7 +435,7 @@ impl CepController {
             Self::stop_with(a, StopReason::LeftWorkspace, message, t);
             return Self::hold(a, out);
         }
-        self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd, base_turn)
+        self.apply_jep(a, out, &m, &frame, cep_new, yaw_cmd)
     }
 
     /// Step 3b: with no goal angle, a rotary estimate opened more than `max_opening_rad` on
@@ -597,20 +599,14 @@ impl CepController {
     /// w, `force_w_z_n`), so z_w goes from the start height up to `max_lift_m` (hook LEFT: z_w
     /// stays 0). The hook yaw turns towards -v_tan, kept within `max_yaw_lead_rad` of the chord
     /// rule's turn ([`chord_turn_rad`]), within its rate limit and within
-    /// `max_hook_yaw_rad` of the torso's own turn since the start, `base_turn_rad` (the wrist's
+    /// `max_hook_yaw_rad` of the torso's own turn since the start, `m.base_turn_rad` (the wrist's
     /// joint limits are in the arm's frame: when the base turns with the door, the hook can
     /// follow the door further). Returns m
     /// (eq. 5) and h in w and the new hook yaw; [`Self::coordinate`] adds them to the CEP (eq. 2
     /// or 13).
-    fn next_cep(
-        &self,
-        a: &Active,
-        frame: &TaskFrame,
-        m: &Measured,
-        f_rad: f64,
-        base_turn_rad: f64,
-    ) -> (Vector3<f64>, Vector3<f64>, f64) {
+    fn next_cep(&self, a: &Active, frame: &TaskFrame, m: &Measured, f_rad: f64) -> (Vector3<f64>, Vector3<f64>, f64) {
         let cfg = &self.cfg;
+        let base_turn_rad = m.base_turn_rad;
         let m_step = tangential_step(frame, cfg);
         let h_step = radial_step(frame, f_rad, cfg) + Vector3::z() * lift_step_m(a.goal.hook, m.force_w.z, cfg);
         let mut yaw_goal = approach_yaw_rad(frame);
@@ -669,10 +665,9 @@ impl CepController {
         frame: &TaskFrame,
         cep_new: Point3<f64>,
         yaw_cmd: f64,
-        base_turn_rad: f64,
     ) -> TickOutput {
         let cfg = &self.cfg;
-        match self.solve_jep(a, &m.torso_from_w, &cep_new, yaw_cmd, base_turn_rad) {
+        match self.solve_jep(a, &m.torso_from_w, &cep_new, yaw_cmd, m.base_turn_rad) {
             Ok((yaw, q)) => {
                 a.cep_w = cep_new;
                 a.yaw_rad = yaw;

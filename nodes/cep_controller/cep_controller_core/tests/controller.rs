@@ -531,12 +531,14 @@ fn hook_yaw_is_rate_limited_and_clamped() {
 #[test]
 fn the_hook_yaw_limit_is_relative_to_the_torso() {
     // The base turns 8 deg (counter-clockwise) after the start: the 10 deg limit then allows
-    // hook yaws in w from -2 to 18 deg, and the hook, asked for +135 deg, goes 5, 10, 15, 18.
+    // hook yaws in w from -2 to 18 deg, and the hook, asked for +135 deg, goes 5, 10, 15, 18
+    // (no lead bound: with it the unmoved hook's chord would hold the goal within 10 deg of 0).
     let mut rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let cfg = CepConfig {
         max_hook_yaw_rad: 10f64.to_radians(),
         max_hook_yaw_step_rad: 5f64.to_radians(),
+        max_yaw_lead_rad: 0.0,
         ..Default::default()
     };
     let mut ctl = rig.controller_with(cfg.clone());
