@@ -62,9 +62,10 @@ pub struct BaseControllerConfig {
     /// (`cep_controller`'s `max_hook_yaw_rad`), so with the paper's yaw hold the hook lags a door
     /// past ~45 deg of opening, the handle bar slides out of the crook and the hook-tip track (and
     /// the radius estimated from it) bends inwards; a base that turns with the hook lets it stay
-    /// square to the door. Default 1.0; 0 = the paper's yaw hold only. Must be >= 0.
+    /// square to the door. Default 4.0 (chosen on the paper's ten: 1.0 let the hook lag the door
+    /// by 20-60 deg); 0 = the paper's yaw hold only. Must be >= 0.
     pub follow_hook_yaw_gain_per_s: f64,
-    /// Largest yaw rate while following the hook (rad/s). Default 0.26 (15 deg/s: a door pulled
+    /// Largest yaw rate while following the hook (rad/s). Default 0.349 (20 deg/s: a door pulled
     /// at the CEP's 10 cm/s turns 16 deg/s at 0.35 m radius). The omni base's own limit is 1 rad/s
     /// (mock_hardware).
     pub max_follow_yaw_rate_rad_per_s: f64,
