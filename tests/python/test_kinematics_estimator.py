@@ -320,11 +320,17 @@ def test_parameters_are_described_and_an_inconsistent_fit_config_is_refused(node
     client = AsyncParameterClient(node, f"{ns}/kinematics_estimator")
     assert client.wait_for_services(timeout_sec=15)
     names = ["min_points", "min_travel_m", "min_travel_to_rms", "max_rms_residual_m", "noise_floor_m", "min_bic_margin",
-             "min_radius_m", "max_radius_m", "min_spacing_m", "max_points", "rate_hz", "input_timeout_s", "min_publish_travel_m"]
+             "min_radius_m", "max_radius_m", "min_spacing_m", "max_points", "rate_hz", "input_timeout_s", "min_publish_travel_m",
+             "max_discarded_fraction", "min_refit_improvement"]
     f = client.get_parameters(names)
     assert spin_until(node, f.done, 10)
     values = [v.integer_value if v.type == 2 else v.double_value for v in f.result().values]
-    assert values == [10, 0.03, 20.0, 0.01, 0.001, 6.0, 0.1, 2.5, 0.002, 4000, 5.0, 0.5, 0.0]
+    assert values == [10, 0.03, 20.0, 0.01, 0.001, 6.0, 0.1, 2.5, 0.002, 4000, 5.0, 0.5, 0.0, 0.5, 2.0]
+    # ros2 param set /kinematics_estimator max_discarded_fraction 0.9  -> refused (0 .. 0.75)
+    f = client.set_parameters([Parameter("max_discarded_fraction", Parameter.Type.DOUBLE, 0.9)])
+    assert spin_until(node, f.done, 10)
+    r = f.result().results[0]
+    assert not r.successful and "max_discarded_fraction" in r.reason, r.reason
     f = client.describe_parameters(["max_radius_m"])
     assert spin_until(node, f.done, 10)
     assert f.result().descriptors[0].description.startswith("[m]")

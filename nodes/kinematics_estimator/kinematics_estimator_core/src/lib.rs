@@ -42,6 +42,12 @@
 //!    [`EstimatorConfig::min_spacing_m`] to the start of the current bin are averaged into one
 //!    fitted point, so a stationary hook does not pile up a dense cluster (which would weight
 //!    the fit towards it) while the samples' information is kept (the mean is less noisy).
+//! 7. **The newest points when the hook slid** (our addition, [`refit_recent`]): a circle fit
+//!    that leaves out the oldest quarter or half of the points replaces the full fit when it
+//!    is [`EstimatorConfig::min_refit_improvement`] times closer (RMS) and the full fit is
+//!    above twice the noise floor. An Up hook slides along a horizontal bar during the
+//!    straight pull and then holds it; the radius is then measured from the centre to the
+//!    first point, where the pull began on the handle.
 //!
 //! The radius of a short arc is fundamentally uncertain: for `n` points spread evenly over an
 //! arc of `theta` rad with noise `sigma`, `std(r) ~= sqrt(720 / n) * sigma / theta^2`
@@ -118,6 +124,15 @@ pub struct EstimatorConfig {
     /// [`BAR_IN_CROOK_M`] the fixed-base closed loop changes (Right Door 1 loses the bar at
     /// 49 deg on seed 1), see the docs page.
     pub tracked_point_in_hook_tip_m: [f64; 3],
+    /// A rotary fit may leave out up to this fraction of the oldest points, in steps of a
+    /// quarter, when the remaining points fit a circle [`Self::min_refit_improvement`] times
+    /// better (our addition, see [`refit_recent`]): the hook slid along a horizontal bar at the
+    /// start of the pull, then held it. Within [0, 0.75]; 0 = every point, as in the paper.
+    /// Default 0.5.
+    pub max_discarded_fraction: f64,
+    /// The RMS residual over all points must exceed the remaining points' by this factor (and
+    /// be above twice `noise_floor_m`) for the oldest to be left out (>= 1). Default 2.
+    pub min_refit_improvement: f64,
 }
 
 /// [m] The handle bar radius [`BAR_IN_CROOK_M`] assumes (a 16 mm bar, the size of the paper's
@@ -146,6 +161,8 @@ impl Default for EstimatorConfig {
             min_spacing_m: 0.002,
             max_points: 4000,
             tracked_point_in_hook_tip_m: [0.0; 3],
+            max_discarded_fraction: 0.5,
+            min_refit_improvement: 2.0,
         }
     }
 }
@@ -189,6 +206,12 @@ impl EstimatorConfig {
             if !(v.is_finite() && v.abs() <= 0.1) {
                 return bad("tracked_point_in_hook_tip_m", v, "each component must be finite and within +-0.1");
             }
+        }
+        if !(self.max_discarded_fraction.is_finite() && (0.0..=0.75).contains(&self.max_discarded_fraction)) {
+            return bad("max_discarded_fraction", self.max_discarded_fraction, "must be within 0 .. 0.75");
+        }
+        if !(self.min_refit_improvement.is_finite() && self.min_refit_improvement >= 1.0) {
+            return bad("min_refit_improvement", self.min_refit_improvement, "must be finite and >= 1");
         }
         Ok(())
     }
@@ -244,6 +267,10 @@ pub struct Estimate {
     pub bic_rotary: f64,
     /// BIC of the line model; NaN when not fitted.
     pub bic_prismatic: f64,
+    /// ROTARY: how many of the oldest points the circle leaves out ([`refit_recent`]); then
+    /// `radius_m` is the distance from the centre to the first point (where the pull began on
+    /// the handle), not the circle's radius, and `rms_residual_m` is over the points fitted.
+    pub discarded_points: usize,
 }
 
 impl Estimate {
@@ -261,6 +288,7 @@ impl Estimate {
             radial_xy: Vector2::zeros(),
             bic_rotary: f64::NAN,
             bic_prismatic: f64::NAN,
+            discarded_points: 0,
         }
     }
 }
@@ -507,7 +535,15 @@ pub fn estimate(points_xy_m: &[Vector2<f64>], cfg: &EstimatorConfig) -> Estimate
             if !noise_ok(c.rss_m2) {
                 return out;
             }
-            return rotary(out, &pts, c);
+            return match refit_recent(&pts, &c, cfg) {
+                Some((recent, discarded)) => {
+                    let mut e = rotary(out, &pts, recent, n - discarded);
+                    e.radius_m = (p0 - recent.center_m).norm();
+                    e.discarded_points = discarded;
+                    e
+                }
+                None => rotary(out, &pts, c, n),
+            };
         }
         // A significantly curved path with a radius beyond the cap: treated as a line.
     }
@@ -527,7 +563,45 @@ pub fn estimate(points_xy_m: &[Vector2<f64>], cfg: &EstimatorConfig) -> Estimate
     out
 }
 
-fn rotary(mut out: Estimate, pts: &[Vector2<f64>], c: CircleFit) -> Estimate {
+/// Our addition to the paper's fit (sec. V-B fits every point): an Up hook on a horizontal bar
+/// slides along the bar while the straight pull of the first 20-30 deg does not follow the
+/// door (docs/nodes/kinematics_estimator.md, "Which point is tracked"), until a post or the
+/// friction holds it; from then on the hook's track is a circle about the hinge again, but the
+/// early slide bends the fit of every point (Left Door 3: r 0.288 m, centre 8 cm from the
+/// hinge, for 0.33 m). The circle of the newest points, leaving out the oldest quarter or half
+/// (up to `max_discarded_fraction`), is kept when its RMS residual is at least
+/// `min_refit_improvement` times smaller than the full fit's, which must itself be above twice
+/// the noise floor (a clean circle is never cut) and when its radius is plausible. Returns the
+/// circle and how many of the oldest points it leaves out; `None` keeps the full fit.
+pub fn refit_recent(pts: &[Vector2<f64>], full: &CircleFit, cfg: &EstimatorConfig) -> Option<(CircleFit, usize)> {
+    let n = pts.len();
+    let full_rms = rms(full.rss_m2, n);
+    if cfg.max_discarded_fraction <= 0.0 || full_rms <= 2.0 * cfg.noise_floor_m {
+        return None;
+    }
+    let mut best: Option<(CircleFit, usize, f64)> = None;
+    for quarters in 1..=3 {
+        let fraction = 0.25 * quarters as f64;
+        if fraction > cfg.max_discarded_fraction + 1e-9 {
+            break;
+        }
+        let k = (fraction * n as f64) as usize;
+        if n - k < cfg.min_points {
+            break;
+        }
+        let Some(c) = fit_circle(&pts[k..]) else { continue };
+        let r = rms(c.rss_m2, n - k);
+        let plausible = (cfg.min_radius_m..=cfg.max_radius_m).contains(&c.radius_m);
+        if plausible && r * cfg.min_refit_improvement <= full_rms && best.as_ref().is_none_or(|b| r < b.2) {
+            best = Some((c, k, r));
+        }
+    }
+    best.map(|(c, k, _)| (c, k))
+}
+
+/// The rotary estimate from circle `c` fitted to `fitted` of the points (the newest): the
+/// opening is swept from the first of all `pts`.
+fn rotary(mut out: Estimate, pts: &[Vector2<f64>], c: CircleFit, fitted: usize) -> Estimate {
     let angle = |p: &Vector2<f64>| (p.y - c.center_m.y).atan2(p.x - c.center_m.x);
     // Unwrapped angle swept from the first point to the last.
     let mut swept = 0.0;
@@ -549,7 +623,7 @@ fn rotary(mut out: Estimate, pts: &[Vector2<f64>], c: CircleFit) -> Estimate {
     out.center_m = c.center_m;
     out.radius_m = c.radius_m;
     out.axis = Vector3::new(0.0, 0.0, sense);
-    out.rms_residual_m = rms(c.rss_m2, pts.len());
+    out.rms_residual_m = rms(c.rss_m2, fitted);
     out.opening = swept.abs();
     out.tangent_xy = tangent;
     out.radial_xy = radial;

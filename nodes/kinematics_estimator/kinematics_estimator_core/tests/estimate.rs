@@ -235,3 +235,60 @@ fn config_reads_partial_yaml_like_json_and_rejects_unknown_fields() {
     assert!(serde_json::from_str::<EstimatorConfig>(r#"{"max_radius": 3.0}"#).is_err());
     assert!(cfg().validate().is_ok());
 }
+
+/// The Up hook's track on a horizontal bar (docs/nodes/kinematics_estimator.md): during the
+/// first 25 deg the hook slides 37 mm outwards along the bar, then the bar's post holds it and
+/// it turns with the door to 90 deg. The full fit is pulled off the hinge; leaving out the
+/// oldest points recovers it, and the radius is measured to where the pull began.
+#[test]
+fn a_slide_along_the_bar_at_the_start_is_left_out_of_the_fit() {
+    for door in doors(0.33) {
+        let (slide_m, slide_until) = (0.037, deg(25.0));
+        let mut rng = Rng::new(11);
+        let pts: Vec<Vector2<f64>> = (0..400)
+            .map(|i| {
+                let theta = deg(90.0) * i as f64 / 399.0;
+                let s = slide_m * (theta / slide_until).min(1.0);
+                let outward = (door.handle(theta) - door.center()).normalize();
+                door.handle(theta) + s * outward + rng.noise(SIGMA_M)
+            })
+            .collect();
+        let every = EstimatorConfig { max_discarded_fraction: 0.0, ..cfg() };
+        let full = estimate(&pts, &every);
+        let e = estimate(&pts, &cfg());
+        let centre_err = |e: &Estimate| (e.center_m - door.center()).norm();
+        println!(
+            "side {:+}: every point: r {:.3} m, centre off {:.1} mm, opening {:.1} deg; newest: {} points left out, r {:.3} m, centre off {:.1} mm, opening {:.1} deg",
+            door.side,
+            full.radius_m,
+            centre_err(&full) * 1e3,
+            full.opening.to_degrees(),
+            e.discarded_points,
+            e.radius_m,
+            centre_err(&e) * 1e3,
+            e.opening.to_degrees()
+        );
+        assert_eq!(full.discarded_points, 0);
+        assert!(centre_err(&full) > 0.01, "the slide bends the full fit: {full:?}");
+        assert_eq!(e.kind, Some(MechanismKind::Rotary));
+        assert!(e.discarded_points >= 100, "{e:?}");
+        assert!(centre_err(&e) < 0.005, "centre {:?} vs {:?}", e.center_m, door.center());
+        assert!((e.radius_m - 0.33).abs() < 0.005, "radius to the first point {}", e.radius_m);
+        assert!((e.opening - deg(90.0)).abs() < deg(2.0), "opening {}", e.opening.to_degrees());
+        assert_eq!(e.axis.z, door.axis_z());
+    }
+}
+
+/// A clean arc is never cut, however long: its full fit is at the noise.
+#[test]
+fn a_clean_arc_keeps_every_point() {
+    for radius in [0.3, 0.5, 0.9] {
+        for door in doors(radius) {
+            for (arc, seed) in [(30.0, 1), (60.0, 2), (100.0, 3)] {
+                let e = estimate(&door.arc(deg(arc), 300, SIGMA_M, &mut Rng::new(seed)), &cfg());
+                assert_eq!(e.kind, Some(MechanismKind::Rotary));
+                assert_eq!(e.discarded_points, 0, "r {radius} arc {arc}: {e:?}");
+            }
+        }
+    }
+}
