@@ -42,7 +42,8 @@
 //!    [`EstimatorConfig::min_spacing_m`] to the start of the current bin are averaged into one
 //!    fitted point, so a stationary hook does not pile up a dense cluster (which would weight
 //!    the fit towards it) while the samples' information is kept (the mean is less noisy).
-//! 7. **The newest points when the hook slid** (our addition, [`refit_recent`]): a circle fit
+//! 7. **The newest points when the hook slid** (our addition, [`refit_recent`]; off by default,
+//!    `max_discarded_fraction` 0): a circle fit
 //!    that leaves out the oldest quarter or half of the points replaces the full fit when it
 //!    is [`EstimatorConfig::min_refit_improvement`] times closer (RMS) and the full fit is
 //!    above twice the noise floor. An Up hook slides along a horizontal bar during the
@@ -128,7 +129,10 @@ pub struct EstimatorConfig {
     /// quarter, when the remaining points fit a circle [`Self::min_refit_improvement`] times
     /// better (our addition, see [`refit_recent`]): the hook slid along a horizontal bar at the
     /// start of the pull, then held it. Within [0, 0.75]; 0 = every point, as in the paper.
-    /// Default 0.5.
+    /// Default 0 (off): with 0.5, Left Door 3 and Right Door 4 open 97-101 deg with the radius
+    /// within 1.5 cm (72-80 deg and 4-6 cm short with every point), but early cuts on short arcs
+    /// cost other pulls (Left Door 2 slipped at 45 deg on seed 3, Right Door 2 stopped at 35 deg
+    /// on seed 2, 81/100 unseen mechanisms against 88); see docs/nodes/kinematics_estimator.md.
     pub max_discarded_fraction: f64,
     /// The RMS residual over all points must exceed the remaining points' by this factor (and
     /// be above twice `noise_floor_m`) for the oldest to be left out (>= 1). Default 2.
@@ -161,7 +165,7 @@ impl Default for EstimatorConfig {
             min_spacing_m: 0.002,
             max_points: 4000,
             tracked_point_in_hook_tip_m: [0.0; 3],
-            max_discarded_fraction: 0.5,
+            max_discarded_fraction: 0.0,
             min_refit_improvement: 2.0,
         }
     }

@@ -236,6 +236,11 @@ fn config_reads_partial_yaml_like_json_and_rejects_unknown_fields() {
     assert!(cfg().validate().is_ok());
 }
 
+/// The refit of the newest points on (it is off by default).
+fn refit() -> EstimatorConfig {
+    EstimatorConfig { max_discarded_fraction: 0.5, ..cfg() }
+}
+
 /// The Up hook's track on a horizontal bar (docs/nodes/kinematics_estimator.md): during the
 /// first 25 deg the hook slides 37 mm outwards along the bar, then the bar's post holds it and
 /// it turns with the door to 90 deg. The full fit is pulled off the hinge; leaving out the
@@ -253,9 +258,8 @@ fn a_slide_along_the_bar_at_the_start_is_left_out_of_the_fit() {
                 door.handle(theta) + s * outward + rng.noise(SIGMA_M)
             })
             .collect();
-        let every = EstimatorConfig { max_discarded_fraction: 0.0, ..cfg() };
-        let full = estimate(&pts, &every);
-        let e = estimate(&pts, &cfg());
+        let full = estimate(&pts, &cfg());
+        let e = estimate(&pts, &refit());
         let centre_err = |e: &Estimate| (e.center_m - door.center()).norm();
         println!(
             "side {:+}: every point: r {:.3} m, centre off {:.1} mm, opening {:.1} deg; newest: {} points left out, r {:.3} m, centre off {:.1} mm, opening {:.1} deg",
@@ -285,7 +289,7 @@ fn a_clean_arc_keeps_every_point() {
     for radius in [0.3, 0.5, 0.9] {
         for door in doors(radius) {
             for (arc, seed) in [(30.0, 1), (60.0, 2), (100.0, 3)] {
-                let e = estimate(&door.arc(deg(arc), 300, SIGMA_M, &mut Rng::new(seed)), &cfg());
+                let e = estimate(&door.arc(deg(arc), 300, SIGMA_M, &mut Rng::new(seed)), &refit());
                 assert_eq!(e.kind, Some(MechanismKind::Rotary));
                 assert_eq!(e.discarded_points, 0, "r {radius} arc {arc}: {e:?}");
             }
