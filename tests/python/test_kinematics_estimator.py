@@ -325,7 +325,7 @@ def test_parameters_are_described_and_an_inconsistent_fit_config_is_refused(node
     f = client.get_parameters(names)
     assert spin_until(node, f.done, 10)
     values = [v.integer_value if v.type == 2 else v.double_value for v in f.result().values]
-    assert values == [10, 0.03, 20.0, 0.01, 0.001, 6.0, 0.1, 2.5, 0.002, 4000, 5.0, 0.5, 0.0, 0.0, 2.0]
+    assert values == [10, 0.03, 20.0, 0.01, 0.001, 6.0, 0.1, 2.5, 0.002, 4000, 5.0, 0.5, 0.0, 0.5, 2.0]
     # ros2 param set /kinematics_estimator max_discarded_fraction 0.9  -> refused (0 .. 0.75)
     f = client.set_parameters([Parameter("max_discarded_fraction", Parameter.Type.DOUBLE, 0.9)])
     assert spin_until(node, f.done, 10)

@@ -41,8 +41,10 @@ impl NodeParams for Params {
             ParamSpec::double("max_radius_m", d.max_radius_m, "m", "Largest radius reported as rotary; a larger circle is a line (must be > min_radius_m).").range(1e-3, 1000.0),
             ParamSpec::double("min_spacing_m", d.min_spacing_m, "m", "Samples closer than this to the current bin's first are averaged into one point (applies from the next reset).").range(0.0, 1.0),
             ParamSpec::integer("max_points", d.max_points as i64, "", "Most stored points, then every other is dropped and the spacing doubled (>= 2 min_points; applies from the next reset).").range(10.0, 1_000_000.0),
-            ParamSpec::double("max_discarded_fraction", d.max_discarded_fraction, "1", "A rotary fit may leave out up to this fraction of the oldest points (in quarters) when the rest fit a circle min_refit_improvement times better: the hook slid along a horizontal bar at the start; 0 = every point (the paper; the default, see the docs page for the trade-off measured with 0.5).").range(0.0, 0.75),
+            ParamSpec::double("max_discarded_fraction", d.max_discarded_fraction, "1", "A rotary fit may leave out up to this fraction of the oldest points (in quarters) when the rest fit a circle min_refit_improvement times better: the hook slid along a horizontal bar at the start; 0 = every point (the paper).").range(0.0, 0.75),
             ParamSpec::double("min_refit_improvement", d.min_refit_improvement, "1", "Factor by which the full fit's RMS residual must exceed the newest points' for the oldest to be left out.").range(1.0, 1e6),
+            ParamSpec::double("min_refit_arc_rad", d.min_refit_arc_rad, "rad", "The newest points must span at least this arc about their circle's centre for the oldest to be left out.").range(1e-3, 3.2),
+            ParamSpec::double("max_refit_slide_m", d.max_refit_slide_m, "m", "The newest points' circle radius may differ from its centre's distance to the first point by at most this (the slide along the bar).").range(1e-4, 1.0),
             ParamSpec::double_array("tracked_point_in_hook_tip_m", &d.tracked_point_in_hook_tip_m, "m", "The point of the hook that is tracked and fitted, in the hook_tip frame (x approach, z finger): the centre of a bar of 8 mm radius in the hook's crook; [0, 0, 0] = hook_tip (applies from the next reset).").range(-0.1, 0.1),
         ]
     }
@@ -62,6 +64,8 @@ impl NodeParams for Params {
             tracked_point_in_hook_tip_m: v.f64_n("tracked_point_in_hook_tip_m")?,
             max_discarded_fraction: v.f64("max_discarded_fraction")?,
             min_refit_improvement: v.f64("min_refit_improvement")?,
+            min_refit_arc_rad: v.f64("min_refit_arc_rad")?,
+            max_refit_slide_m: v.f64("max_refit_slide_m")?,
         };
         estimator.validate().map_err(|e| e.to_string())?;
         Ok(Self {

@@ -42,11 +42,11 @@
 //!    [`EstimatorConfig::min_spacing_m`] to the start of the current bin are averaged into one
 //!    fitted point, so a stationary hook does not pile up a dense cluster (which would weight
 //!    the fit towards it) while the samples' information is kept (the mean is less noisy).
-//! 7. **The newest points when the hook slid** (our addition, [`refit_recent`]; off by default,
-//!    `max_discarded_fraction` 0): a circle fit
+//! 7. **The newest points when the hook slid** (our addition, [`refit_recent`]): a circle fit
 //!    that leaves out the oldest quarter or half of the points replaces the full fit when it
 //!    is [`EstimatorConfig::min_refit_improvement`] times closer (RMS) and the full fit is
-//!    above twice the noise floor. An Up hook slides along a horizontal bar during the
+//!    above twice the noise floor, the newest points span 25 deg and the implied slide is
+//!    plausible for a bar. An Up hook slides along a horizontal bar during the
 //!    straight pull and then holds it; the radius is then measured from the centre to the
 //!    first point, where the pull began on the handle.
 //!
@@ -129,14 +129,18 @@ pub struct EstimatorConfig {
     /// quarter, when the remaining points fit a circle [`Self::min_refit_improvement`] times
     /// better (our addition, see [`refit_recent`]): the hook slid along a horizontal bar at the
     /// start of the pull, then held it. Within [0, 0.75]; 0 = every point, as in the paper.
-    /// Default 0 (off): with 0.5, Left Door 3 and Right Door 4 open 97-101 deg with the radius
-    /// within 1.5 cm (72-80 deg and 4-6 cm short with every point), but early cuts on short arcs
-    /// cost other pulls (Left Door 2 slipped at 45 deg on seed 3, Right Door 2 stopped at 35 deg
-    /// on seed 2, 81/100 unseen mechanisms against 88); see docs/nodes/kinematics_estimator.md.
+    /// Default 0.5: Left Door 3 and Right Door 4 open 97-103 deg with the radius within 1.7 cm
+    /// (72-80 deg and 4-6 cm short with every point); see docs/nodes/kinematics_estimator.md.
     pub max_discarded_fraction: f64,
     /// The RMS residual over all points must exceed the remaining points' by this factor (and
     /// be above twice `noise_floor_m`) for the oldest to be left out (>= 1). Default 2.
     pub min_refit_improvement: f64,
+    /// [rad] The newest points must span at least this arc about their circle's centre for the
+    /// oldest to be left out (> 0): an early cut on a short arc is noise. Default 0.436 (25 deg).
+    pub min_refit_arc_rad: f64,
+    /// [m] ... and their circle's radius may differ from the centre's distance to the first point
+    /// (the slide along the bar) by at most this (> 0). Default 0.06 (the bars' half-lengths).
+    pub max_refit_slide_m: f64,
 }
 
 /// [m] The handle bar radius [`BAR_IN_CROOK_M`] assumes (a 16 mm bar, the size of the paper's
@@ -165,8 +169,10 @@ impl Default for EstimatorConfig {
             min_spacing_m: 0.002,
             max_points: 4000,
             tracked_point_in_hook_tip_m: [0.0; 3],
-            max_discarded_fraction: 0.0,
+            max_discarded_fraction: 0.5,
             min_refit_improvement: 2.0,
+            min_refit_arc_rad: 25f64.to_radians(),
+            max_refit_slide_m: 0.06,
         }
     }
 }
@@ -216,6 +222,12 @@ impl EstimatorConfig {
         }
         if !(self.min_refit_improvement.is_finite() && self.min_refit_improvement >= 1.0) {
             return bad("min_refit_improvement", self.min_refit_improvement, "must be finite and >= 1");
+        }
+        if !pos(self.min_refit_arc_rad) {
+            return bad("min_refit_arc_rad", self.min_refit_arc_rad, "must be finite and > 0");
+        }
+        if !pos(self.max_refit_slide_m) {
+            return bad("max_refit_slide_m", self.max_refit_slide_m, "must be finite and > 0");
         }
         Ok(())
     }
@@ -575,7 +587,11 @@ pub fn estimate(points_xy_m: &[Vector2<f64>], cfg: &EstimatorConfig) -> Estimate
 /// hinge, for 0.33 m). The circle of the newest points, leaving out the oldest quarter or half
 /// (up to `max_discarded_fraction`), is kept when its RMS residual is at least
 /// `min_refit_improvement` times smaller than the full fit's, which must itself be above twice
-/// the noise floor (a clean circle is never cut) and when its radius is plausible. Returns the
+/// the noise floor (a clean circle is never cut), when its radius is plausible, when the newest
+/// points span `min_refit_arc_rad` about its centre (a cut on a short early arc is noise: Left
+/// Door 2 slipped on one) and when its radius differs from the centre's distance to the first
+/// point by at most `max_refit_slide_m` (a slide no bar is long enough for: Right Door 2's
+/// cut fits of 0.14-0.17 m, 0.31 m from the first point). Returns the
 /// circle and how many of the oldest points it leaves out; `None` keeps the full fit.
 pub fn refit_recent(pts: &[Vector2<f64>], full: &CircleFit, cfg: &EstimatorConfig) -> Option<(CircleFit, usize)> {
     let n = pts.len();
@@ -595,7 +611,12 @@ pub fn refit_recent(pts: &[Vector2<f64>], full: &CircleFit, cfg: &EstimatorConfi
         }
         let Some(c) = fit_circle(&pts[k..]) else { continue };
         let r = rms(c.rss_m2, n - k);
-        let plausible = (cfg.min_radius_m..=cfg.max_radius_m).contains(&c.radius_m);
+        let (a, b) = (pts[k] - c.center_m, pts[n - 1] - c.center_m);
+        let arc = a.perp(&b).atan2(a.dot(&b)).abs();
+        let slide = (c.radius_m - (pts[0] - c.center_m).norm()).abs();
+        let plausible = (cfg.min_radius_m..=cfg.max_radius_m).contains(&c.radius_m)
+            && arc >= cfg.min_refit_arc_rad
+            && slide <= cfg.max_refit_slide_m;
         if plausible && r * cfg.min_refit_improvement <= full_rms && best.as_ref().is_none_or(|b| r < b.2) {
             best = Some((c, k, r));
         }

@@ -236,7 +236,7 @@ fn config_reads_partial_yaml_like_json_and_rejects_unknown_fields() {
     assert!(cfg().validate().is_ok());
 }
 
-/// The refit of the newest points on (it is off by default).
+/// The refit of the newest points (on by default, with every guard).
 fn refit() -> EstimatorConfig {
     EstimatorConfig { max_discarded_fraction: 0.5, ..cfg() }
 }
@@ -258,7 +258,7 @@ fn a_slide_along_the_bar_at_the_start_is_left_out_of_the_fit() {
                 door.handle(theta) + s * outward + rng.noise(SIGMA_M)
             })
             .collect();
-        let full = estimate(&pts, &cfg());
+        let full = estimate(&pts, &EstimatorConfig { max_discarded_fraction: 0.0, ..cfg() });
         let e = estimate(&pts, &refit());
         let centre_err = |e: &Estimate| (e.center_m - door.center()).norm();
         println!(
@@ -294,5 +294,41 @@ fn a_clean_arc_keeps_every_point() {
                 assert_eq!(e.discarded_points, 0, "r {radius} arc {arc}: {e:?}");
             }
         }
+    }
+}
+
+/// The cut's guards: newest points on too short an arc, or a circle whose radius is far from its
+/// centre's distance to the first point (a longer slide than any bar), keep every point.
+#[test]
+fn a_cut_on_a_short_arc_or_past_any_bar_is_refused() {
+    let door = Door { radius_m: 0.33, side: 1.0 };
+    let track = |slide_m: f64, arc: f64| -> Vec<Vector2<f64>> {
+        let mut rng = Rng::new(5);
+        (0..400)
+            .map(|i| {
+                let theta = deg(arc) * i as f64 / 399.0;
+                let s = slide_m * (theta / (0.28 * deg(arc))).min(1.0);
+                let outward = (door.handle(theta) - door.center()).normalize();
+                door.handle(theta) + s * outward + rng.noise(SIGMA_M)
+            })
+            .collect()
+    };
+    // 30 deg in all: the newest three quarters span 22.5 deg, under the 25 deg minimum.
+    let short = estimate(&track(0.02, 30.0), &refit());
+    assert_eq!(short.discarded_points, 0, "{short:?}");
+    // An 8 cm slide (over the 6 cm limit) on a 90 deg arc.
+    let long = estimate(&track(0.08, 90.0), &refit());
+    assert_eq!(long.kind, Some(MechanismKind::Rotary), "{long:?}");
+    assert_eq!(long.discarded_points, 0, "{long:?}");
+    // The same slide passes with the limit raised.
+    let raised = estimate(&track(0.08, 90.0), &EstimatorConfig { max_refit_slide_m: 0.1, ..refit() });
+    assert!(raised.discarded_points > 0, "{raised:?}");
+    for (field, bad) in [
+        ("min_refit_arc_rad", EstimatorConfig { min_refit_arc_rad: 0.0, ..cfg() }),
+        ("max_refit_slide_m", EstimatorConfig { max_refit_slide_m: f64::NAN, ..cfg() }),
+        ("max_discarded_fraction", EstimatorConfig { max_discarded_fraction: 0.8, ..cfg() }),
+        ("min_refit_improvement", EstimatorConfig { min_refit_improvement: 0.5, ..cfg() }),
+    ] {
+        assert!(matches!(bad.validate(), Err(EstimatorError::BadConfig { field: f, .. }) if f == field), "{field}");
     }
 }
