@@ -6,7 +6,9 @@ refused through the parameter services; a CEP near the workspace boundary gives 
 documented 0.075 m/s whose direction carries the CEP back inside (probed independently: the
 node's own signed distance at the CEP moved the way the base's motion moves it in the torso
 frame); a CEP far inside gives zero; stale inputs give zero twists, a lost `cep` ends the pull
-with one zero twist; malformed messages are refused with a log line naming the field.
+with one zero twist; malformed messages are refused with a log line naming the field; with the
+fake odom standing still, `~/move_to` goals end ABORTED on the timeout, on a stall and on lost
+odom, each with its reason and a zero twist.
 Over the real mock_hardware (omni base, arm_impedance, `odom:=ground_truth/odom`): `~/move_to`
 reaches a goal 0.5 m away within 3 cm / 4 deg with feedback; a goal can be cancelled; bad goals
 and goals during a pull are refused.
@@ -345,3 +347,58 @@ def test_move_to_drives_the_omni_base_to_a_goal_half_a_metre_away_and_can_be_can
     n = len(cmds)
     spin_until(node, lambda: False, 0.5)
     assert cmds[-1].linear.x == 0.0 and cmds[-1].linear.y == 0.0 and len(cmds) - n <= 1
+
+
+def end_of(node, client, goal, timeout):
+    """Send `goal`, wait for its end; (status, result, feedback)."""
+    feedback = []
+    h = send_goal(node, client, goal, feedback)
+    assert h.accepted
+    f = h.get_result_async()
+    assert spin_until(node, f.done, timeout)
+    return f.result().status, f.result().result, feedback
+
+
+def test_move_to_ends_on_timeout_stall_and_lost_odom_and_stops_the_base(node, spawn, ns, cache_dir):
+    """With the fake odom standing still at the origin, a goal 1 m away never gets closer: the
+    node's own limits end it. Each end is ABORTED (status 6) with its reason, and the last twist
+    is zero."""
+    fake = Fake(node, ns, spawn, cache_dir, "move_to.timeout_s:=1.5", "move_to.progress_window_s:=30.0",
+                "move_to_odom_lost_s:=0.5", "odom_timeout_s:=0.3")
+    client = ActionClient(node, MoveBase, f"{ns}/base_controller/move_to")
+    assert client.wait_for_server(timeout_sec=15)
+    # ros2 action send_goal /ns/base_controller/move_to epc_msgs/action/MoveBase \
+    #   "{target: {header: {frame_id: odom}, pose: {position: {x: 1.0}, orientation: {w: 1.0}}}}"
+    status, r, feedback = end_of(node, client, move_goal(1.0, 0.0, 0.0), 15)
+    assert status == 6 and r.reason == MoveBase.Result.REASON_TIMEOUT and not r.success, r
+    assert "move_to.timeout_s = 1.5" in r.message and feedback and abs(abs(r.error_x) - 1.0) < 1e-3, r
+    assert fake.wait(lambda: fake.cmds and fake.cmds[-1].linear.x == 0.0, 2)
+    # Stalled: no progress of progress_min_m within the window (the timeout now far off).
+    p = AsyncParameterClient(node, f"{ns}/base_controller")
+    assert p.wait_for_services(timeout_sec=10)
+    # ros2 param set /ns/base_controller move_to.timeout_s 60.0 (and move_to.progress_window_s 1.0)
+    f = p.set_parameters([Parameter("move_to.timeout_s", Parameter.Type.DOUBLE, 60.0),
+                          Parameter("move_to.progress_window_s", Parameter.Type.DOUBLE, 1.0)])
+    assert spin_until(node, f.done, 10) and all(x.successful for x in f.result().results), f.result()
+    status, r, _ = end_of(node, client, move_goal(1.0, 0.0, 0.0), 15)
+    assert status == 6 and r.reason == MoveBase.Result.REASON_STALLED and not r.success, r
+    assert "move_to.progress_window_s = 1" in r.message, r.message
+    assert fake.wait(lambda: fake.cmds and fake.cmds[-1].linear.x == 0.0, 2)
+    # Odom lost mid-goal: zero twists at once (stale after odom_timeout_s), the goal ends after
+    # move_to_odom_lost_s more.
+    f = p.set_parameters([Parameter("move_to.progress_window_s", Parameter.Type.DOUBLE, 60.0)])
+    assert spin_until(node, f.done, 10) and f.result().results[0].successful
+    feedback = []
+    h = send_goal(node, client, move_goal(1.0, 0.0, 0.0), feedback)
+    assert h.accepted and spin_until(node, lambda: len(feedback) > 3, 10)
+    assert any(c.linear.x > 0.0 for c in fake.cmds[-5:]), "the base was driving towards the goal"
+    fake.send["odom"] = False
+    t_lost = time.monotonic()
+    f = h.get_result_async()
+    assert spin_until(node, f.done, 10)
+    waited = time.monotonic() - t_lost
+    r = f.result().result
+    assert f.result().status == 6 and r.reason == MoveBase.Result.REASON_ODOM_LOST and not r.success, r
+    assert "move_to_odom_lost_s" in r.message and 0.6 <= waited <= 5.0, (r.message, waited)
+    assert fake.cmds[-1].linear.x == 0.0 and fake.cmds[-1].angular.z == 0.0
+    print(f"odom lost: the goal ended {waited:.2f} s after the last odom (0.3 s stale + 0.5 s lost)")
