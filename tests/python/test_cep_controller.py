@@ -401,3 +401,23 @@ def test_a_goal_without_the_estimator_reset_ends_with_a_fault(node, spawn, ns, f
     assert "kinematics_estimator/reset" in res.result.message
     spin_until(node, lambda: h.jeps, 1.0)
     assert not h.jeps, "pulled without a fresh estimator track"
+
+
+def test_the_yaw_parameters_are_read_and_an_out_of_range_gain_is_refused(harness):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    h = harness
+    client = AsyncParameterClient(h.node, f"{h.ns}/cep_controller")
+    assert client.wait_for_services(timeout_sec=15)
+    # ros2 param get /ns/cep_controller left_hook_yaw_deflection_gain   # 1.0
+    f = client.get_parameters(["left_hook_yaw_deflection_gain", "max_yaw_lead_rad", "max_hook_yaw_rad"])
+    assert spin_until(h.node, f.done, 10)
+    values = [v.double_value for v in f.result().values]
+    assert values[0] == 1.0 and abs(values[1] - math.radians(10)) < 1e-12 and abs(values[2] - math.radians(20)) < 1e-12
+    # ros2 param set /ns/cep_controller left_hook_yaw_deflection_gain 3.0   -> refused (0 .. 2)
+    f = client.set_parameters([Parameter("left_hook_yaw_deflection_gain", Parameter.Type.DOUBLE, 3.0)])
+    assert spin_until(h.node, f.done, 10)
+    r = f.result().results[0]
+    assert not r.successful and "left_hook_yaw_deflection_gain" in r.reason, r.reason
+    f = client.set_parameters([Parameter("left_hook_yaw_deflection_gain", Parameter.Type.DOUBLE, 0.5)])
+    assert spin_until(h.node, f.done, 10) and f.result().results[0].successful, f.result()

@@ -90,6 +90,15 @@ pub struct CepConfig {
     /// estimates of a large door have small radii and ask the hook (and, following it, the base)
     /// to turn 20 deg at 8 deg of door.
     pub max_yaw_lead_rad: f64,
+    /// Hook LEFT with the base coordinating (a workspace boundary; our addition): each tick the
+    /// yaw goal is reduced by this gain x the hook's
+    /// measured yaw (FK of the joint angles) minus the last commanded yaw (0 = none, within 0 ..
+    /// 2). The compliant arm yields in yaw under the pull's force (J4: 2.5 Nm/rad), so on large
+    /// doors the hook turned up to 11 deg past the door, pressed the panel and ended on the force
+    /// threshold. Default 1 (89/100 unseen mechanisms, 88 with 0; the paper's ten unchanged).
+    /// Not with the base fixed: there the yield is what lets the hook follow the door past the
+    /// wrist's limit (fixed-base Right Door 1 lost the bar at 66 deg with it, 77 deg without).
+    pub left_hook_yaw_deflection_gain: f64,
     /// A new JEP may differ from the previous one by at most this on any joint (rad); an IK
     /// solution beyond it is a branch jump and is refused. Default 0.25.
     pub max_jep_step_rad: f64,
@@ -157,6 +166,7 @@ impl Default for CepConfig {
             max_hook_yaw_rad: 20f64.to_radians(),
             max_hook_yaw_step_rad: 5f64.to_radians(),
             max_yaw_lead_rad: 10f64.to_radians(),
+            left_hook_yaw_deflection_gain: 1.0,
             max_jep_step_rad: 0.25,
             success_angle_rad: 60f64.to_radians(),
             success_distance_m: 0.30,
@@ -224,6 +234,11 @@ impl CepConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, v, "must be finite and >= 0");
             }
+        }
+        if !(self.left_hook_yaw_deflection_gain.is_finite()
+            && (0.0..=2.0).contains(&self.left_hook_yaw_deflection_gain))
+        {
+            return bad("left_hook_yaw_deflection_gain", self.left_hook_yaw_deflection_gain, "must be within 0 .. 2");
         }
         if self.step_m > 0.05 {
             return bad("step_m", self.step_m, "must be <= 0.05 (5 cm per tick)");

@@ -82,6 +82,8 @@ struct Measured {
     torso_from_w: Isometry3<f64>,
     /// The base's (torso's) turn about z_w since the start (rad).
     base_turn_rad: f64,
+    /// The hook's measured yaw about z_w from `hook_rot_start_w` (rad; FK of the joint angles).
+    hook_yaw_rad: f64,
 }
 
 /// The wrist force split along the task frame (N).
@@ -333,7 +335,10 @@ impl CepController {
         let hook_tip_w = a.w_from_odom * hook_tip_odom;
         let force_w = w_from_torso.rotation * (torso_from_ft.rotation * inputs.wrench_ft.force_n);
         let base_turn_rad = wrap_angle(torso_yaw_w(&w_from_torso) - a.torso_yaw_start_w);
-        Ok(Measured { hook_tip_w, hook_tip_odom, force_w, torso_from_w, base_turn_rad })
+        let torso_from_hook = self.arm_ik.chain().fk_link(&inputs.q_arm, frames::HOOK_TIP)?;
+        let turned = (w_from_torso.rotation * torso_from_hook.rotation) * a.hook_rot_start_w.inverse();
+        let hook_yaw_rad = torso_yaw_w(&Isometry3::from_parts(Translation3::identity(), turned));
+        Ok(Measured { hook_tip_w, hook_tip_odom, force_w, torso_from_w, base_turn_rad, hook_yaw_rad })
     }
 
     /// Desired hook orientation in w for a yaw about z_w.
@@ -598,7 +603,8 @@ impl CepController {
     /// horizontal; for hook UP h also carries the lift ([`lift_step_m`], from the force's z in
     /// w, `force_w_z_n`), so z_w goes from the start height up to `max_lift_m` (hook LEFT: z_w
     /// stays 0). The hook yaw turns towards -v_tan, kept within `max_yaw_lead_rad` of the chord
-    /// rule's turn ([`chord_turn_rad`]), within its rate limit and within
+    /// rule's turn ([`chord_turn_rad`]), less `left_hook_yaw_deflection_gain` x the measured
+    /// hook yaw's deflection from the last command (hook LEFT, base coordinating), within its rate limit and within
     /// `max_hook_yaw_rad` of the torso's own turn since the start, `m.base_turn_rad` (the wrist's
     /// joint limits are in the arm's frame: when the base turns with the door, the hook can
     /// follow the door further). Returns m
@@ -614,6 +620,13 @@ impl CepController {
             let chord = (m.hook_tip_w - a.hook_tip_start_w).xy();
             let turn = chord_turn_rad(&chord);
             yaw_goal = yaw_goal.clamp(turn - cfg.max_yaw_lead_rad, turn + cfg.max_yaw_lead_rad);
+        }
+        if a.goal.hook == HookOrientation::Left && a.boundary.is_some() {
+            // The compliant arm yields to the pull's force in yaw (J4 has 2.5 Nm/rad): take the
+            // measured deflection from the last command out of the goal. Only when the base
+            // coordinates (and turns after the hook): with the base fixed the yield is what lets
+            // the hook follow the door past the wrist's limit.
+            yaw_goal -= cfg.left_hook_yaw_deflection_gain * wrap_angle(m.hook_yaw_rad - a.yaw_rad);
         }
         let turn = wrap_angle(yaw_goal - a.yaw_rad).clamp(-cfg.max_hook_yaw_step_rad, cfg.max_hook_yaw_step_rad);
         let relative = wrap_angle(a.yaw_rad + turn - base_turn_rad).clamp(-cfg.max_hook_yaw_rad, cfg.max_hook_yaw_rad);

@@ -7,7 +7,7 @@ mod common;
 
 use cep_controller_core::*;
 use common::*;
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use robot_model::workspace::{WorkspaceBoundary, WorkspaceSlice};
 use robot_model::{IkBudget, IkConfig, IkMode, IkSolver};
 
@@ -130,4 +130,60 @@ fn the_base_carrying_the_cep_inside_unfreezes_it() {
 #[test]
 fn the_seated_force_of_these_tests_is_the_default_lift_target() {
     assert_eq!(SEATED_Z_N, -CepConfig::default().lift_force_target_n);
+}
+
+/// Hook yaws (deg) of 8 ticks of a Left-hook pull with `gain`, a rotary estimate turning the
+/// approach axis, the arm following every JEP (`follow`) or held at its start, and the base
+/// coordinating (`boundary`) or fixed.
+fn left_hook_yaws(rig: &Rig, gain: f64, follow: bool, boundary: Option<WorkspaceBoundary>) -> Vec<f64> {
+    let q0 = rig.start_q(HookOrientation::Left);
+    let cfg = CepConfig {
+        left_hook_yaw_deflection_gain: gain,
+        max_yaw_lead_rad: 0.0,
+        max_hook_yaw_rad: 20f64.to_radians(),
+        ..Default::default()
+    };
+    let mut ctl = rig.controller_with(cfg);
+    ctl.start_coordinated(goal(HookOrientation::Left), &rig.inputs(0.0, &q0, Wrench::zero(), None), boundary).unwrap();
+    let ow = ctl.odom_from_w().unwrap();
+    let (turn, r) = (8f64.to_radians(), 0.4);
+    // The hinge on +y, 8 deg ahead: v_tan at the tip is -x_w turned towards +y.
+    let est = rotary_estimate(&ow, Point3::new(-r * turn.sin(), r * turn.cos(), 0.0), -Vector3::z(), 0.1, 0.05);
+    let mut q = q0;
+    let mut yaws = vec![];
+    for k in 1..=8 {
+        let w = rig.wrench(&q, &ow, Vector3::new(5.0, -5.0, 0.0));
+        let o = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, Some(est))).unwrap();
+        assert!(o.stop.is_none(), "gain {gain} follow {follow}: {:?}", o.stop);
+        yaws.push(o.hook_yaw_rad.to_degrees());
+        if follow {
+            q = o.jep;
+        }
+    }
+    yaws
+}
+
+#[test]
+fn a_left_hook_yaw_deflected_from_its_command_is_commanded_against_the_deflection() {
+    // With the base coordinating: an arm following every JEP exactly (q = the last JEP) has the
+    // measured hook yaw equal to the command, and the gain changes nothing; an arm held at its
+    // start orientation (measured yaw 0, a hook lagging its command) is turned past anything the
+    // estimate asked, up to the torso limit. With the base fixed the gain is off.
+    let rig = Rig::identity();
+    let inside = || Some(boundary(0..=90));
+    let plain = left_hook_yaws(&rig, 0.0, true, inside());
+    let followed = left_hook_yaws(&rig, 1.0, true, inside());
+    let held = left_hook_yaws(&rig, 1.0, false, inside());
+    let held_fixed = left_hook_yaws(&rig, 1.0, false, None);
+    let held_plain = left_hook_yaws(&rig, 0.0, false, None);
+    println!("no correction {plain:.2?}\nfollowed {followed:.2?}\nheld {held:.2?}\nheld, base fixed {held_fixed:.2?}");
+    let asked = plain.iter().copied().fold(0.0, |m: f64, y| if y.abs() > m.abs() { y } else { m });
+    assert!(asked.abs() > 4.0, "the estimate turns the hook: {plain:?}");
+    for (a, b) in plain.iter().zip(&followed) {
+        assert!((a - b).abs() < 0.5, "an arm that follows its JEP is not corrected: {plain:?} vs {followed:?}");
+    }
+    let last = held[held.len() - 1];
+    assert!(last.abs() > asked.abs() + 4.0 && last.abs() <= 20.0 + 1e-6, "a held hook is commanded further: {held:?}");
+    assert_eq!(last.signum(), asked.signum());
+    assert_eq!(held_fixed, held_plain, "with the base fixed the gain is off");
 }
