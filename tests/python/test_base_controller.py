@@ -31,6 +31,7 @@ from sensor_msgs.msg import JointState
 from epc_msgs.action import MoveBase
 from epc_msgs.msg import BaseControllerState as State
 from epc_msgs.msg import CartesianEquilibriumPoint as Cep
+from epc_msgs.msg import MechanismKinematics
 
 from conftest import spin_until
 from urdf_gravity import Arm
@@ -150,7 +151,8 @@ def test_parameters_are_listed_described_set_and_refused(node, spawn, ns, cache_
     names = set(f.result().result.names)
     for n in ("rate_hz", "activation_distance_m", "repulsion_radius_m", "base_speed_m_per_s", "yaw_hold_gain_per_s",
               "cep_timeout_s", "joints_timeout_s", "odom_timeout_s", "move_to.tolerance_xy_m",
-              "move_to.tolerance_yaw_rad", "workspace_cache_dir", "use_sim_time"):
+              "move_to.tolerance_yaw_rad", "workspace_cache_dir", "use_sim_time", "door_clearance_m", "footprint_m",
+              "door_lookahead_rad", "mechanism_timeout_s"):
         assert n in names, (n, names)
     f = client.describe_parameters(["base_speed_m_per_s"])
     assert spin_until(node, f.done, 10)
@@ -170,6 +172,9 @@ def test_parameters_are_listed_described_set_and_refused(node, spawn, ns, cache_
     assert not r.successful and "activation_distance_m" in r.reason, r.reason
     r = set_("rate_hz", Parameter.Type.DOUBLE, 1000.0)
     assert not r.successful and "outside" in r.reason, r.reason
+    # ros2 param set /ns/base_controller footprint_m "[0.35, -0.35, -0.25, 0.25]"   -> refused (x_min > x_max)
+    r = set_("footprint_m", Parameter.Type.DOUBLE_ARRAY, [0.35, -0.35, -0.25, 0.25])
+    assert not r.successful and "footprint_m" in r.reason, r.reason
     r = set_("workspace_cache_dir", Parameter.Type.STRING, "/tmp/elsewhere")
     assert not r.successful and "read-only" in r.reason, r.reason
     assert "parameters set: activation_distance_m" in p.text()
@@ -402,3 +407,48 @@ def test_move_to_ends_on_timeout_stall_and_lost_odom_and_stops_the_base(node, sp
     assert "move_to_odom_lost_s" in r.message and 0.6 <= waited <= 5.0, (r.message, waited)
     assert fake.cmds[-1].linear.x == 0.0 and fake.cmds[-1].angular.z == 0.0
     print(f"odom lost: the goal ended {waited:.2f} s after the last odom (0.3 s stale + 0.5 s lost)")
+
+
+
+def test_a_door_panel_swinging_at_the_base_moves_it_away_and_a_bad_estimate_is_refused(node, spawn, ns, cache_dir,
+                                                                                        tip0):
+    """The door clearance (our addition): with the CEP far inside the workspace (eqs. (9)-(12)
+    give zero), a rotary estimate on `mechanism/kinematics` whose panel, from a hinge 5 cm beside
+    the base's right side through the hook tip, passes within `door_clearance_m` of the footprint
+    moves the base at `max_speed_m_per_s`; an estimate in the wrong frame is refused naming the
+    field, and once the estimate goes stale the twist is zero again."""
+    fake = Fake(node, ns, spawn, cache_dir)
+    d, s = fake.distance_at(tip0)
+    assert d > 0.05 and s.status == State.STATUS_PULL_INACTIVE, s
+    pub = node.create_publisher(MechanismKinematics, f"{ns}/mechanism/kinematics", 10)
+    hinge = np.array([0.0, -0.30, float(tip0[2])])  # base_link = odom here; the footprint's edge is y = -0.25
+    sent = {"frame": "odom", "on": True}
+
+    def publish():
+        if not sent["on"]:
+            return
+        mk = MechanismKinematics(kind=MechanismKinematics.KIND_ROTARY)
+        mk.header.stamp, mk.header.frame_id = node.get_clock().now().to_msg(), sent["frame"]
+        mk.rotation_center.x, mk.rotation_center.y, mk.rotation_center.z = (float(v) for v in hinge)
+        mk.axis.z = 1.0
+        mk.radius = float(np.linalg.norm((tip0 - hinge)[:2]))
+        mk.fit_residual, mk.num_points, mk.opening = 0.001, 40, 0.3
+        pub.publish(mk)
+
+    node.create_timer(0.2, publish)  # the estimator's 5 Hz
+    # ros2 topic pub -r 5 /ns/mechanism/kinematics epc_msgs/msg/MechanismKinematics \
+    #   "{header: {frame_id: odom}, kind: 1, rotation_center: {x: 0.0, y: -0.3}, axis: {z: 1.0}, radius: R}"
+    moving = lambda: fake.cmds and math.hypot(fake.cmds[-1].linear.x, fake.cmds[-1].linear.y) > 0.09
+    assert fake.wait(moving, 10), (fake.cmds[-3:], fake.proc.text()[-1500:])
+    c = fake.cmds[-1]
+    assert abs(math.hypot(c.linear.x, c.linear.y) - 0.1) < 1e-6, c
+    # Stale: the publisher stops; after mechanism_timeout_s (1 s) the twist is zero again.
+    sent["on"] = False
+    assert fake.wait(lambda: fake.cmds and fake.cmds[-1].linear.x == 0.0 and fake.cmds[-1].linear.y == 0.0, 5)
+    # Refused: the wrong frame never moves the base.
+    sent["frame"], sent["on"] = "map", True
+    assert fake.wait(lambda: "mechanism/kinematics" in fake.proc.text() and "`map`" in fake.proc.text(), 5), \
+        fake.proc.text()[-1500:]
+    n = len(fake.cmds)
+    fake.wait(lambda: False, 1.0)
+    assert all(x.linear.x == 0.0 and x.linear.y == 0.0 for x in fake.cmds[n:])

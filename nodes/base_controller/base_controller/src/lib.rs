@@ -17,6 +17,9 @@
 //! its type, `msg_conversions`) is reported and ages like a missing one. Every time the
 //! controller stops commanding it publishes one zero twist; on shutdown too. Beyond that the
 //! base's own `cmd_vel` timeout (mock_hardware: 0.25 s) stops it if this node dies.
+//! `mechanism/kinematics` is optional: a rotary estimate younger than `mechanism_timeout_s` adds
+//! the door clearance (`base_controller_core::door`); a missing, stale or refused one only
+//! removes it.
 //!
 //! The workspace boundary: the slices of `robot_model::workspace` for both hook orientations,
 //! loaded from the cache in `workspace_cache_dir` or computed at start (and cached).
@@ -30,10 +33,10 @@ use std::sync::{Arc, Mutex};
 
 use base_controller_core::{
     planar_pose, BaseCommand, BaseController, BaseInputs, BaseStatus, Input, Measurements, MoveToFailure,
-    MoveToProgress, MoveToState, PlanarTwist, Stamped, WorkspaceBoundary,
+    MoveToProgress, MoveToState, PlanarTwist, RotaryEstimate, Stamped, WorkspaceBoundary,
 };
 use epc_msgs::epc_msgs::action::{MoveBase, MoveBaseFeedback, MoveBaseGoal, MoveBaseResult};
-use epc_msgs::epc_msgs::msg::{BaseControllerState, CartesianEquilibriumPoint};
+use epc_msgs::epc_msgs::msg::{BaseControllerState, CartesianEquilibriumPoint, MechanismKinematics};
 use epc_msgs::geometry_msgs::msg::Twist;
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::RosMessage;
@@ -45,12 +48,12 @@ use epc_ros::workspace::load_workspace_report;
 use epc_ros::{lock, qos, EpcNode, Rate, RosClock, Shutdown};
 use futures::StreamExt;
 use msg_conversions::{
-    base_controller_state_msg, cep_sample, move_base_feedback, move_base_result, move_base_target, odom_from_base,
-    twist_msg, ArmJoints, CepSample, InputError,
+    base_controller_state_msg, cep_sample, mechanism_estimate, move_base_feedback, move_base_result, move_base_target,
+    odom_from_base, twist_msg, ArmJoints, CepSample, InputError,
 };
 use nalgebra::{Isometry3, Point3};
 use robot_model::workspace::WorkspaceReport;
-use robot_model::{frames, HookOrientation, RobotKinematics, RobotModel};
+use robot_model::{frames, HookOrientation, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel};
 use tokio::sync::mpsc;
 
 pub use params::Params;
@@ -73,6 +76,8 @@ pub struct Latest {
     pub joints: Option<Received<ArmJoints>>,
     /// `odom`: `base_link` in `odom`.
     pub odom: Option<Received<Isometry3<f64>>>,
+    /// `mechanism/kinematics`: the estimator's newest estimate (any kind).
+    pub mechanism: Option<Received<MechanismEstimate>>,
 }
 
 fn s_of(ns: i64) -> f64 {
@@ -89,6 +94,17 @@ impl Latest {
                 .cep
                 .map(|r| Stamped::new(Point3::from(r.value.frame_from_cep.translation.vector), s_of(r.rx_ns))),
             cep_odom_rotation: self.cep.map(|r| r.value.frame_from_cep.rotation),
+            rotary_estimate: self
+                .mechanism
+                .filter(|r| r.value.kind == Some(MechanismKind::Rotary) && r.value.radius_m > 0.0)
+                .map(|r| {
+                    let e = RotaryEstimate {
+                        center_odom_m: r.value.center_odom_m,
+                        axis_odom: r.value.axis_odom,
+                        radius_m: r.value.radius_m,
+                    };
+                    Stamped::new(e, s_of(r.rx_ns))
+                }),
         }
     }
 
@@ -427,6 +443,14 @@ fn spawn_inputs(node: &mut EpcNode<Params>, core: &Arc<Mutex<Core>>) -> anyhow::
         |l, r| l.cep = Some(r),
     )?;
     spawn_input(node, "/joint_states", core.clone(), ArmJoints::from_msg, |l, r| l.joints = Some(r))?;
+    let f = frame.clone();
+    spawn_input(
+        node,
+        "mechanism/kinematics",
+        core.clone(),
+        move |m: &MechanismKinematics| mechanism_estimate(m, &f),
+        |l, r| l.mechanism = Some(r),
+    )?;
     spawn_input(
         node,
         "odom",

@@ -79,6 +79,11 @@ impl NodeParams for Params {
             ParamSpec::bool("forbid_motion_towards_mechanism", d.forbid_motion_towards_mechanism, "Clamp the pull command's forward (+x, towards the mechanism) component to 0 (released segway_motion_local)."),
             ParamSpec::double("max_speed_m_per_s", d.max_speed_m_per_s, "m/s", "Largest translation speed during a pull (released code's base limit 0.1).").range(0.001, 2.0),
             ParamSpec::double("max_yaw_rate_rad_per_s", d.max_yaw_rate_rad_per_s, "rad/s", "Largest yaw rate during a pull (released code 2.5 deg/s).").range(0.001, 5.0),
+            ParamSpec::double("door_clearance_m", d.door_clearance_m, "m", "Door clearance (our addition): move the base away from a rotary estimate's panel, swept door_lookahead_rad ahead, that comes within this of the footprint; 0 = off.").range(0.0, 1.0),
+            ParamSpec::double("door_panel_margin_m", d.door_panel_margin_m, "m", "The door panel reaches this far beyond the handle.").range(0.0, 1.0),
+            ParamSpec::double("door_lookahead_rad", d.door_lookahead_rad, "rad", "How far ahead of its current angle the door panel is swept (15 deg).").range(0.001, 1.6),
+            ParamSpec::double_array("footprint_m", &d.footprint_m, "m", "The base's footprint in base_link, [x_min, x_max, y_min, y_max] (the URDF's body and wheels).").range(-2.0, 2.0),
+            ParamSpec::double("mechanism_timeout_s", d.mechanism_timeout_s, "s", "mechanism/kinematics (5 Hz) older than this (arrival, node clock) gives no door clearance.").range(0.01, 60.0),
             ParamSpec::double("cep_timeout_s", d.cep_timeout_s, "s", "cep (10 Hz) older than this (arrival, node clock) is stale: zero twist.").range(0.01, 60.0),
             ParamSpec::double("joints_timeout_s", d.joints_timeout_s, "s", "/joint_states (100 Hz) older than this is stale: zero twist.").range(0.01, 60.0),
             ParamSpec::double("odom_timeout_s", d.odom_timeout_s, "s", "odom older than this is stale: zero twist (pull and move-to).").range(0.01, 60.0),
@@ -136,6 +141,11 @@ impl NodeParams for Params {
             cep_timeout_s: v.f64("cep_timeout_s")?,
             joints_timeout_s: v.f64("joints_timeout_s")?,
             odom_timeout_s: v.f64("odom_timeout_s")?,
+            door_clearance_m: v.f64("door_clearance_m")?,
+            door_panel_margin_m: v.f64("door_panel_margin_m")?,
+            door_lookahead_rad: v.f64("door_lookahead_rad")?,
+            footprint_m: v.f64_n("footprint_m")?,
+            mechanism_timeout_s: v.f64("mechanism_timeout_s")?,
             move_to,
         };
         controller.validate().map_err(|e| e.to_string())?;

@@ -97,6 +97,22 @@ pub struct BaseControllerConfig {
     /// `odom` (visual odometry, 10 Hz) is stale when older than this (s). Default 0.3: three
     /// missed VO frames; without the base pose neither the yaw hold nor the move-to can act.
     pub odom_timeout_s: f64,
+    /// Door clearance (our addition, [`crate::door`]): the base moves away from a rotary
+    /// estimate's panel swept ahead that comes within this of its footprint (m); 0 = off.
+    /// Default 0.05.
+    pub door_clearance_m: f64,
+    /// The panel reaches this far beyond the handle (m). Default 0.06 (the generated doors'
+    /// panels end 5 cm beyond the bar).
+    pub door_panel_margin_m: f64,
+    /// How far ahead of its current angle the panel is swept (rad). Default 0.262 (15 deg: at
+    /// the CEP's 1 cm per tick, 0.4-1.5 s of a 0.25-0.85 m door).
+    pub door_lookahead_rad: f64,
+    /// The base's footprint in `base_link`, [x_min, x_max, y_min, y_max] (m). Default [-0.35,
+    /// 0.35, -0.25, 0.25]: the URDF's body box (0.6 x 0.36 m) and its wheels (R 0.15 m at x +-0.2,
+    /// y +-0.215, 7 cm wide).
+    pub footprint_m: [f64; 4],
+    /// A mechanism estimate older than this (s) gives no door clearance. Default 1.0 (5 Hz).
+    pub mechanism_timeout_s: f64,
     /// The move-to-pose controller (`~/move_to`).
     pub move_to: MoveToConfig,
 }
@@ -121,6 +137,11 @@ impl Default for BaseControllerConfig {
             cep_timeout_s: 0.3,
             joints_timeout_s: 0.1,
             odom_timeout_s: 0.3,
+            door_clearance_m: 0.05,
+            door_panel_margin_m: 0.06,
+            door_lookahead_rad: 15f64.to_radians(),
+            footprint_m: [-0.35, 0.35, -0.25, 0.25],
+            mechanism_timeout_s: 1.0,
             move_to: MoveToConfig::default(),
         }
     }
@@ -231,8 +252,12 @@ impl BaseControllerConfig {
             ("cep_timeout_s", self.cep_timeout_s),
             ("joints_timeout_s", self.joints_timeout_s),
             ("odom_timeout_s", self.odom_timeout_s),
+            ("door_lookahead_rad", self.door_lookahead_rad),
+            ("mechanism_timeout_s", self.mechanism_timeout_s),
         ])?;
         check_non_negative(&[
+            ("door_clearance_m", self.door_clearance_m),
+            ("door_panel_margin_m", self.door_panel_margin_m),
             ("repulsion_min_distance_m", self.repulsion_min_distance_m),
             ("fallback_distance_m", self.fallback_distance_m),
             ("fallback_min_resultant_per_m", self.fallback_min_resultant_per_m),
@@ -258,6 +283,10 @@ impl BaseControllerConfig {
                 self.fallback_distance_m,
                 "must be below activation_distance_m (else eq. (12) is never used)",
             ));
+        }
+        let f = self.footprint_m;
+        if !(f.iter().all(|v| v.is_finite()) && f[0] < f[1] && f[2] < f[3]) {
+            return Err(bad("footprint_m", f[1], "must be finite with x_min < x_max and y_min < y_max"));
         }
         self.move_to.validate()
     }

@@ -11,6 +11,7 @@ use robot_model::{HookOrientation, RobotKinematics, ARM_DOF};
 
 use crate::command::{pull_command, PullCommandDetail};
 use crate::config::BaseControllerConfig;
+use crate::door::{door_clearance, DoorClearance, DoorSweep};
 use crate::error::BaseControllerError;
 use crate::move_to::{MoveTo, MoveToState};
 use crate::repulsion::{base_direction, x_close, ClosePoint, RepulsionRule};
@@ -32,6 +33,19 @@ pub struct BaseInputs {
     /// where both hook orientations point it), when the CEP's orientation is known. With
     /// `follow_hook_yaw_gain_per_s` > 0 the base turns with it.
     pub hook_yaw_l_rad: Option<f64>,
+    /// The door in l from the newest rotary estimate, stamped ([`crate::door`]).
+    pub door_l: Option<Stamped<DoorSweep>>,
+}
+
+/// A rotary mechanism estimate in `odom` (`mechanism/kinematics`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotaryEstimate {
+    /// A point of the hinge axis (m).
+    pub center_odom_m: Point3<f64>,
+    /// The axis (unit; right-handed with the opening).
+    pub axis_odom: Vector3<f64>,
+    /// Hinge-to-handle radius (m).
+    pub radius_m: f64,
 }
 
 /// Measurements as the node receives them, for [`BaseInputs::from_measurements`].
@@ -45,6 +59,8 @@ pub struct Measurements {
     pub cep_odom_m: Option<Stamped<Point3<f64>>>,
     /// The CEP's (hook's) orientation in `odom`, from the same message, when known.
     pub cep_odom_rotation: Option<UnitQuaternion<f64>>,
+    /// The newest rotary estimate (`mechanism/kinematics`), stamped; `None` without one.
+    pub rotary_estimate: Option<Stamped<RotaryEstimate>>,
 }
 
 /// The planar pose (x, y, yaw about z) of a 3-D pose.
@@ -79,8 +95,22 @@ impl BaseInputs {
             }
             _ => None,
         };
+        let door_l = match (m.rotary_estimate, m.odom_from_base) {
+            (Some(e), Some(o)) if e.value.axis_odom.z.abs() >= 0.5 => {
+                let torso_from_odom = (o.value * base_from_torso).inverse();
+                let c = torso_from_odom * e.value.center_odom_m;
+                let axis_l = torso_from_odom.rotation * e.value.axis_odom;
+                let door = DoorSweep {
+                    hinge_l_m: Point2::new(c.x, c.y),
+                    radius_m: e.value.radius_m,
+                    sense: axis_l.z.signum(),
+                };
+                Some(Stamped::new(door, e.stamp_s))
+            }
+            _ => None,
+        };
         let odom_from_base = m.odom_from_base.map(|o| Stamped::new(planar_pose(&o.value), o.stamp_s));
-        Ok(Self { cep_l_m, hook_tip_l_m, odom_from_base, base_from_torso, hook_yaw_l_rad })
+        Ok(Self { cep_l_m, hook_tip_l_m, odom_from_base, base_from_torso, hook_yaw_l_rad, door_l })
     }
 }
 
@@ -153,6 +183,8 @@ pub struct PullReport {
     pub yaw_error_rad: f64,
     /// How the command was formed.
     pub command: PullCommandDetail,
+    /// The door clearance ([`crate::door`]) when a fresh rotary estimate is known.
+    pub door: Option<DoorClearance>,
 }
 
 /// The result of a tick.
@@ -325,8 +357,21 @@ impl BaseController {
             return BaseCommand::stop(BaseStatus::InputNonFinite { input: Input::Cep });
         };
         let repulsion = base_direction(boundary, &x, &self.cfg);
-        let (twist, detail) =
+        let (mut twist, detail) =
             pull_command(repulsion.direction_l, &cep, &inputs.base_from_torso, yaw_error_rad, follow, &self.cfg);
+        let door = inputs
+            .door_l
+            .filter(|d| (now_s - d.stamp_s).abs() <= cfg.mechanism_timeout_s)
+            .and_then(|d| door_clearance(&d.value, &tip, &inputs.base_from_torso, cfg));
+        if let Some(c) = door.filter(|c| c.v_base_m_per_s != Vector2::zeros()) {
+            let mut v = Vector2::new(twist.vx_m_per_s, twist.vy_m_per_s) + c.v_base_m_per_s;
+            let speed = v.norm();
+            if speed > cfg.max_speed_m_per_s {
+                v *= cfg.max_speed_m_per_s / speed;
+            }
+            twist.vx_m_per_s = v.x;
+            twist.vy_m_per_s = v.y;
+        }
         if !twist.is_finite() {
             return BaseCommand::stop(BaseStatus::InputNonFinite { input: Input::Odom });
         }
@@ -341,6 +386,7 @@ impl BaseController {
             points_in_c: repulsion.points_in_c,
             yaw_error_rad,
             command: detail,
+            door,
         };
         BaseCommand { twist, status: BaseStatus::Pull(repulsion.rule), pull: Some(report) }
     }

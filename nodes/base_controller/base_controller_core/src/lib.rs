@@ -44,6 +44,7 @@
 pub mod command;
 pub mod config;
 pub mod controller;
+pub mod door;
 pub mod error;
 pub mod move_to;
 pub mod repulsion;
@@ -51,7 +52,10 @@ pub mod types;
 
 pub use command::{pull_command, PullCommandDetail};
 pub use config::{BaseControllerConfig, MoveToConfig};
-pub use controller::{planar_pose, BaseCommand, BaseController, BaseInputs, BaseStatus, Measurements, PullReport};
+pub use controller::{
+    planar_pose, BaseCommand, BaseController, BaseInputs, BaseStatus, Measurements, PullReport, RotaryEstimate,
+};
+pub use door::{door_clearance, DoorClearance, DoorSweep};
 pub use error::BaseControllerError;
 pub use move_to::{MoveTo, MoveToFailure, MoveToProgress, MoveToState};
 pub use repulsion::{base_direction, repulsion_resultant_per_m, x_close, ClosePoint, Repulsion, RepulsionRule, XClose};

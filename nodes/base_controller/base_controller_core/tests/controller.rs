@@ -238,6 +238,7 @@ fn measurements_in_odom_become_the_cep_and_hook_tip_in_the_torso_frame() {
                 * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3)
                 * robot_model::HookOrientation::Left.target_rotation_in_torso(),
         ),
+        rotary_estimate: None,
     };
     let inp = BaseInputs::from_measurements(&kin, &m).unwrap();
     assert!((inp.hook_yaw_l_rad.unwrap() - 0.3).abs() < 1e-12, "{:?}", inp.hook_yaw_l_rad);

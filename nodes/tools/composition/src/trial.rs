@@ -476,6 +476,18 @@ impl Trial {
             odom_from_base: Some(Stamped::new(odom, now_s)),
             cep_odom_m: Some(Stamped::new(Point3::from(out.cep_odom.translation.vector), now_s)),
             cep_odom_rotation: Some(out.cep_odom.rotation),
+            rotary_estimate: self.estimate.filter(|e| e.kind == Some(MechanismKind::Rotary) && e.radius_m > 0.0).map(
+                |e| {
+                    Stamped::new(
+                        base_controller_core::RotaryEstimate {
+                            center_odom_m: e.center_odom_m,
+                            axis_odom: e.axis_odom,
+                            radius_m: e.radius_m,
+                        },
+                        e.stamp_s(),
+                    )
+                },
+            ),
         };
         let inputs =
             BaseInputs::from_measurements(&self.robot, &m).map_err(|e| CompositionError::Component(e.to_string()))?;

@@ -48,6 +48,7 @@ pub fn inputs(now_s: f64, cep_xy: [f64; 2], tip_xy: [f64; 2], yaw_rad: f64) -> B
         odom_from_base: Some(Stamped::new(Isometry2::new(Vector2::zeros(), yaw_rad), now_s)),
         base_from_torso: base_from_torso(),
         hook_yaw_l_rad: None,
+        door_l: None,
     }
 }
 
