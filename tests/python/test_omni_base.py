@@ -31,6 +31,9 @@ class Base:
         node.create_subscription(Odometry, f"{ns}/wheel_odom", self.wheel.append, 100)
         self.cmd = node.create_publisher(Twist, f"{ns}/cmd_vel", 10)
         assert spin_until(node, lambda: len(self.truth) > 10, 30), self.hw.text()[-2000:]
+        # Discovery: cmd_vel published before mock_hardware's subscription matched is lost, and
+        # the drive below would start late (once measured: 0.28 m for ~0.5 m).
+        assert spin_until(node, lambda: self.cmd.get_subscription_count() > 0, 30), self.hw.text()[-2000:]
 
     def drive(self, vx, vy, wz, sim_seconds):
         """Publish the twist every 20 ms of wall time until `sim_seconds` of sim time passed."""
