@@ -52,12 +52,20 @@ def yaw(o):
     return 2.0 * math.atan2(q.z, q.w)
 
 
+# The driving tests pace mock_hardware by the wall clock (mode realtime): the harness publishes
+# cmd_vel every 20 ms of wall time, and in lock step (3.8x real time) a 66 ms pause of the rclpy
+# process late in the full suite is 0.25 s of sim time, the base's cmd_vel timeout: it braked
+# mid-drive (0.27-0.31 m driven for ~0.49 m, in two CI runs and one local full run).
+REALTIME = "mode:=realtime"
+
+
 def test_cmd_vel_drives_the_omni_base_and_wheel_odom_follows_it(node, spawn, ns):
-    b = Base(node, spawn, ns)
+    b = Base(node, spawn, ns, "omni", REALTIME)
     b.drive(0.3, 0.0, 0.0, 2.0)
     t, w = b.truth[-1], b.wheel[-1]
     assert (w.header.frame_id, w.child_frame_id) == ("odom", "base_link")
     # 0.5 m/s^2 ramp, then 0.3 m/s less the slip: the base moved forward about half a metre.
+    print(f"drove {t.pose.pose.position.x:.3f} m in 2 s of sim time (truth), wheel odom {w.pose.pose.position.x:.3f} m")
     assert 0.3 < t.pose.pose.position.x < 0.6, t.pose.pose.position
     # Over the last 0.5 s (100 Hz): the truth within the slip (a burst loses 25 % at one wheel for
     # ~0.3 s), the wheel odometry at the commanded speed (it cannot see the slip).
@@ -72,7 +80,7 @@ def test_cmd_vel_drives_the_omni_base_and_wheel_odom_follows_it(node, spawn, ns)
 
 
 def test_the_base_brakes_to_a_stop_when_cmd_vel_stops(node, spawn, ns):
-    b = Base(node, spawn, ns)
+    b = Base(node, spawn, ns, "omni", REALTIME)
     b.drive(0.0, 0.2, 0.3, 1.5)
     assert abs(b.truth[-1].twist.twist.angular.z - 0.3) < 0.05, b.truth[-1].twist.twist
     # The 0.25 s command timeout, then 1 m/s^2 of braking: stopped within 1 s of sim time.
