@@ -6,7 +6,13 @@
      closing spring 0.0 N/m (rest at closed). -->
 <robot name="drawer_1">
   <epc_mechanism paper_name="Drawer 1" joint="slide" grasp_link="handle_grasp" hook="up" bar_radius="0.008" spring_stiffness="0" spring_rest="0" handle_height="0.8"/>
-  <link name="cabinet"/>
+  <link name="cabinet">
+    <visual name="carcass_side0"><origin xyz="0.265 -0.216 0" rpy="0 0 0"/><geometry><box size="0.4 0.018 0.2"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_side1"><origin xyz="0.265 0.216 0" rpy="0 0 0"/><geometry><box size="0.4 0.018 0.2"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_top"><origin xyz="0.265 0 0.091" rpy="0 0 0"/><geometry><box size="0.4 0.45 0.018"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_bottom"><origin xyz="0.265 0 -0.091" rpy="0 0 0"/><geometry><box size="0.4 0.45 0.018"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_back"><origin xyz="0.456 0 0" rpy="0 0 0"/><geometry><box size="0.018 0.45 0.2"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+  </link>
   <joint name="slide" type="prismatic">
     <parent link="cabinet"/><child link="drawer"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>

@@ -29,6 +29,34 @@ STANDOFF = 0.045        # bar centre to the front surface (m)
 PANEL_T = 0.018         # panel thickness (m)
 POST = 0.012            # square standoff post side (m)
 EDGE = 0.05             # panel beyond the handle on the free side (m)
+CARCASS_DEPTH = 0.40    # cabinet body behind the front (m); seen by the sensors, no collision
+BOARD_T = 0.018         # cabinet board thickness (m)
+CARCASS_RGBA = "0.86 0.84 0.80 1"  # white laminate
+
+
+def carcass_visuals(x0, y0, y1, z0, z1):
+    """The cabinet body behind a front spanning y0..y1, z0..z1 whose back face is at x0: two
+    sides, top, bottom and back boards, visual only (the sensors see them; the physics does not:
+    nothing the robot does reaches behind the front)."""
+    x1 = x0 + CARCASS_DEPTH
+    xc, dx = (x0 + x1) / 2.0, x1 - x0
+    yc, dy = (y0 + y1) / 2.0, y1 - y0
+    zc, dz = (z0 + z1) / 2.0, z1 - z0
+    boards = [
+        ("side0", xc, y0 + BOARD_T / 2, zc, dx, BOARD_T, dz),
+        ("side1", xc, y1 - BOARD_T / 2, zc, dx, BOARD_T, dz),
+        ("top", xc, yc, z1 - BOARD_T / 2, dx, dy, BOARD_T),
+        ("bottom", xc, yc, z0 + BOARD_T / 2, dx, dy, BOARD_T),
+        ("back", x1 - BOARD_T / 2, yc, zc, BOARD_T, dy, dz),
+    ]
+    out = []
+    for n, x, y, z, sx, sy, sz in boards:
+        out.append(
+            f'    <visual name="carcass_{n}"><origin xyz="{f(x)} {f(y)} {f(z)}" rpy="0 0 0"/>'
+            f'<geometry><box size="{f(sx)} {f(sy)} {f(sz)}"/></geometry>'
+            f'<material name="carcass"><color rgba="{CARCASS_RGBA}"/></material></visual>'
+        )
+    return out
 
 # name, paper name, kind, radius or travel (m), hinge side, hook, bar axis, bar length (m),
 # mass (kg), friction (Nm or N), damping (Nms/rad or Ns/m), closing spring (Nm/rad or N/m),
@@ -106,8 +134,17 @@ def write(m, out=HERE, handle_height=None):
         f'<robot name="{name}">',
         f'  <epc_mechanism paper_name="{paper}" joint="{"hinge" if kind == "rotary" else "slide"}" grasp_link="handle_grasp"'
         f' hook="{hook}" bar_radius="{f(BAR_RADIUS)}" spring_stiffness="{f(spring)}" spring_rest="0" handle_height="{f(handle_height)}"/>',
-        '  <link name="cabinet"/>',
     ]
+    if kind == "rotary":
+        ry0 = math.sqrt(size * size - STANDOFF * STANDOFF)
+        y_hinge = -ry0 if side == "right" else ry0
+        y_free = EDGE if side == "right" else -EDGE
+        front_y = (min(y_hinge, y_free), max(y_hinge, y_free))
+    else:
+        front_y = (-0.45 / 2.0, 0.45 / 2.0)
+    lines += ['  <link name="cabinet">']
+    lines += carcass_visuals(STANDOFF + PANEL_T + 0.002, front_y[0], front_y[1], -height / 2.0, height / 2.0)
+    lines += ["  </link>"]
     if kind == "rotary":
         # Door link frame on the hinge axis; panel from the hinge (y = 0) towards the free edge.
         sgn = 1.0 if side == "right" else -1.0

@@ -6,7 +6,13 @@
      closing spring 0.0 Nm/rad (rest at closed). -->
 <robot name="left_door_2">
   <epc_mechanism paper_name="Left Door 2" joint="hinge" grasp_link="handle_grasp" hook="left" bar_radius="0.008" spring_stiffness="0" spring_rest="0" handle_height="0.95"/>
-  <link name="cabinet"/>
+  <link name="cabinet">
+    <visual name="carcass_side0"><origin xyz="0.265 -0.041 0" rpy="0 0 0"/><geometry><box size="0.4 0.018 0.75"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_side1"><origin xyz="0.265 0.458841 0" rpy="0 0 0"/><geometry><box size="0.4 0.018 0.75"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_top"><origin xyz="0.265 0.20892 0.366" rpy="0 0 0"/><geometry><box size="0.4 0.517841 0.018"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_bottom"><origin xyz="0.265 0.20892 -0.366" rpy="0 0 0"/><geometry><box size="0.4 0.517841 0.018"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+    <visual name="carcass_back"><origin xyz="0.456 0.20892 0" rpy="0 0 0"/><geometry><box size="0.018 0.517841 0.75"/></geometry><material name="carcass"><color rgba="0.86 0.84 0.80 1"/></material></visual>
+  </link>
   <joint name="hinge" type="revolute">
     <parent link="cabinet"/><child link="door"/>
     <origin xyz="0.045 0.467841 0" rpy="0 0 0"/>

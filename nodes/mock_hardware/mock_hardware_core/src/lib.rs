@@ -98,6 +98,7 @@ pub mod floor_camera;
 pub mod ft;
 pub mod mechanism;
 pub mod omni_base;
+pub mod perception;
 pub mod scenario;
 pub mod sea;
 pub mod sim;
@@ -108,6 +109,8 @@ pub use error::{Result, SimError};
 pub use ft::FtAverager;
 pub use mechanism::{MechanismKind, MechanismSpec, PlacedMechanism};
 pub use omni_base::{OmniBase, OmniBaseParams, PlanarPose, PlanarTwist, WheelOdometry};
-pub use scenario::{hooked_simulation, hooked_start, load_mechanism, HookedStart, TargetPosition};
+pub use scenario::{
+    hooked_simulation, hooked_start, load_mechanism, standing_back_simulation, HookedStart, TargetPosition,
+};
 pub use sim::{ArmCommand, ArmCommandMode, ArmState, GroundTruth, MechanismTruth, Simulation, TORSO_LIMIT_MARGIN_M};
 pub use world::{ENVIRONMENT_COLLISION_GROUP, ROBOT_COLLISION_GROUP};

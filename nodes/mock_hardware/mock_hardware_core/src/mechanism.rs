@@ -105,7 +105,7 @@ pub struct MechanismSpec {
     pub grasp_link: String,
     /// The kinematic tree.
     pub model: RobotModel,
-    urdf: urdf_rs::Robot,
+    pub(crate) urdf: urdf_rs::Robot,
 }
 
 impl MechanismSpec {

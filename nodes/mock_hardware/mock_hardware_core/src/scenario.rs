@@ -144,3 +144,30 @@ pub fn hooked_simulation(
     sim.set_mechanism(Some(start.placed.clone()), 0.0)?;
     Ok((sim, start))
 }
+
+/// A simulation with the mechanism placed as for the hooked start at `target`, but the base
+/// `back_m` further back along its heading and the arm in `cfg`'s initial posture: the robot
+/// standing in front of the mechanism before the approach (paper sec. II-A, III: the user clicks
+/// the handle from about 1 m away). Also returns the true grasp point (world) with the
+/// mechanism closed.
+pub fn standing_back_simulation(
+    model: &RobotModel,
+    cfg: &SimConfig,
+    spec: MechanismSpec,
+    hook: HookOrientation,
+    target: &TargetPosition,
+    back_m: f64,
+) -> Result<(Simulation, Isometry3<f64>)> {
+    if !(back_m.is_finite() && back_m >= 0.0) {
+        return Err(SimError::InvalidArgument { what: "back_m".into(), reason: format!("{back_m} must be >= 0") });
+    }
+    let start = hooked_start(model, cfg, spec, hook, target)?;
+    let world_from_grasp = start.placed.world_from_root
+        * start.placed.spec.root_from_link(&start.placed.spec.grasp_link, start.placed.spec.limits.0.max(0.0))?;
+    let [bx, by, byaw] = cfg.base_pose_world;
+    let base_pose_world = [bx - back_m * byaw.cos(), by - back_m * byaw.sin(), byaw];
+    let mut sim =
+        Simulation::new(SimConfig { base_pose_world, initial_torso_position_m: start.torso_m, ..cfg.clone() })?;
+    sim.set_mechanism(Some(start.placed), 0.0)?;
+    Ok((sim, world_from_grasp))
+}

@@ -18,7 +18,7 @@
 // Per-joint state lives in parallel fixed-size arrays indexed by joint number.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d_f64::prelude::*;
@@ -28,6 +28,7 @@ use crate::config::{BaseMode, SimConfig, ARM_DOF, TORQUE_DOF};
 use crate::error::{Result, SimError};
 use crate::mechanism::{self, MechanismBodies, MechanismKind, PlacedMechanism};
 use crate::omni_base::{ContactKinematics, OmniBase, PlanarPose, PlanarTwist, WheelGeometry, WHEELS, WHEEL_JOINTS};
+use crate::perception::scene::{FloorPattern, Scene, SurfaceKind, VisualModel, PANEL_ALBEDO, ROBOT_ALBEDO};
 use crate::sea::{self, MotorState, TorqueLoopGains};
 use crate::world::{to_glam, to_isometry, to_na, RobotWorld};
 
@@ -200,6 +201,10 @@ pub struct Simulation {
     wrenches: Vec<ExternalWrench>,
     mechanism: Option<(PlacedMechanism, f64)>,
     mech_bodies: Option<MechanismBodies>,
+    /// What the perception sensors see of the robot (its URDF visuals, sensor housings left out).
+    robot_visuals: VisualModel,
+    /// ... and of the mechanism.
+    mech_visuals: Option<VisualModel>,
     /// The omni base (`BaseMode::Omni`), `None` with the base fixed.
     base: Option<OmniBase>,
     /// Hook contact wrench of the last step (world force, world torque about the sensor), points.
@@ -293,6 +298,12 @@ impl Simulation {
         // The tool the F/T sensor carries: the hook (its mass and centre in the sensor frame).
         let hook = &model.links[model.link_id(frames::HOOK)?];
         let sensor_from_hook = model.chain(frames::FT_SENSOR, frames::HOOK)?.fk(&[])?;
+        let robot_visuals = VisualModel::from_urdf(
+            &urdf,
+            SurfaceKind::Robot,
+            ROBOT_ALBEDO,
+            &[frames::LASER, frames::FRONT_CAMERA, frames::FLOOR_CAMERA],
+        );
         let mut sim = Self {
             gains: std::array::from_fn(|i| TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio)),
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
@@ -316,6 +327,8 @@ impl Simulation {
             wrenches: Vec::new(),
             mechanism: None,
             mech_bodies: None,
+            robot_visuals,
+            mech_visuals: None,
             base,
             hook_contact: (Vector3::zeros(), Vector3::zeros(), 0),
             ft_bias: [0.0; 6],
@@ -441,6 +454,8 @@ impl Simulation {
         if !opening.is_finite() {
             return Err(SimError::NonFinite { what: "mechanism opening".into() });
         }
+        self.mech_visuals =
+            mechanism.as_ref().map(|m| VisualModel::from_urdf(&m.spec.urdf, SurfaceKind::Mechanism, PANEL_ALBEDO, &[]));
         self.mechanism = mechanism.map(|m| (m, opening));
         let (q, _) = self.joint_q_qd();
         let (torso, _) = self.torso_q_qd();
@@ -645,6 +660,36 @@ impl Simulation {
             Some((h, body_from_link)) => to_isometry(self.world.physics.bodies[*h].position()) * body_from_link,
             None => Isometry3::identity(),
         }
+    }
+
+    /// What the perception sensors see now: the robot's and the mechanism's URDF visuals at
+    /// their true poses and the floor ([`crate::perception::scene`]).
+    pub fn scene(&self, floor: FloorPattern) -> Scene {
+        let mut scene = Scene::new(Some(floor));
+        self.robot_visuals.pose_into(&mut scene, |link| {
+            self.world
+                .link_bodies
+                .get(link)
+                .map(|(h, body_from_link)| to_isometry(self.world.physics.bodies[*h].position()) * body_from_link)
+        });
+        if let (Some(visuals), Some(bodies)) = (&self.mech_visuals, &self.mech_bodies) {
+            visuals.pose_into(&mut scene, |link| mechanism::world_from_link(&self.world.physics, bodies, link));
+        }
+        scene
+    }
+
+    /// The tilting laser's joint frame in the world (the torso's pose times the joint origin) and
+    /// its axis (`laser_tilt_joint`): `laser_link` = that frame rotated by the tilt about the axis.
+    pub fn world_from_laser_joint(&self) -> Result<(Isometry3<f64>, Unit<Vector3<f64>>)> {
+        let j = self.model.joint(frames::LASER_TILT_JOINT)?;
+        let parent = &self.model.links[j.parent].name;
+        Ok((self.world_from_link(parent)? * j.parent_from_joint, j.axis))
+    }
+
+    /// The tilting laser's joint limits (rad).
+    pub fn laser_tilt_limits_rad(&self) -> Result<(f64, f64)> {
+        let j = self.model.joint(frames::LASER_TILT_JOINT)?;
+        Ok((j.lower, j.upper))
     }
 
     /// Pose of any URDF link in the world frame.

@@ -52,18 +52,27 @@ pub fn to_glam(v: &Vector3<f64>) -> Vector {
 pub const ROBOT_FRICTION: f64 = 0.3;
 
 /// A URDF collision element as a parry shape and its pose in the owning body (`body_from_l` =
-/// pose of the URDF link in that body). URDF cylinders and capsules run along z, parry's along
-/// y. Meshes are not supported (`None`; this robot and the mechanisms use none).
+/// pose of the URDF link in that body). Meshes are not supported (`None`; this robot and the
+/// mechanisms use none).
 pub fn urdf_collision_shape(
     c: &urdf_rs::Collision,
     body_from_l: &Isometry3<f64>,
 ) -> Option<(SharedShape, Isometry3<f64>)> {
-    let pose = body_from_l * urdf_pose(&c.origin);
+    urdf_geometry_shape(&c.geometry, &(body_from_l * urdf_pose(&c.origin)))
+}
+
+/// A URDF geometry (collision or visual) at `pose` as a parry shape and the shape's pose. URDF
+/// cylinders and capsules run along z, parry's along y. Meshes: `None`.
+pub fn urdf_geometry_shape(
+    geometry: &urdf_rs::Geometry,
+    pose: &Isometry3<f64>,
+) -> Option<(SharedShape, Isometry3<f64>)> {
+    let pose = *pose;
     let y_to_z = Isometry3::from_parts(
         Translation3::identity(),
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
     );
-    match &c.geometry {
+    match geometry {
         urdf_rs::Geometry::Box { size } => {
             Some((SharedShape::cuboid(size.0[0] / 2.0, size.0[1] / 2.0, size.0[2] / 2.0), pose))
         }
