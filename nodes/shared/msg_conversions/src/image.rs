@@ -72,6 +72,22 @@ pub fn mono8_image(msg: &Image, expected_width: u32, expected_height: u32) -> Re
     Ok(image_view(msg))
 }
 
+/// The front camera's colour encoding.
+pub const RGB8: &str = "rgb8";
+
+/// A tightly packed rgb8 image (`step` = 3 `width`) stamped `stamp_ns` in `frame`.
+pub fn rgb8_image_msg(stamp_ns: TimeNs, frame: &str, width: u32, height: u32, data: Vec<u8>) -> Image {
+    Image {
+        header: header(stamp_ns, frame),
+        height,
+        width,
+        encoding: RGB8.into(),
+        is_bigendian: 0,
+        step: 3 * width,
+        data,
+    }
+}
+
 /// A tightly packed mono8 image (`step` = `width`) stamped `stamp_ns` in `frame`.
 pub fn mono8_image_msg(stamp_ns: TimeNs, frame: &str, width: u32, height: u32, data: Vec<u8>) -> Image {
     Image { header: header(stamp_ns, frame), height, width, encoding: MONO8.into(), is_bigendian: 0, step: width, data }

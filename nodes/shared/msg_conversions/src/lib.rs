@@ -26,6 +26,7 @@
 
 mod arm;
 mod base;
+mod cloud;
 mod error;
 mod finite;
 mod geometry;
@@ -46,15 +47,17 @@ pub use base::{
     base_controller_state_msg, cep_sample, hook_orientation_of_finger, move_base_feedback, move_base_result,
     move_base_target, CepMode, CepSample, MoveBaseTarget, MAX_GOAL_TILT_RAD,
 };
+pub use cloud::{point_cloud2_xyz_msg, xyz_points, XyzPoints};
 pub use error::{check_range, InputError};
 pub use finite::{all_finite, first_non_finite};
 pub use geometry::{isometry_from_pose, point_msg, pose_from_isometry, vector_msg, QUATERNION_NORM_TOLERANCE};
 pub use image::{
-    camera_info_msg, image_view, mono8_image, mono8_image_msg, pinhole_intrinsics, ImageView, PinholeIntrinsics, MONO8,
+    camera_info_msg, image_view, mono8_image, mono8_image_msg, pinhole_intrinsics, rgb8_image_msg, ImageView,
+    PinholeIntrinsics, MONO8, RGB8,
 };
 pub use joints::{joint_state_msg, ArmJoints};
 pub use mechanism::{mechanism_estimate, mechanism_kinematics_msg};
 pub use odometry::{odom_from_base, odometry_msg};
-pub use tf::{tf_message, transform_stamped_msg};
+pub use tf::{tf_message, transform_from_msg, transform_stamped_msg, StampedTransform};
 pub use twist::{odometry_sample_msg, planar_twist, twist_msg, OdometrySample};
 pub use wrench::{wrench_from_msg, wrench_msg};
