@@ -22,6 +22,7 @@
 
 pub mod camera;
 pub mod params;
+pub mod perception;
 pub mod services;
 
 use std::sync::mpsc;
@@ -35,6 +36,7 @@ use epc_msgs::rosgraph_msgs::msg::Clock;
 use epc_msgs::sensor_msgs::msg::JointState;
 use epc_msgs::std_msgs::msg::Float64;
 use epc_msgs::std_srvs::srv::{Trigger, TriggerResponse};
+use epc_msgs::tf2_msgs::msg::TFMessage;
 use epc_msgs::RosService;
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
@@ -43,6 +45,7 @@ use futures::StreamExt;
 use mock_hardware_core::floor_camera::{base_from_floor_camera, FloorCameraConfig};
 use mock_hardware_core::{ArmCommand, BaseMode, FtAverager, GroundTruth, PlanarTwist, Simulation, WheelOdometry};
 use msg_conversions::time::{header, ns_to_time};
+use msg_conversions::transform_stamped_msg;
 use msg_conversions::{
     arm_state_msg, joint_state_msg, odometry_sample_msg, planar_twist, point_msg, pose_from_isometry, torso_command_m,
     wrench_msg, ArmCommandRequest, OdometrySample,
@@ -88,6 +91,9 @@ struct Outputs {
     wheel_odom: ros2_client::Publisher<Odometry>,
     truth_mechanism: ros2_client::Publisher<JointState>,
     truth_axis: ros2_client::Publisher<PointStamped>,
+    truth_handle: ros2_client::Publisher<PointStamped>,
+    /// `base_link -> torso_link` (the lift) and `torso_link -> laser_link` (the tilt).
+    tf: ros2_client::Publisher<TFMessage>,
 }
 
 impl Outputs {
@@ -103,6 +109,8 @@ impl Outputs {
             wheel_odom: node.publisher("wheel_odom", qos::reliable())?,
             truth_mechanism: node.publisher("ground_truth/mechanism", qos::reliable())?,
             truth_axis: node.publisher("ground_truth/mechanism_axis", qos::reliable())?,
+            truth_handle: node.publisher("ground_truth/handle", qos::reliable())?,
+            tf: node.publisher("/tf", qos::reliable_depth(100))?,
         })
     }
 
@@ -142,6 +150,11 @@ impl Outputs {
                 point: point_msg(&Point3::from(m.axis_point_world_m)),
             };
             let _ = self.truth_axis.publish(axis);
+            let handle = PointStamped {
+                header: header(stamp_ns, WORLD_FRAME),
+                point: point_msg(&Point3::from(m.world_from_grasp.translation.vector)),
+            };
+            let _ = self.truth_handle.publish(handle);
         }
     }
 }
@@ -222,6 +235,57 @@ struct Physics {
     pacing: Pacing,
     /// The floor camera's schedule (omni base with `floor_camera`), else None.
     camera: Option<camera::CameraFeed>,
+    /// The tilting laser's and the front camera's schedules, if either is enabled.
+    perception: Option<perception::PerceptionFeed>,
+    /// The robot's movable sensor-mount joints, for `/tf`.
+    mounts: Mounts,
+}
+
+/// The lift and the laser tilt as `/tf` transforms (the fixed joints go on `/tf_static` once).
+struct Mounts {
+    kinematics: robot_model::RobotKinematics,
+    torso_from_laser_joint: nalgebra::Isometry3<f64>,
+    laser_axis: nalgebra::Unit<nalgebra::Vector3<f64>>,
+}
+
+impl Mounts {
+    fn new(model: &robot_model::RobotModel) -> anyhow::Result<Self> {
+        let j = model.joint(frames::LASER_TILT_JOINT)?;
+        if model.links[j.parent].name != frames::TORSO {
+            anyhow::bail!("`{}` must hang from `{}`", frames::LASER_TILT_JOINT, frames::TORSO);
+        }
+        Ok(Self {
+            kinematics: robot_model::RobotKinematics::new(model)?,
+            torso_from_laser_joint: j.parent_from_joint,
+            laser_axis: j.axis,
+        })
+    }
+
+    fn message(&self, stamp_ns: i64, torso_m: f64, tilt_rad: f64) -> Option<TFMessage> {
+        let base_from_torso = self.kinematics.base_from_torso(torso_m).ok()?;
+        let torso_from_laser =
+            self.torso_from_laser_joint * nalgebra::UnitQuaternion::from_axis_angle(&self.laser_axis, tilt_rad);
+        Some(TFMessage {
+            transforms: vec![
+                transform_stamped_msg(stamp_ns, frames::BASE, frames::TORSO, &base_from_torso),
+                transform_stamped_msg(stamp_ns, frames::TORSO, frames::LASER, &torso_from_laser),
+            ],
+        })
+    }
+}
+
+/// Every fixed joint of the URDF as `parent -> child` on `/tf_static` (REP-105; tf2's static
+/// broadcaster QoS: reliable, transient local, so late subscribers get it).
+fn static_transforms(model: &robot_model::RobotModel) -> TFMessage {
+    let transforms = model
+        .joints
+        .iter()
+        .filter(|j| j.kind == robot_model::JointKind::Fixed)
+        .map(|j| {
+            transform_stamped_msg(0, &model.links[j.parent].name, &model.links[j.child].name, &j.parent_from_joint)
+        })
+        .collect();
+    TFMessage { transforms }
 }
 
 /// What the loop derives from the parameters, recomputed only when they change.
@@ -270,18 +334,25 @@ impl Physics {
             self.timing.steps += 1;
             if Instant::now() >= report_at {
                 let now = Instant::now();
-                let cam = self.camera.as_mut().map(camera::CameraFeed::report).unwrap_or_default();
+                let cam = self.sensor_report();
                 self.timing.report(&self.logger, &self.params.mode, now.duration_since(last_report).as_secs_f64(), cam);
                 (last_report, report_at) = (now, now + self.pacing.report_period);
             }
         }
-        let cam = self.camera.as_mut().map(camera::CameraFeed::report).unwrap_or_default();
+        let cam = self.sensor_report();
         self.timing.report(
             &self.logger,
             &self.params.mode,
             Instant::now().duration_since(last_report).as_secs_f64(),
             cam,
         );
+    }
+
+    /// The sensor threads' part of the timing report.
+    fn sensor_report(&mut self) -> String {
+        let floor = self.camera.as_mut().map(camera::CameraFeed::report).unwrap_or_default();
+        let perception = self.perception.as_mut().map(perception::PerceptionFeed::report).unwrap_or_default();
+        format!("{floor}{perception}")
     }
 
     /// The services' and the torso's requests, between two steps.
@@ -313,6 +384,9 @@ impl Physics {
                     self.ft.clear();
                     if let Some(c) = &mut self.camera {
                         c.clear();
+                    }
+                    if let Some(p) = &mut self.perception {
+                        p.clear();
                     }
                     if result.is_ok() {
                         (self.base_ns, self.base_step) = (before_ns, before_step);
@@ -348,6 +422,13 @@ impl Physics {
             if let Some(base) = self.sim.omni_base() {
                 let _ = self.outputs.wheel_odom.publish(wheel_odometry_msg(now_ns, &base.odometry()));
             }
+            let tilt = self.perception.as_ref().map_or(0.0, |p| p.tilt_rad);
+            if let Some(tf) = self.mounts.message(now_ns, s.torso_position_m, tilt) {
+                let _ = self.outputs.tf.publish(tf);
+            }
+        }
+        if let Some(p) = &mut self.perception {
+            p.on_step(&self.sim, s.step, now_ns);
         }
         if let Some(c) = &mut self.camera {
             let sim = &self.sim;
@@ -553,7 +634,7 @@ pub async fn run() -> anyhow::Result<()> {
     let mut node = EpcNode::<Params>::from_env("mock_hardware")?;
     let logger = node.logger();
     let params = (*node.params()).clone();
-    let sim = services::build_sim(&params.sim, &params.mechanism)
+    let sim = services::build_sim(&params.sim, &params.mechanism, params.start_back_m)
         .map_err(|e| anyhow::anyhow!("mechanism `{}`: {e}", params.mechanism))?;
     let outputs = Outputs::new(&mut node)?;
     let (cmd_tx, commands) = mpsc::channel::<Command>();
@@ -571,14 +652,28 @@ pub async fn run() -> anyhow::Result<()> {
     } else {
         (None, None)
     };
+    let period = Duration::from_secs_f64(params.report_period_s);
+    let enabled = perception::Enabled { laser: params.tilt_laser, camera: params.front_camera };
+    let (perception, perception_thread) = match perception::start(&mut node, enabled, &sim, period)? {
+        Some((feed, thread)) => (Some(feed), Some(thread)),
+        None => (None, None),
+    };
+    let mounts = Mounts::new(sim.model())?;
+    let tf_static = node.publisher::<TFMessage>("/tf_static", qos::latched())?;
+    tf_static
+        .publish(static_transforms(sim.model()))
+        .map_err(|e| anyhow::anyhow!("cannot publish /tf_static: {e:?}"))?;
     let shutdown = node.shutdown();
+    let on = |b: bool| if b { "on" } else { "off" };
     logger.info(&format!(
-        "ready: {} ({:?}, seed {}, dt {} s, floor camera {})",
+        "ready: {} ({:?}, seed {}, dt {} s, floor camera {}, tilting laser {}, front camera {})",
         node.fully_qualified_name(),
         params.mode,
         params.sim.seed,
         params.sim.dt_s,
-        if camera.is_some() { "on" } else { "off" }
+        on(camera.is_some()),
+        on(params.tilt_laser.is_some()),
+        on(params.front_camera.is_some()),
     ));
     let physics = Physics {
         sim,
@@ -598,14 +693,19 @@ pub async fn run() -> anyhow::Result<()> {
         start: Instant::now(),
         rt_step: 0,
         camera,
+        perception,
+        mounts,
     };
     let thread = std::thread::Builder::new().name("physics".into()).spawn(move || physics.run())?;
     shutdown.wait().await;
     logger.info("shutting down");
     let _ = tokio::task::spawn_blocking(move || {
         let _ = thread.join();
-        // The physics thread's end drops the camera's queue: the camera thread ends too.
-        camera_thread.map(std::thread::JoinHandle::join)
+        // The physics thread's end drops the sensors' queues: their threads end too.
+        let _ = camera_thread.map(std::thread::JoinHandle::join);
+        let _ = perception_thread.map(std::thread::JoinHandle::join);
+        // Keep /tf_static's writer alive to the end (transient local: late joiners get it).
+        drop(tf_static);
     })
     .await;
     Ok(())

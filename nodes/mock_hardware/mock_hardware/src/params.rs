@@ -2,6 +2,7 @@
 //! generated from [`Params::declare`].
 
 use epc_ros::{NodeParams, ParamSpec, ParamValues};
+use mock_hardware_core::perception::{FrontCameraConfig, TiltLaserConfig};
 use mock_hardware_core::{BaseMode, SimConfig};
 
 /// How the simulation is paced.
@@ -28,8 +29,14 @@ pub struct Params {
     pub report_period_s: f64,
     /// The mechanism to start hooked on; empty = none.
     pub mechanism: String,
+    /// With a mechanism: 0 = hooked at target 2; > 0 = standing this far further back (m).
+    pub start_back_m: f64,
     /// Publish the floor camera (with the omni base).
     pub floor_camera: bool,
+    /// The tilting laser's sweeps on `tilt_laser/points`, if enabled.
+    pub tilt_laser: Option<TiltLaserConfig>,
+    /// The front camera on `front_camera/image_raw`, if enabled.
+    pub front_camera: Option<FrontCameraConfig>,
 }
 
 impl NodeParams for Params {
@@ -46,7 +53,12 @@ impl NodeParams for Params {
             ParamSpec::double("initial_torso_m", d.initial_torso_position_m, "m", "Torso lift position at start (above its lower limit).").range(0.0, 0.8).read_only(),
             ParamSpec::double("report_period_s", 10.0, "s", "Period of the timing report in the log (wall time).").range(0.5, 3600.0),
             ParamSpec::bool("floor_camera", true, "With base_mode omni: render and publish the floor camera (floor_camera/image_raw, camera_info; 160 x 120 mono8 at 20 Hz sim time) in its own thread; false = no camera (no render cost).").read_only(),
+            ParamSpec::bool("tilt_laser", true, "Sweep the tilting laser (Hokuyo UTM-30LX class: 1081 beams over 270 deg at 40 Hz, sigma 10 mm, 1 % dropouts) and publish each sweep's cloud on tilt_laser/points (base_link) in its own thread; false = no laser (no cost).").read_only(),
+            ParamSpec::double("tilt_laser_sweep_s", TiltLaserConfig::default().sweep_duration_s, "s", "Duration of one laser sweep from -0.4 rad (up) to 0.8 rad (down) or back: one cloud per sweep.").range(0.5, 20.0).read_only(),
+            ParamSpec::bool("front_camera", true, "Render and publish the front camera (front_camera/image_raw rgb8 and camera_info; 320 x 240, 60 deg horizontal field of view) in the laser's thread; false = no camera (no render cost).").read_only(),
+            ParamSpec::double("front_camera_rate_hz", FrontCameraConfig::default().rate_hz, "Hz", "Front camera frame rate (sim time).").range(0.1, 30.0).read_only(),
             ParamSpec::string("mechanism", "", "Mechanism to start hooked on at target position 2: a name in urdf/mechanisms (e.g. right_door_1) or a URDF path; empty = none.").read_only(),
+            ParamSpec::double("start_back_m", 0.0, "m", "With a mechanism (here or in ~/reset): 0 = start hooked at target position 2; > 0 = the base this far further back, the arm in initial_position_deg (the start of an approach).").range(0.0, 3.0).read_only(),
         ]
     }
 
@@ -81,7 +93,20 @@ impl NodeParams for Params {
             sim,
             report_period_s: v.f64("report_period_s")?,
             mechanism: v.string("mechanism")?,
+            start_back_m: v.f64("start_back_m")?,
             floor_camera: v.bool("floor_camera")?,
+            tilt_laser: if v.bool("tilt_laser")? {
+                Some(TiltLaserConfig { sweep_duration_s: v.f64("tilt_laser_sweep_s")?, ..TiltLaserConfig::default() })
+            } else {
+                None
+            },
+            front_camera: if v.bool("front_camera")? {
+                let c = FrontCameraConfig { rate_hz: v.f64("front_camera_rate_hz")?, ..FrontCameraConfig::default() };
+                c.validate().map_err(|e| e.to_string())?;
+                Some(c)
+            } else {
+                None
+            },
         })
     }
 }

@@ -1,7 +1,7 @@
 //! The simulation-control services' requests (`~/reset`, `~/apply_wrench`), checked and carried
 //! out on the simulation between two steps; each refusal says why and changes nothing.
 
-use mock_hardware_core::{hooked_simulation, load_mechanism, Simulation, TargetPosition};
+use mock_hardware_core::{hooked_simulation, load_mechanism, standing_back_simulation, Simulation, TargetPosition};
 use msg_conversions::first_non_finite;
 use msg_conversions::time::duration_s;
 use nalgebra::Vector3;
@@ -11,13 +11,18 @@ use crate::Params;
 
 /// The simulation hooked on `mechanism` (a name in `urdf/mechanisms` or a path) at target
 /// position 2 with the hook its file names, or without a mechanism (empty).
-pub fn build_sim(cfg: &mock_hardware_core::SimConfig, mechanism: &str) -> Result<Simulation, String> {
+pub fn build_sim(cfg: &mock_hardware_core::SimConfig, mechanism: &str, back_m: f64) -> Result<Simulation, String> {
     if mechanism.is_empty() {
         return Simulation::new(cfg.clone()).map_err(|e| e.to_string());
     }
     let spec = load_mechanism(mechanism).map_err(|e| e.to_string())?;
     let model = RobotModel::epc_robot().map_err(|e| e.to_string())?;
     let hook = spec.hook;
+    if back_m > 0.0 {
+        let (sim, _) = standing_back_simulation(&model, cfg, spec, hook, &TargetPosition::TARGET_2, back_m)
+            .map_err(|e| e.to_string())?;
+        return Ok(sim);
+    }
     let (sim, _) = hooked_simulation(&model, cfg, spec, hook, &TargetPosition::TARGET_2).map_err(|e| e.to_string())?;
     Ok(sim)
 }
@@ -77,8 +82,16 @@ pub fn reset(
         if req.seed != 0 {
             cfg.seed = req.seed;
         }
-        *sim = build_sim(&cfg, name)?;
-        return Ok(format!("hooked on `{name}` at target position 2, seed {}", sim.config().seed));
+        *sim = build_sim(&cfg, name, params.start_back_m)?;
+        return Ok(if params.start_back_m > 0.0 {
+            format!(
+                "standing {} m back from `{name}` (target position 2), seed {}",
+                params.start_back_m,
+                sim.config().seed
+            )
+        } else {
+            format!("hooked on `{name}` at target position 2, seed {}", sim.config().seed)
+        });
     }
     let mut q = params.sim.initial_position_rad;
     let mut torso = params.sim.initial_torso_position_m;
