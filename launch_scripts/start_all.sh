@@ -8,6 +8,8 @@
 # instead), with the base fixed the simulation's ground truth (`odom:=ground_truth/odom`). Runs until SIGINT or SIGTERM, then stops
 # the nodes it started, by PID. Logs go to $EPC_LOG_DIR (default out/logs); the workspace map is
 # cached in $EPC_CACHE_DIR (default out/cache), shared by base_controller and cep_controller.
+# click_ui (the click-to-3D interface: ~/pixel_to_point, clicked_point) runs beside them on
+# mock_hardware's front camera and tilting laser.
 #   usage: [EPC_BASE=moving|fixed] launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.
 # DDS: run it inside launch_scripts/netns_run.sh to keep traffic on a private loopback.
@@ -21,7 +23,7 @@ base="${EPC_BASE:-moving}"
 logs="${EPC_LOG_DIR:-$repo/out/logs}"
 cache="${EPC_CACHE_DIR:-$repo/out/cache}"
 mkdir -p "$logs" "$cache"
-nodes=(mock_hardware arm_impedance kinematics_estimator cep_controller)
+nodes=(mock_hardware arm_impedance kinematics_estimator cep_controller click_ui)
 case "$base" in
   moving) nodes+=(base_controller visual_odometry); odom="${EPC_ODOM:-odom}"; mode=omni; coordinate=true ;;
   fixed) odom=ground_truth/odom; mode=fixed; coordinate=false ;;
@@ -57,6 +59,7 @@ fi
 "$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
 "$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" \
   >"$logs/cep_controller.log" 2>&1 & pids+=($!)
+"$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)
 echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom): PIDs ${pids[*]}; logs in $logs"
 wait -n "${pids[@]}" || true
 echo "a node exited; stopping the others" >&2

@@ -30,6 +30,7 @@ pub fn tables() -> Vec<(&'static str, String)> {
         ("kinematics_estimator", markdown_table::<kinematics_estimator::Params>()),
         ("mock_hardware", markdown_table::<mock_hardware::Params>()),
         ("visual_odometry", markdown_table::<visual_odometry::Params>()),
+        ("click_ui", markdown_table::<click_ui::Params>()),
         ("epc_echo", markdown_table::<epc_echo::EchoParams>()),
     ]
 }

@@ -1,0 +1,294 @@
+//! `click_ui`: the handle click-to-3D interface of the paper (sec. II-A: "the user clicks on a
+//! location in an image from the robot's camera; the 3D location is the point in the tilting
+//! laser's point cloud closest to the ray through that pixel") as a ROS 2 node.
+//!
+//! It keeps the newest front camera intrinsics (`front_camera/camera_info`), the newest laser
+//! cloud (`tilt_laser/points`) and the transform tree (`/tf`, `/tf_static`); `~/pixel_to_point`
+//! (epc_msgs/PixelToPoint) turns a pixel into the cloud's point at its ray
+//! (`click_ui_core::pick`: the camera's optical frame registered with the cloud's frame through
+//! tf) and, when asked, publishes it on `clicked_point` (geometry_msgs/PointStamped, RViz's
+//! convention); a point RViz's "Publish Point" tool sends on `/clicked_point` is taken as the
+//! selected handle too and published on `clicked_point`. Interfaces and parameters:
+//! `docs/nodes/click_ui.md`.
+//!
+//! Input policy: a camera_info the rule refuses (`msg_conversions::pinhole_intrinsics`), a cloud
+//! the PointCloud2 rule refuses (`msg_conversions::xyz_points`), a transform the TF rule refuses
+//! and a non-finite or frameless `/clicked_point` are logged (`rejected input: ...`) and dropped:
+//! the last good ones stay. A pick is refused with the reason when there is no camera_info, no
+//! cloud, a stale cloud (`max_cloud_age_s`) or a stale `/tf` transform on the chain
+//! (`max_tf_age_s`), no chain between the camera and the cloud, a pixel outside the image or no
+//! cloud point near the ray; nothing is published then.
+
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+
+pub mod params;
+
+use std::sync::{Arc, Mutex};
+
+use click_ui_core::{pick, Intrinsics, TransformTree};
+use epc_msgs::epc_msgs::srv::{PixelToPoint, PixelToPointResponse};
+use epc_msgs::geometry_msgs::msg::PointStamped;
+use epc_msgs::sensor_msgs::msg::{CameraInfo, PointCloud2};
+use epc_msgs::tf2_msgs::msg::TFMessage;
+use epc_ros::guard::InputGuard;
+use epc_ros::log::Logger;
+use epc_ros::{lock, qos, EpcNode, RosClock};
+use futures::StreamExt;
+use msg_conversions::time::{header, stamp_ns};
+use msg_conversions::{first_non_finite, pinhole_intrinsics, point_msg, transform_from_msg, xyz_points};
+use nalgebra::Point3;
+
+pub use params::Params;
+
+/// The newest cloud.
+struct Cloud {
+    points: Vec<Point3<f32>>,
+    frame: String,
+    stamp_ns: i64,
+}
+
+/// What the node knows.
+#[derive(Default)]
+struct State {
+    intrinsics: Option<Intrinsics>,
+    cloud: Option<Cloud>,
+    tf: TransformTree,
+}
+
+/// A pick's answer, or why there is none.
+fn answer(
+    state: &State,
+    params: &Params,
+    now_ns: i64,
+    u: f64,
+    v: f64,
+) -> Result<(PointStamped, click_ui_core::Pick), String> {
+    let k = state.intrinsics.ok_or("no camera_info received yet on front_camera/camera_info")?;
+    let cloud = state.cloud.as_ref().ok_or("no cloud received yet on tilt_laser/points")?;
+    let age_s = (now_ns - cloud.stamp_ns) as f64 * 1e-9;
+    if age_s > params.max_cloud_age_s {
+        // Sim-time stamps against the wall clock differ by decades: say which setting is off.
+        let hint = if age_s > 1e6 { " (its stamps are sim time: is use_sim_time set?)" } else { "" };
+        return Err(format!("the cloud is stale: {age_s:.1} s old (max_cloud_age_s {}){hint}", params.max_cloud_age_s));
+    }
+    let l = state.tf.lookup(&cloud.frame, &params.camera_frame).map_err(|e| e.to_string())?;
+    if let Some(stamp) = l.oldest_dynamic_stamp_ns {
+        let tf_age_s = (now_ns - stamp) as f64 * 1e-9;
+        if tf_age_s > params.max_tf_age_s {
+            return Err(format!(
+                "the transform {} -> {} is stale: {tf_age_s:.1} s old (max_tf_age_s {})",
+                cloud.frame, params.camera_frame, params.max_tf_age_s
+            ));
+        }
+    }
+    let p = pick(u, v, &k, &l.target_from_source, &cloud.points, &params.pick).map_err(|e| e.to_string())?;
+    Ok((PointStamped { header: header(cloud.stamp_ns, &cloud.frame), point: point_msg(&p.point) }, p))
+}
+
+fn spawn_camera_info(node: &mut EpcNode<Params>, state: Arc<Mutex<State>>) -> anyhow::Result<()> {
+    let infos = node.subscription::<CameraInfo>("front_camera/camera_info", qos::sensor())?;
+    let mut guard = InputGuard::new(&node.resolve("front_camera/camera_info")?.to_string());
+    let (logger, frame) = (node.logger(), node.params().camera_frame.clone());
+    tokio::spawn(async move {
+        let mut stream = Box::pin(infos.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("camera_info_rx", "front_camera/camera_info: cannot read sample");
+                continue;
+            };
+            let Some(c) = guard.admit(pinhole_intrinsics(&msg, &frame), |t| {
+                logger.warn(&format!("{t} (keeping the last intrinsics)"))
+            }) else {
+                continue;
+            };
+            let k = Intrinsics {
+                width_px: c.width_px,
+                height_px: c.height_px,
+                fx_px: c.fx_px,
+                fy_px: c.fy_px,
+                cx_px: c.cx_px,
+                cy_px: c.cy_px,
+            };
+            let first = lock(&state).intrinsics.replace(k).is_none();
+            if first {
+                logger.info(&format!(
+                    "camera_info: {} x {} px, fx {:.2}, fy {:.2}",
+                    k.width_px, k.height_px, k.fx_px, k.fy_px
+                ));
+            }
+        }
+    });
+    Ok(())
+}
+
+fn spawn_cloud(node: &mut EpcNode<Params>, state: Arc<Mutex<State>>) -> anyhow::Result<()> {
+    let clouds = node.subscription::<PointCloud2>("tilt_laser/points", qos::reliable_depth(2))?;
+    let mut guard = InputGuard::new(&node.resolve("tilt_laser/points")?.to_string());
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(clouds.async_stream());
+        let mut first = true;
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("cloud_rx", "tilt_laser/points: cannot read sample");
+                continue;
+            };
+            let read = xyz_points(&msg).and_then(|p| {
+                stamp_ns(&msg.header).map(|s| (p, s)).ok_or(msg_conversions::InputError::WrongValue {
+                    field: "header.stamp".into(),
+                    got: format!("{:?}", msg.header.stamp),
+                    expected: "a valid time".into(),
+                })
+            });
+            let Some((points, stamp)) = guard.admit(read, |t| logger.warn(&format!("{t} (keeping the last cloud)")))
+            else {
+                continue;
+            };
+            if first {
+                logger.info(&format!("first cloud: {} points in {}", points.points.len(), msg.header.frame_id));
+                first = false;
+            }
+            lock(&state).cloud =
+                Some(Cloud { points: points.points, frame: msg.header.frame_id.clone(), stamp_ns: stamp });
+        }
+    });
+    Ok(())
+}
+
+fn spawn_tf(
+    node: &mut EpcNode<Params>,
+    state: Arc<Mutex<State>>,
+    topic: &'static str,
+    is_static: bool,
+) -> anyhow::Result<()> {
+    let qos = if is_static { qos::latched() } else { qos::reliable_depth(100) };
+    let sub = node.subscription::<TFMessage>(topic, qos)?;
+    let mut guard = InputGuard::new(topic);
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(sub.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("tf_rx", &format!("{topic}: cannot read sample"));
+                continue;
+            };
+            let mut s = lock(&state);
+            for t in &msg.transforms {
+                let Some(t) = guard.admit(transform_from_msg(t), |r| logger.warn(&format!("{r} (transform dropped)")))
+                else {
+                    continue;
+                };
+                if let Err(e) = s.tf.set(&t.parent, &t.child, t.parent_from_child, t.stamp_ns, is_static) {
+                    logger.warn_throttled("tf_loop", &format!("{topic}: {e} (transform dropped)"));
+                }
+            }
+        }
+    });
+    Ok(())
+}
+
+fn spawn_rviz_clicks(node: &mut EpcNode<Params>, out: Arc<ros2_client::Publisher<PointStamped>>) -> anyhow::Result<()> {
+    let clicks = node.subscription::<PointStamped>("/clicked_point", qos::reliable())?;
+    let mut guard = InputGuard::new("/clicked_point");
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(clicks.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("click_rx", "/clicked_point: cannot read sample");
+                continue;
+            };
+            let checked = match (first_non_finite(&msg), msg.header.frame_id.is_empty()) {
+                (Some((field, value)), _) => Err(format!("field `{field}` is {value} (not finite)")),
+                (None, true) => Err("field `header.frame_id` is empty".to_string()),
+                (None, false) => Ok(()),
+            };
+            if guard.admit(checked, |t| logger.warn(&format!("{t} (click dropped)"))).is_none() {
+                continue;
+            }
+            let p = &msg.point;
+            logger
+                .info(&format!("handle from RViz: ({:.3}, {:.3}, {:.3}) m in {}", p.x, p.y, p.z, msg.header.frame_id));
+            if let Err(e) = out.async_publish(msg).await {
+                logger.warn_throttled("clicked_pub", &format!("cannot publish clicked_point: {e:?}"));
+            }
+        }
+    });
+    Ok(())
+}
+
+fn spawn_service(
+    node: &mut EpcNode<Params>,
+    state: Arc<Mutex<State>>,
+    out: Arc<ros2_client::Publisher<PointStamped>>,
+    clock: RosClock,
+    logger: Logger,
+) -> anyhow::Result<()> {
+    let server = node.service_server::<PixelToPoint>("~/pixel_to_point")?;
+    let store = node.param_store();
+    tokio::spawn(epc_ros::service::serve::<PixelToPoint, _, _>(
+        server,
+        logger.clone(),
+        "~/pixel_to_point".into(),
+        move |req| {
+            let (state, out, logger, params) = (Arc::clone(&state), Arc::clone(&out), logger.clone(), store.snapshot());
+            let now = clock.now_ns();
+            async move {
+                let result = answer(&lock(&state), &params, now, req.u, req.v);
+                match result {
+                    Ok((point, p)) => {
+                        let message = format!(
+                        "pixel ({}, {}) -> ({:.3}, {:.3}, {:.3}) m in {}, {:.3} m away, {:.1} mm off the ray, {} points",
+                        req.u, req.v, p.point.x, p.point.y, p.point.z, point.header.frame_id, p.range_m, p.ray_distance_m * 1e3, p.support
+                    );
+                        logger.info(&format!("~/pixel_to_point: {message}"));
+                        if req.publish {
+                            if let Err(e) = out.async_publish(point.clone()).await {
+                                logger.warn_throttled("clicked_pub", &format!("cannot publish clicked_point: {e:?}"));
+                            }
+                        }
+                        PixelToPointResponse {
+                            success: true,
+                            message,
+                            point,
+                            range: p.range_m,
+                            ray_distance: p.ray_distance_m,
+                            support: p.support as u32,
+                        }
+                    }
+                    Err(message) => {
+                        logger.warn(&format!("~/pixel_to_point: pixel ({}, {}) refused: {message}", req.u, req.v));
+                        PixelToPointResponse { success: false, message, ..Default::default() }
+                    }
+                }
+            }
+        },
+    ));
+    Ok(())
+}
+
+/// Runs the node until SIGINT or SIGTERM.
+pub async fn run() -> anyhow::Result<()> {
+    let mut node = EpcNode::<Params>::from_env("click_ui")?;
+    let logger = node.logger();
+    let state = Arc::new(Mutex::new(State::default()));
+    let out = Arc::new(node.publisher::<PointStamped>("clicked_point", qos::reliable())?);
+    spawn_camera_info(&mut node, Arc::clone(&state))?;
+    spawn_cloud(&mut node, Arc::clone(&state))?;
+    spawn_tf(&mut node, Arc::clone(&state), "/tf", false)?;
+    spawn_tf(&mut node, Arc::clone(&state), "/tf_static", true)?;
+    spawn_rviz_clicks(&mut node, Arc::clone(&out))?;
+    let clock = node.clock();
+    spawn_service(&mut node, Arc::clone(&state), out, clock, logger.clone())?;
+    logger.info(&format!(
+        "ready: {} (use_sim_time={}, camera {}, pick {:?})",
+        node.fully_qualified_name(),
+        node.clock().is_sim(),
+        node.params().camera_frame,
+        node.params().pick.method
+    ));
+    node.shutdown().wait().await;
+    logger.info("shutting down");
+    Ok(())
+}

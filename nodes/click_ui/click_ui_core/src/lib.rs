@@ -1,0 +1,420 @@
+//! `click_ui_core`: the click-to-3D pick of the handle interface (A. Jain and C. C. Kemp,
+//! "Pulling Open Doors and Drawers: Coordinating an Omni-directional Base and a Compliant Arm
+//! with Equilibrium Point Control", ICRA 2010, sec. II-A: "the user clicks on a location in an
+//! image from the robot's camera ... the 3D location is the point in the tilting laser's point
+//! cloud closest to the ray through that pixel") and the surface normal the approach aligns the
+//! base with (sec. III: "aligned parallel to the surface", its normal from a plane fit to the
+//! cloud around the handle).
+//!
+//! Pure: a pixel, the camera's intrinsics, the camera's pose in the cloud's frame and the cloud
+//! in, a point (or why there is none) out. No ROS, no clock.
+//!
+//! # Frames and units
+//! The camera's optical frame is REP-103's: z forward (the optical axis), x right, y down; pixel
+//! (u, v) has its centre at whole numbers (OpenCV's convention, as sensor_msgs/CameraInfo's K).
+//! The cloud and the answer are in the cloud's frame (`base_link` for the mock laser). Metres.
+//!
+//! # The pick ([`pick`])
+//! 1. The ray through (u, v): `d = normalize(((u - cx) / fx, (v - cy) / fy, 1))` in the optical
+//!    frame, rotated into the cloud's frame; its origin is the camera centre.
+//! 2. Candidates: points in front of the camera (along-ray distance > `min_range_m`) whose
+//!    perpendicular distance to the ray is within `max_ray_distance_m` plus
+//!    `ray_distance_per_m` x their range (a cone: the cloud's spacing grows with range).
+//! 3. The answer, by [`PickMethod`]:
+//!    - [`PickMethod::Nearest`], the paper's: the candidate closest to the ray. With the laser's
+//!      10 mm range noise this point is off the surface by that noise, and at a handle's edge
+//!      it may be a wall point behind it.
+//!    - [`PickMethod::RayMedian`] (ours, the default): the `k_nearest` candidates closest to the
+//!      ray (the points the pixel sees), and the point *on the ray* at the median of their
+//!      along-ray distances: the noise is averaged, an occasional point of the surface behind is
+//!      outvoted, and the answer lies on the ray the user clicked. `tests/click_to_3d.rs` of
+//!      `composition` measures both on the ten mechanisms.
+
+// Product code: no bare unwrap() (an error carries its context); tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used))]
+#![warn(missing_docs)]
+
+pub mod tf_tree;
+
+use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Unit, Vector3};
+
+pub use tf_tree::{Lookup, TfError, TransformTree};
+
+/// Pinhole intrinsics (px), as sensor_msgs/CameraInfo's K without distortion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrinsics {
+    /// Image width (px).
+    pub width_px: u32,
+    /// Image height (px).
+    pub height_px: u32,
+    /// Focal length along x (px).
+    pub fx_px: f64,
+    /// Focal length along y (px).
+    pub fy_px: f64,
+    /// Principal point x (px).
+    pub cx_px: f64,
+    /// Principal point y (px).
+    pub cy_px: f64,
+}
+
+impl Intrinsics {
+    /// The unit ray through pixel (u, v) in the optical frame.
+    pub fn ray(&self, u_px: f64, v_px: f64) -> Unit<Vector3<f64>> {
+        Unit::new_normalize(Vector3::new((u_px - self.cx_px) / self.fx_px, (v_px - self.cy_px) / self.fy_px, 1.0))
+    }
+
+    /// The pixel a point of the optical frame projects to, if it lies in front of the camera.
+    pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
+        (p.z > 1e-9).then(|| (self.cx_px + self.fx_px * p.x / p.z, self.cy_px + self.fy_px * p.y / p.z))
+    }
+
+    fn check(&self) -> Result<(), PickError> {
+        let ok = [self.fx_px, self.fy_px, self.cx_px, self.cy_px].iter().all(|v| v.is_finite())
+            && self.fx_px > 0.0
+            && self.fy_px > 0.0
+            && self.width_px > 0
+            && self.height_px > 0;
+        if ok {
+            Ok(())
+        } else {
+            Err(PickError::BadIntrinsics { reason: format!("{self:?}") })
+        }
+    }
+}
+
+/// How the pick searches (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PickParams {
+    /// Perpendicular distance from the ray within which a point is a candidate, at range 0 (m).
+    pub max_ray_distance_m: f64,
+    /// ... growing by this much per metre of range (m/m).
+    pub ray_distance_per_m: f64,
+    /// Points nearer the camera than this are ignored (m).
+    pub min_range_m: f64,
+    /// How the answer is formed from the candidates.
+    pub method: PickMethod,
+    /// [`PickMethod::RayMedian`]: how many of the candidates closest to the ray vote.
+    pub k_nearest: usize,
+}
+
+/// How [`pick`] forms its answer (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PickMethod {
+    /// The cloud point closest to the ray (the paper, sec. II-A).
+    Nearest,
+    /// The point on the ray at the median range of the `k_nearest` points closest to it.
+    RayMedian,
+}
+
+impl Default for PickParams {
+    fn default() -> Self {
+        // The mock laser's sweep puts ~7.5 mm between scan lines at 1 m and 4.4 mm between
+        // beams: 1 cm + 1 cm per metre finds several points on a 16 mm bar at 1-2 m.
+        Self {
+            max_ray_distance_m: 0.01,
+            ray_distance_per_m: 0.01,
+            min_range_m: 0.2,
+            method: PickMethod::RayMedian,
+            k_nearest: 5,
+        }
+    }
+}
+
+/// The picked point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pick {
+    /// The point, in the cloud's frame (m).
+    pub point: Point3<f64>,
+    /// Its distance from the camera centre (m).
+    pub range_m: f64,
+    /// Perpendicular distance from the pixel's ray of the point used ([`PickMethod::Nearest`])
+    /// or of the median voter ([`PickMethod::RayMedian`]) (m).
+    pub ray_distance_m: f64,
+    /// Candidates that formed the answer (1 for [`PickMethod::Nearest`]).
+    pub support: usize,
+}
+
+/// Why a pixel gives no point.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PickError {
+    /// The pixel is outside the image or not finite.
+    #[error("pixel ({u_px}, {v_px}) is outside the {width_px} x {height_px} image")]
+    PixelOutside {
+        /// u (px).
+        u_px: f64,
+        /// v (px).
+        v_px: f64,
+        /// Image width.
+        width_px: u32,
+        /// Image height.
+        height_px: u32,
+    },
+    /// The intrinsics cannot form a ray.
+    #[error("camera intrinsics unusable: {reason}")]
+    BadIntrinsics {
+        /// What is wrong.
+        reason: String,
+    },
+    /// The cloud has no point in front of the camera near the ray.
+    #[error("no cloud point within {max_distance_m:.3} m of the ray (of {points} points, the nearest is {nearest_m:.3} m from it)")]
+    NoPointNearRay {
+        /// The search radius at the nearest point's range (m).
+        max_distance_m: f64,
+        /// The nearest point's perpendicular distance (m); infinite without points in front.
+        nearest_m: f64,
+        /// Points searched.
+        points: usize,
+    },
+}
+
+/// The point of `cloud` the pixel (u, v) shows (module docs): `cloud_from_optical` is the
+/// camera's optical frame in the cloud's frame.
+pub fn pick(
+    u_px: f64,
+    v_px: f64,
+    intrinsics: &Intrinsics,
+    cloud_from_optical: &Isometry3<f64>,
+    cloud: &[Point3<f32>],
+    params: &PickParams,
+) -> Result<Pick, PickError> {
+    intrinsics.check()?;
+    let (w, h) = (intrinsics.width_px as f64, intrinsics.height_px as f64);
+    if !(u_px.is_finite() && v_px.is_finite() && (-0.5..w - 0.5).contains(&u_px) && (-0.5..h - 0.5).contains(&v_px)) {
+        return Err(PickError::PixelOutside {
+            u_px,
+            v_px,
+            width_px: intrinsics.width_px,
+            height_px: intrinsics.height_px,
+        });
+    }
+    let origin = Point3::from(cloud_from_optical.translation.vector);
+    let dir = cloud_from_optical.rotation * intrinsics.ray(u_px, v_px);
+    let mut candidates: Vec<(f64, f64, Point3<f64>)> = Vec::new(); // (along, perpendicular, point)
+    let mut nearest = (f64::INFINITY, 0.0);
+    for p in cloud {
+        let p = p.cast::<f64>();
+        let op = p - origin;
+        let along = op.dot(&dir);
+        if along <= params.min_range_m {
+            continue;
+        }
+        let perp = (op - dir.as_ref() * along).norm();
+        let limit = params.max_ray_distance_m + params.ray_distance_per_m * along;
+        if perp < nearest.0 {
+            nearest = (perp, limit);
+        }
+        if perp <= limit {
+            candidates.push((along, perp, p));
+        }
+    }
+    if candidates.is_empty() {
+        return Err(PickError::NoPointNearRay { max_distance_m: nearest.1, nearest_m: nearest.0, points: cloud.len() });
+    }
+    candidates.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let (point, perp, support) = match params.method {
+        PickMethod::Nearest => (candidates[0].2, candidates[0].1, 1),
+        PickMethod::RayMedian => {
+            let voters = &candidates[..params.k_nearest.max(1).min(candidates.len())];
+            let mut along: Vec<f64> = voters.iter().map(|c| c.0).collect();
+            along.sort_by(f64::total_cmp);
+            let median = if along.len() % 2 == 1 {
+                along[along.len() / 2]
+            } else {
+                0.5 * (along[along.len() / 2 - 1] + along[along.len() / 2])
+            };
+            (origin + dir.as_ref() * median, voters[voters.len() / 2].1, voters.len())
+        }
+    };
+    Ok(Pick { point, range_m: (point - origin).norm(), ray_distance_m: perp, support })
+}
+
+/// A plane fitted to points: its centroid, unit normal, and the RMS distance of the points used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    /// Centroid of the points used (m).
+    pub centroid: Point3<f64>,
+    /// Unit normal, oriented towards `towards` of [`fit_plane_around`].
+    pub normal: Unit<Vector3<f64>>,
+    /// RMS distance of the points from the plane (m).
+    pub rms_m: f64,
+    /// Points used (after the trimming).
+    pub points: usize,
+}
+
+/// Why no plane.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlaneError {
+    /// Too few points in the annulus.
+    #[error("{found} cloud points between {inner_m} m and {outer_m} m of the handle; a plane needs {needed}")]
+    TooFewPoints {
+        /// Points found.
+        found: usize,
+        /// Needed.
+        needed: usize,
+        /// Inner radius (m).
+        inner_m: f64,
+        /// Outer radius (m).
+        outer_m: f64,
+    },
+}
+
+/// The surface around a handle (sec. III: the approach aligns the base parallel to it): a
+/// least-squares plane (the eigenvector of the smallest eigenvalue of the points' scatter) through
+/// the cloud's points between `inner_m` and `outer_m` of `handle`, refitted twice without the
+/// points more than 3 RMS (at least 1 cm) off it (the bar and its posts stand off the surface),
+/// with the normal oriented towards `towards` (the robot).
+pub fn fit_plane_around(
+    cloud: &[Point3<f32>],
+    handle: &Point3<f64>,
+    inner_m: f64,
+    outer_m: f64,
+    towards: &Point3<f64>,
+) -> Result<Plane, PlaneError> {
+    const NEEDED: usize = 20;
+    let near: Vec<Point3<f64>> = cloud
+        .iter()
+        .map(|p| p.cast::<f64>())
+        .filter(|p| {
+            let d = (p - handle).norm();
+            d >= inner_m && d <= outer_m
+        })
+        .collect();
+    if near.len() < NEEDED {
+        return Err(PlaneError::TooFewPoints { found: near.len(), needed: NEEDED, inner_m, outer_m });
+    }
+    // Least squares, then two refits without the points more than 3 RMS (at least 1 cm) off the
+    // plane: the handle's bar and posts stand 3-5 cm off the surface along their whole length.
+    let mut used = near;
+    let mut plane = least_squares_plane(&used, towards);
+    for _ in 0..2 {
+        let keep = (3.0 * plane.rms_m).max(0.01);
+        let inliers: Vec<Point3<f64>> =
+            used.iter().copied().filter(|p| (p - plane.centroid).dot(&plane.normal).abs() <= keep).collect();
+        if inliers.len() < NEEDED || inliers.len() == used.len() {
+            break;
+        }
+        used = inliers;
+        plane = least_squares_plane(&used, towards);
+    }
+    Ok(plane)
+}
+
+fn least_squares_plane(points: &[Point3<f64>], towards: &Point3<f64>) -> Plane {
+    let n = points.len() as f64;
+    let centroid = Point3::from(points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
+    let scatter: Matrix3<f64> = points.iter().map(|p| (p - centroid) * (p - centroid).transpose()).sum();
+    let eig = SymmetricEigen::new(scatter);
+    let (i, _) =
+        eig.eigenvalues.iter().enumerate().fold((0, f64::INFINITY), |m, (i, &v)| if v < m.1 { (i, v) } else { m });
+    let mut normal = eig.eigenvectors.column(i).into_owned();
+    if normal.dot(&(towards - centroid)) < 0.0 {
+        normal = -normal;
+    }
+    let normal = Unit::new_normalize(normal);
+    let rms_m = (points.iter().map(|p| (p - centroid).dot(&normal).powi(2)).sum::<f64>() / n).sqrt();
+    Plane { centroid, normal, rms_m, points: points.len() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Rotation3, Translation3, UnitQuaternion};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn intrinsics() -> Intrinsics {
+        Intrinsics { width_px: 320, height_px: 240, fx_px: 277.0, fy_px: 277.0, cx_px: 159.5, cy_px: 119.5 }
+    }
+
+    /// The camera at (0, 0, 1) looking along +x of the cloud frame (z_opt = +x, x_opt = -y, y_opt = -z).
+    fn camera() -> Isometry3<f64> {
+        let r = Rotation3::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
+        Isometry3::from_parts(Translation3::new(0.0, 0.0, 1.0), UnitQuaternion::from_rotation_matrix(&r))
+    }
+
+    /// A wall at x = 1.5 sampled every 5 mm with 1 cm noise along x, and a bar (radius 8 mm,
+    /// vertical, at y = 0.1, z 0.9..1.1) 4.5 cm in front of it.
+    fn scene(rng: &mut ChaCha8Rng) -> (Vec<Point3<f32>>, Point3<f64>) {
+        let mut pts = Vec::new();
+        for iy in -100..100 {
+            for iz in 0..100 {
+                let (y, z) = (iy as f64 * 0.005, 0.75 + iz as f64 * 0.005);
+                pts.push(Point3::new(1.5 + 0.01 * (rng.random::<f64>() - 0.5), y, z).cast::<f32>());
+            }
+        }
+        let bar = Point3::new(1.5 - 0.045, 0.1, 1.0);
+        for iz in 0..40 {
+            for a in [-0.5f64, 0.0, 0.5] {
+                let z = 0.9 + iz as f64 * 0.005;
+                pts.push(Point3::new(bar.x - 0.008 * a.cos(), bar.y + 0.008 * a.sin(), z).cast::<f32>());
+            }
+        }
+        (pts, bar)
+    }
+
+    #[test]
+    fn a_click_on_the_bar_picks_the_bar_not_the_wall_behind() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (cloud, bar) = scene(&mut rng);
+        let cam = camera();
+        let (u, v) = intrinsics().project(&(cam.inverse() * bar)).unwrap();
+        let p = pick(u, v, &intrinsics(), &cam, &cloud, &PickParams::default()).unwrap();
+        assert!((p.point - bar).norm() < 0.02, "{:?} vs {bar}", p.point);
+        assert!(p.point.x < 1.47, "on the bar's front, not the wall: {:?}", p.point);
+        assert!(p.support >= 1 && p.ray_distance_m < 0.02);
+        // A click beside the bar finds the wall.
+        let (u2, v2) = intrinsics().project(&(cam.inverse() * Point3::new(1.5, -0.2, 1.0))).unwrap();
+        let w = pick(u2, v2, &intrinsics(), &cam, &cloud, &PickParams::default()).unwrap();
+        assert!((w.point.x - 1.5).abs() < 0.01 && (w.point.y + 0.2).abs() < 0.02, "{:?}", w.point);
+    }
+
+    #[test]
+    fn a_click_on_empty_space_says_how_far_the_nearest_point_is() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let (cloud, _) = scene(&mut rng);
+        let err = pick(159.5, 5.0, &intrinsics(), &camera(), &cloud, &PickParams::default()).unwrap_err();
+        match err {
+            PickError::NoPointNearRay { nearest_m, points, .. } => {
+                assert!(nearest_m > 0.02 && points == cloud.len(), "{nearest_m}")
+            }
+            e => panic!("{e}"),
+        }
+        assert!(err.to_string().contains("no cloud point"), "{err}");
+        let empty = pick(100.0, 100.0, &intrinsics(), &camera(), &[], &PickParams::default()).unwrap_err();
+        assert!(matches!(empty, PickError::NoPointNearRay { points: 0, .. }));
+    }
+
+    #[test]
+    fn bad_pixels_and_intrinsics_are_refused() {
+        let cam = camera();
+        for (u, v) in [(-1.0, 10.0), (320.0, 10.0), (10.0, 240.0), (f64::NAN, 1.0)] {
+            let e = pick(u, v, &intrinsics(), &cam, &[], &PickParams::default()).unwrap_err();
+            assert!(matches!(e, PickError::PixelOutside { .. }), "{e}");
+        }
+        let bad = Intrinsics { fx_px: 0.0, ..intrinsics() };
+        assert!(matches!(
+            pick(1.0, 1.0, &bad, &cam, &[], &PickParams::default()),
+            Err(PickError::BadIntrinsics { .. })
+        ));
+    }
+
+    #[test]
+    fn the_plane_around_the_handle_is_the_wall_with_its_normal_towards_the_robot() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (cloud, bar) = scene(&mut rng);
+        let plane = fit_plane_around(&cloud, &bar, 0.06, 0.2, &Point3::origin()).unwrap();
+        assert!(plane.normal.x < -0.999, "{:?}", plane.normal);
+        assert!((plane.centroid.x - 1.5).abs() < 0.003);
+        assert!(plane.rms_m < 0.004, "uniform noise of 1 cm: rms {}", plane.rms_m);
+        let e = fit_plane_around(&cloud, &Point3::new(5.0, 5.0, 5.0), 0.06, 0.2, &Point3::origin()).unwrap_err();
+        assert!(e.to_string().contains("a plane needs"), "{e}");
+    }
+
+    #[test]
+    fn project_inverts_ray() {
+        let k = intrinsics();
+        let r = k.ray(12.0, 200.0);
+        let (u, v) = k.project(&Point3::from(r.into_inner() * 2.0)).unwrap();
+        assert!((u - 12.0).abs() < 1e-9 && (v - 200.0).abs() < 1e-9);
+    }
+}
