@@ -12,6 +12,9 @@ command -v python3.11 >/dev/null || command -v python3 >/dev/null || need+=(pyth
 # with libclang.
 [ -f /usr/include/opencv4/opencv2/core.hpp ] || need+=(libopencv-dev)
 ls /usr/lib/llvm-*/lib/libclang.so* >/dev/null 2>&1 || need+=(clang libclang-dev)
+# The click UI's browser test: Debian's Chromium and its WebDriver (selenium drives them).
+command -v chromium >/dev/null || need+=(chromium)
+command -v chromedriver >/dev/null || need+=(chromium-driver)
 if [ ${#need[@]} -gt 0 ]; then
   echo "[install_deps] apt-get install ${need[*]}"
   export DEBIAN_FRONTEND=noninteractive

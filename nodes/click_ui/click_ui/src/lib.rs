@@ -23,13 +23,15 @@
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
 
 pub mod params;
+mod web;
 
 use std::sync::{Arc, Mutex};
 
 use click_ui_core::{pick, Intrinsics, TransformTree};
+use epc_msgs::epc_msgs::action::OpenMechanism;
 use epc_msgs::epc_msgs::srv::{PixelToPoint, PixelToPointResponse};
 use epc_msgs::geometry_msgs::msg::PointStamped;
-use epc_msgs::sensor_msgs::msg::{CameraInfo, PointCloud2};
+use epc_msgs::sensor_msgs::msg::{CameraInfo, Image, PointCloud2};
 use epc_msgs::tf2_msgs::msg::TFMessage;
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
@@ -42,22 +44,23 @@ use nalgebra::Point3;
 pub use params::Params;
 
 /// The newest cloud.
-struct Cloud {
-    points: Vec<Point3<f32>>,
+pub(crate) struct Cloud {
+    pub(crate) points: Vec<Point3<f32>>,
     frame: String,
-    stamp_ns: i64,
+    pub(crate) stamp_ns: i64,
 }
 
 /// What the node knows.
 #[derive(Default)]
-struct State {
-    intrinsics: Option<Intrinsics>,
-    cloud: Option<Cloud>,
+pub(crate) struct State {
+    pub(crate) intrinsics: Option<Intrinsics>,
+    pub(crate) cloud: Option<Cloud>,
     tf: TransformTree,
+    pub(crate) web: web::WebState,
 }
 
 /// A pick's answer, or why there is none.
-fn answer(
+pub(crate) fn answer(
     state: &State,
     params: &Params,
     now_ns: i64,
@@ -120,6 +123,42 @@ fn spawn_camera_info(node: &mut EpcNode<Params>, state: Arc<Mutex<State>>) -> an
         }
     });
     Ok(())
+}
+
+/// `front_camera/image_raw` for the page: rgb8, tightly packed or padded rows.
+fn spawn_image(node: &mut EpcNode<Params>, state: Arc<Mutex<State>>) -> anyhow::Result<()> {
+    let images = node.subscription::<Image>("front_camera/image_raw", qos::sensor())?;
+    let mut guard = InputGuard::new(&node.resolve("front_camera/image_raw")?.to_string());
+    let logger = node.logger();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(images.async_stream());
+        while let Some(sample) = stream.next().await {
+            let Ok((msg, _)) = sample else {
+                logger.warn_throttled("image_rx", "front_camera/image_raw: cannot read sample");
+                continue;
+            };
+            let Some(frame) = guard.admit(rgb8_pixels(&msg), |t| logger.warn(&format!("{t} (keeping the last image)")))
+            else {
+                continue;
+            };
+            lock(&state).web.image = Some(frame);
+        }
+    });
+    Ok(())
+}
+
+/// The tightly packed pixels and stamp of an rgb8 image (its rows may be padded).
+fn rgb8_pixels(msg: &Image) -> Result<(u32, u32, Vec<u8>, i64), String> {
+    if msg.encoding != msg_conversions::RGB8 {
+        return Err(format!("field `encoding` is `{}`; expected `rgb8`", msg.encoding));
+    }
+    let (w, h, step) = (msg.width as usize, msg.height as usize, msg.step as usize);
+    if w == 0 || h == 0 || step < 3 * w || msg.data.len() != step * h {
+        return Err(format!("{} x {} px, step {}, {} bytes: inconsistent sizes", w, h, step, msg.data.len()));
+    }
+    let stamp = stamp_ns(&msg.header).ok_or("field `header.stamp` is zero")?;
+    let data = msg.data.chunks(step).flat_map(|row| row[..3 * w].iter().copied()).collect();
+    Ok((msg.width, msg.height, data, stamp))
 }
 
 fn spawn_cloud(node: &mut EpcNode<Params>, state: Arc<Mutex<State>>) -> anyhow::Result<()> {
@@ -279,14 +318,42 @@ pub async fn run() -> anyhow::Result<()> {
     spawn_tf(&mut node, Arc::clone(&state), "/tf", false)?;
     spawn_tf(&mut node, Arc::clone(&state), "/tf_static", true)?;
     spawn_rviz_clicks(&mut node, Arc::clone(&out))?;
+    spawn_image(&mut node, Arc::clone(&state))?;
     let clock = node.clock();
-    spawn_service(&mut node, Arc::clone(&state), out, clock, logger.clone())?;
+    spawn_service(&mut node, Arc::clone(&state), Arc::clone(&out), clock.clone(), logger.clone())?;
+    let params = node.params();
+    let page = if params.http_port > 0 {
+        let action = Arc::new(node.action_client::<OpenMechanism>("open_mechanism")?);
+        let web = web::Web {
+            state: Arc::clone(&state),
+            store: node.param_store(),
+            clock,
+            out,
+            action,
+            logger: logger.clone(),
+        };
+        let addr = format!("{}:{}", params.http_address, params.http_port);
+        let listener = tokio::net::TcpListener::bind(&addr)
+            .await
+            .map_err(|e| anyhow::anyhow!("http_address:http_port {addr}: cannot listen: {e}"))?;
+        let (log, shutdown) = (logger.clone(), node.shutdown());
+        tokio::spawn(async move {
+            let served =
+                axum::serve(listener, web::router(web)).with_graceful_shutdown(async move { shutdown.wait().await });
+            if let Err(e) = served.await {
+                log.error(&format!("web page server stopped: {e}"));
+            }
+        });
+        format!("page http://{addr}/")
+    } else {
+        "no page (http_port 0)".to_string()
+    };
     logger.info(&format!(
-        "ready: {} (use_sim_time={}, camera {}, pick {:?})",
+        "ready: {} (use_sim_time={}, camera {}, pick {:?}, {page})",
         node.fully_qualified_name(),
         node.clock().is_sim(),
-        node.params().camera_frame,
-        node.params().pick.method
+        params.camera_frame,
+        params.pick.method
     ));
     node.shutdown().wait().await;
     logger.info("shutting down");

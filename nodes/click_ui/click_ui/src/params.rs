@@ -15,6 +15,12 @@ pub struct Params {
     pub max_cloud_age_s: f64,
     /// A camera mount transform on `/tf` older than this is stale (s).
     pub max_tf_age_s: f64,
+    /// The page shows an image older than this as stale (s).
+    pub max_image_age_s: f64,
+    /// The web page's address and port; port 0 = no page.
+    pub http_address: String,
+    /// The web page's port.
+    pub http_port: u16,
 }
 
 fn method_name(m: PickMethod) -> &'static str {
@@ -35,6 +41,9 @@ impl NodeParams for Params {
             ParamSpec::double("ray_distance_per_m", d.ray_distance_per_m, "m/m", "The candidates' cone widens by this per metre of range (the cloud's spacing grows with range).").range(0.0, 0.5),
             ParamSpec::double("min_range_m", d.min_range_m, "m", "Cloud points nearer the camera than this are ignored (the robot's own body).").range(0.0, 10.0),
             ParamSpec::double("max_cloud_age_s", 10.0, "s", "A cloud older than this (the node's clock minus its stamp) is stale: a pick is refused.").range(0.0, 3600.0),
+            ParamSpec::double("max_image_age_s", 2.0, "s", "The page reports an image older than this as stale.").range(0.0, 3600.0),
+            ParamSpec::string("http_address", "127.0.0.1", "Address the web page is served on (loopback by default: the page commands the robot and has no authentication).").read_only(),
+            ParamSpec::integer("http_port", 8080, "", "Port of the web page; 0 = no page.").range(0.0, 65535.0).read_only(),
             ParamSpec::double("max_tf_age_s", 2.0, "s", "A /tf transform on the camera-cloud chain older than this is stale: a pick is refused (/tf_static never ages).").range(0.0, 3600.0),
         ]
     }
@@ -56,6 +65,9 @@ impl NodeParams for Params {
             camera_frame: v.string("camera_frame")?,
             max_cloud_age_s: v.f64("max_cloud_age_s")?,
             max_tf_age_s: v.f64("max_tf_age_s")?,
+            max_image_age_s: v.f64("max_image_age_s")?,
+            http_address: v.string("http_address")?,
+            http_port: v.i64("http_port")? as u16,
         })
     }
 }

@@ -1,11 +1,13 @@
 //! `perception_snapshot`: what the click UI's sensors see (paper sec. II-A). The robot stands
-//! 0.7 m back from the hooked start of target 2 in front of a mechanism; the front camera renders
+//! 0.7 m (`--back`) back from the hooked start of target 2 in front of a mechanism; the front camera renders
 //! one frame and the tilting laser sweeps once. Writes `<out>/<mechanism>_front_camera.png` (the
 //! image, 2x) and `<out>/<mechanism>_laser_on_camera.png` (the sweep's points projected into the
 //! image, coloured by range: the camera-laser registration through the URDF), and prints the
 //! point counts, the points near the true handle and the times.
 //!
-//! Usage: `perception_snapshot [MECHANISM] [--out DIR]` (default `right_door_1`, `docs/perception`).
+//! Usage: `perception_snapshot [MECHANISM] [--out DIR] [--back M]` (default `right_door_1`,
+//! `docs/perception`, 0.7 m; `--back 0` is the hooked start's base with the arm in its default
+//! posture).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -22,12 +24,17 @@ use robot_model::{frames, RobotModel};
 fn run() -> anyhow::Result<()> {
     let mut mechanism = "right_door_1".to_string();
     let mut out = PathBuf::from("docs/perception");
+    let mut back_m = 0.7;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => out = PathBuf::from(args.next().ok_or_else(|| anyhow::anyhow!("--out needs a directory"))?),
+            "--back" => {
+                let v = args.next().ok_or_else(|| anyhow::anyhow!("--back needs metres"))?;
+                back_m = v.parse().map_err(|e| anyhow::anyhow!("--back {v}: {e}"))?;
+            }
             "-h" | "--help" => {
-                println!("usage: perception_snapshot [MECHANISM] [--out DIR]");
+                println!("usage: perception_snapshot [MECHANISM] [--out DIR] [--back M]");
                 return Ok(());
             }
             m => mechanism = m.to_string(),
@@ -38,7 +45,7 @@ fn run() -> anyhow::Result<()> {
     let spec = load_mechanism(&mechanism)?;
     let (name, hook) = (spec.name.clone(), spec.hook);
     let (sim, world_from_grasp) =
-        standing_back_simulation(&model, &SimConfig::default(), spec, hook, &TargetPosition::TARGET_2, 0.7)?;
+        standing_back_simulation(&model, &SimConfig::default(), spec, hook, &TargetPosition::TARGET_2, back_m)?;
     let grasp = Point3::from(world_from_grasp.translation.vector);
 
     let t0 = Instant::now();
