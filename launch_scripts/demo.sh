@@ -17,7 +17,7 @@ file="$repo/urdf/mechanisms/$mechanism.urdf"
 hook="${2:-$(sed -n 's/.*<epc_mechanism[^>]* hook="\([a-z]*\)".*/\1/p' "$file" | head -n 1)}"
 bash launch_scripts/install_deps.sh
 bash launch_scripts/setup_python.sh "$repo/.venv"
-cargo build --locked -p mock_hardware -p arm_impedance -p kinematics_estimator -p cep_controller -p base_controller -p visual_odometry
+cargo build --locked -p mock_hardware -p arm_impedance -p kinematics_estimator -p cep_controller -p base_controller -p visual_odometry -p click_ui
 export AMENT_PREFIX_PATH="$repo/.venv" EPC_LOG_DIR="$repo/out/logs"
 echo "== opening $mechanism with the hook $hook, base ${EPC_BASE:-moving} (logs in out/logs)"
 bash launch_scripts/netns_run.sh bash -c '

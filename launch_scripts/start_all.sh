@@ -10,11 +10,20 @@
 # cached in $EPC_CACHE_DIR (default out/cache), shared by base_controller and cep_controller.
 # click_ui (the click-to-3D interface: ~/pixel_to_point, clicked_point) runs beside them on
 # mock_hardware's front camera and tilting laser.
-#   usage: [EPC_BASE=moving|fixed] launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
+#   usage: [EPC_BASE=moving|fixed] [EPC_NAMESPACE=/robot1] [EPC_HOST_NETWORK=1] \
+#          launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.
-# DDS: run it inside launch_scripts/netns_run.sh to keep traffic on a private loopback.
+# EPC_NAMESPACE: a ROS namespace for every node (`-r __ns:=...`); /tf, /tf_static, /clock and
+# RViz's /clicked_point stay global, as ROS 2 tools expect.
+# DDS: by default the script runs itself inside launch_scripts/netns_run.sh (a private
+# loopback-only network namespace: nothing leaves the machine, and only processes started in the
+# same namespace see the nodes). EPC_HOST_NETWORK=1 runs on the host network instead, so that
+# ros2 CLI, RViz or Foxglove on this machine or the LAN can reach the nodes.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
+if [ "${EPC_IN_NETNS:-}" != "1" ] && [ "${EPC_HOST_NETWORK:-}" != "1" ]; then
+  exec bash "$repo/launch_scripts/netns_run.sh" bash "$repo/launch_scripts/start_all.sh" "$@"
+fi
 bin="${EPC_BIN_DIR:-${CARGO_TARGET_DIR:-$repo/target}/debug}"
 mechanism="${1:-right_door_1}"
 shift || true
@@ -39,7 +48,12 @@ stop() {
 }
 trap stop EXIT
 trap 'exit 0' INT TERM
-sim=(--ros-args -p use_sim_time:=true "$@")
+ns_args=()
+if [ -n "${EPC_NAMESPACE:-}" ]; then
+  case "$EPC_NAMESPACE" in /*) ;; *) echo "EPC_NAMESPACE=$EPC_NAMESPACE: must start with /" >&2; exit 2 ;; esac
+  ns_args=(-r "__ns:=$EPC_NAMESPACE")
+fi
+sim=(--ros-args -p use_sim_time:=true "${ns_args[@]}" "$@")
 ws=(-p "workspace_cache_dir:=$cache")
 if [ "$base" = moving ]; then
   # First, so that the workspace map is computed once (about 15 s cold) and cep_controller loads
@@ -51,7 +65,7 @@ if [ "$base" = moving ]; then
     sleep 0.2
   done
 fi
-"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
+"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
 "$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
 if [ "$base" = moving ]; then
   "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)
@@ -60,7 +74,9 @@ fi
 "$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" \
   >"$logs/cep_controller.log" 2>&1 & pids+=($!)
 "$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)
-echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom): PIDs ${pids[*]}; logs in $logs"
+where="private network namespace"
+[ "${EPC_HOST_NETWORK:-}" = "1" ] && where="host network"
+echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom, namespace ${EPC_NAMESPACE:-/}, $where): PIDs ${pids[*]}; logs in $logs; the click page on http://127.0.0.1:8080/"
 wait -n "${pids[@]}" || true
 echo "a node exited; stopping the others" >&2
 exit 1
