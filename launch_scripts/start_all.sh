@@ -13,6 +13,8 @@
 #   usage: [EPC_BASE=moving|fixed] [EPC_NAMESPACE=/robot1] [EPC_HOST_NETWORK=1] \
 #          launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.
+# EPC_PERCEPTION=off: no tilting laser, no front camera and no click_ui (a pull that starts
+# hooked needs none of them; the lock step runs ~15 % faster without).
 # EPC_NAMESPACE: a ROS namespace for every node (`-r __ns:=...`); /tf, /tf_static, /clock and
 # RViz's /clicked_point stay global, as ROS 2 tools expect.
 # DDS: by default the script runs itself inside launch_scripts/netns_run.sh (a private
@@ -32,7 +34,13 @@ base="${EPC_BASE:-moving}"
 logs="${EPC_LOG_DIR:-$repo/out/logs}"
 cache="${EPC_CACHE_DIR:-$repo/out/cache}"
 mkdir -p "$logs" "$cache"
-nodes=(mock_hardware arm_impedance kinematics_estimator cep_controller click_ui)
+nodes=(mock_hardware arm_impedance kinematics_estimator cep_controller)
+perception=(-p tilt_laser:=false -p front_camera:=false)
+case "${EPC_PERCEPTION:-on}" in
+  on) nodes+=(click_ui); perception=() ;;
+  off) ;;
+  *) echo "EPC_PERCEPTION=$EPC_PERCEPTION: expected on or off" >&2; exit 2 ;;
+esac
 case "$base" in
   moving) nodes+=(base_controller visual_odometry); odom="${EPC_ODOM:-odom}"; mode=omni; coordinate=true ;;
   fixed) odom=ground_truth/odom; mode=fixed; coordinate=false ;;
@@ -65,7 +73,7 @@ if [ "$base" = moving ]; then
     sleep 0.2
   done
 fi
-"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
+"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
 "$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
 if [ "$base" = moving ]; then
   "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)
@@ -73,10 +81,12 @@ fi
 "$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
 "$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" \
   >"$logs/cep_controller.log" 2>&1 & pids+=($!)
-"$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)
+if [ "${EPC_PERCEPTION:-on}" = on ]; then
+  "$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)
+fi
 where="private network namespace"
 [ "${EPC_HOST_NETWORK:-}" = "1" ] && where="host network"
-echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom, namespace ${EPC_NAMESPACE:-/}, $where): PIDs ${pids[*]}; logs in $logs; the click page on http://127.0.0.1:8080/"
+echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom, namespace ${EPC_NAMESPACE:-/}, $where): PIDs ${pids[*]}; logs in $logs; perception ${EPC_PERCEPTION:-on}"
 wait -n "${pids[@]}" || true
 echo "a node exited; stopping the others" >&2
 exit 1
