@@ -5,7 +5,9 @@
 # visual_odometry (its floor camera) run on its
 # simulated clock; an rclpy client sends the OpenMechanism goal and prints the feedback and the
 # result (opening, stop reason, estimated radius). Everything runs in a private loopback-only
-# network namespace. EPC_BASE=fixed runs the fixed-base stack instead.
+# network namespace. EPC_BASE=fixed runs the fixed-base stack instead. EPC_RECORD=FILE.mcap also
+# records every topic of the run into an MCAP file (launch_scripts/record_mcap.py) that ros2 bag
+# and Foxglove open.
 #   usage: [EPC_BASE=moving|fixed] launch_scripts/demo.sh [MECHANISM] [up|left]
 #   (default right_door_1; the hook orientation defaults to the one the mechanism's file names)
 set -euo pipefail
@@ -22,6 +24,8 @@ export AMENT_PREFIX_PATH="$repo/.venv" EPC_LOG_DIR="$repo/out/logs"
 echo "== opening $mechanism with the hook $hook, base ${EPC_BASE:-moving} (logs in out/logs)"
 bash launch_scripts/netns_run.sh bash -c '
   launch_scripts/start_all.sh "$1" & stack=$!
+  if [ -n "$4" ]; then "$2/.venv/bin/python" launch_scripts/record_mcap.py --out "$4" & recorder=$!; fi
   "$2/.venv/bin/python" launch_scripts/open_mechanism.py --hook "$3"; rc=$?
+  if [ -n "$4" ]; then kill -INT "$recorder"; wait "$recorder" || rc=1; fi
   kill -TERM "$stack"; wait "$stack" 2>/dev/null
-  exit $rc' demo "$mechanism" "$repo" "$hook"
+  exit $rc' demo "$mechanism" "$repo" "$hook" "${EPC_RECORD:-}"
