@@ -1,9 +1,10 @@
 //! `cep_controller_core`: the Cartesian equilibrium point (CEP) controller for pulling doors and
 //! drawers open, after A. Jain and C. C. Kemp, "Pulling Open Doors and Drawers: Coordinating an
 //! Omni-directional Base and a Compliant Arm with Equilibrium Point Control", ICRA 2010, sec. V
-//! (eqs. (2)-(8); the base coordination of sec. VII, eq. (13), is not implemented yet). Pure
-//! library (no ROS, no DDS, no clock reads): the `cep_controller` node and the in-process
-//! composition drive the same [`CepController`] with [`Inputs`] at 10 Hz.
+//! (eqs. (2)-(8)), with the base coordination of sec. VII (eq. (13),
+//! `CepController::start_coordinated`) and the approach's goal of sec. III ([`approach`]; not yet
+//! driven by the node). Pure library (no ROS, no DDS, no clock reads): the `cep_controller` node
+//! and the in-process composition drive the same [`CepController`] with [`Inputs`] at 10 Hz.
 //!
 //! # Frames
 //! - `odom`: fixed to the floor, z up. Base pose o = `base_link` in `odom` ([`Inputs::odom_from_base`]).
@@ -112,6 +113,7 @@
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
 #![warn(missing_docs)]
 
+pub mod approach;
 pub mod config;
 pub mod controller;
 pub mod error;
@@ -120,6 +122,7 @@ pub mod stops;
 pub mod task;
 pub mod types;
 
+pub use approach::{approach_goal, ApproachGoal, TARGET_2_HANDLE_IN_TORSO_M, TARGET_OFFSETS_M};
 pub use config::CepConfig;
 pub use controller::CepController;
 pub use error::CepError;
