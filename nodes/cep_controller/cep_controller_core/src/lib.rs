@@ -117,6 +117,7 @@ pub mod approach;
 pub mod config;
 pub mod controller;
 pub mod error;
+pub mod hooking;
 pub mod seed_table;
 pub mod stops;
 pub mod task;
@@ -126,6 +127,7 @@ pub use approach::{approach_goal, ApproachGoal, TARGET_2_HANDLE_IN_TORSO_M, TARG
 pub use config::CepConfig;
 pub use controller::CepController;
 pub use error::CepError;
+pub use hooking::{HookPhase, Hooking, HookingParams};
 pub use robot_model::HookOrientation;
 pub use seed_table::{SeedGrid, SeedTable};
 pub use stops::StopMonitor;
