@@ -4,11 +4,17 @@
 //! moves out of the surface by 0.2 cm if the pushing force is above 3 N, into it by 0.2 cm if
 //! below 1 N) until a force threshold indicates contact with the handle, or after 10 cm".
 //! Defaults from the paper and, where it is silent, the released code (`search_and_hook`): the
-//! start 3 cm from the handle opposite the hook direction and 10 cm out from the surface, the
-//! approach to the surface at 0.07 m/s until 2 N, 0.2 cm along the hook direction per tick, in by
+//! start 3 cm from the handle opposite the hook direction (measured from the finger's tip: the
+//! hook tip starts the finger's 5 cm further back, so that the finger passes beside the handle on
+//! its way to the surface) and 10 cm out from the surface, the
+//! approach to the surface until 2 N in the released code's step (3.5 mm: 0.07 m/s at its 20 Hz;
+//! at our 10 Hz tick 0.035 m/s, since 7 mm per tick drove the hook 2 cm into a drawer front at
+//! once and tripped the 30 N limit in `composition/tests/hooking.rs`), 0.2 cm along the hook direction per tick, in by
 //! 0.3 cm below 1 N (the paper: 0.2 cm), never more than 5 cm into the surface, "hooked" when the
-//! force against the slide exceeds 5 N, give up above 30 N. The slide limit is the paper's 10 cm
-//! (the released code allowed 20 cm).
+//! force against the slide exceeds 5 N, give up above 30 N or after 20 cm of slide (the released
+//! code's limit: from a start 8 cm before the handle, the paper's 10 cm would leave 2 cm past it,
+//! and the compliant arm, ~126 N/m along the surface, needs ~4 cm of CEP past the handle to build
+//! the 5 N; measured in `composition/tests/hooking.rs`).
 //!
 //! Frames and signs (all in `odom`): n = the surface's unit normal, towards the robot (from the
 //! plane fit around the clicked handle); d = the hook direction along the surface (the finger's
@@ -25,8 +31,11 @@ use crate::error::CepError;
 /// The hooking's constants (module docs for the sources).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HookingParams {
-    /// The start: this far from the handle, opposite the hook direction (m).
+    /// The start: the finger's tip this far from the handle, opposite the hook direction (m).
     pub start_offset_m: f64,
+    /// The finger's length along the hook direction from the hook tip (m; urdf/epc_robot.urdf
+    /// `hook_finger`: 5 cm).
+    pub finger_length_m: f64,
     /// The start: this far out from the surface (m).
     pub start_standoff_m: f64,
     /// Speed of the move towards the surface (m/s).
@@ -59,8 +68,9 @@ impl Default for HookingParams {
     fn default() -> Self {
         Self {
             start_offset_m: 0.03,
+            finger_length_m: 0.05,
             start_standoff_m: 0.10,
-            approach_speed_m_per_s: 0.07,
+            approach_speed_m_per_s: 0.035,
             contact_force_n: 2.0,
             slide_step_m: 0.002,
             push_high_n: 3.0,
@@ -70,7 +80,7 @@ impl Default for HookingParams {
             max_depth_m: 0.05,
             hooked_force_n: 5.0,
             give_up_force_n: 30.0,
-            max_slide_m: 0.10,
+            max_slide_m: 0.20,
             max_approach_m: 0.20,
         }
     }
@@ -121,7 +131,8 @@ impl Hooking {
             .ok_or_else(|| bad(format!("the finger {finger:?} points into the surface, not along it")))?;
         // Start: off the handle against the hook direction, out from the surface.
         let on_surface = handle - normal.as_ref() * (handle - surface_point).dot(normal);
-        let cep = on_surface - d.as_ref() * p.start_offset_m + normal.as_ref() * p.start_standoff_m;
+        let cep =
+            on_surface - d.as_ref() * (p.start_offset_m + p.finger_length_m) + normal.as_ref() * p.start_standoff_m;
         Ok(Self {
             p,
             n: *normal,
@@ -260,7 +271,7 @@ mod tests {
     fn it_starts_off_the_handle_goes_to_the_surface_then_slides_until_the_bar_stops_it() {
         let (mut h, w) = start(Some(0.0));
         let c0 = h.cep();
-        assert!((c0.y + 0.03).abs() < 1e-3 && (c0.x - 0.90).abs() < 1e-9, "3 cm right, 10 cm out: {c0:?}");
+        assert!((c0.y + 0.08).abs() < 1e-3 && (c0.x - 0.90).abs() < 1e-9, "3 cm + the finger right, 10 cm out: {c0:?}");
         let mut ticks = 0;
         let mut saw_slide = false;
         while !matches!(h.phase(), HookPhase::Hooked | HookPhase::Failed(_)) && ticks < 1000 {
@@ -271,20 +282,20 @@ mod tests {
         }
         assert_eq!(*h.phase(), HookPhase::Hooked, "after {ticks} ticks, slid {} m", h.slid_m());
         assert!(saw_slide);
-        // Hooked just past the bar (its y = 0): 3 cm plus the few mm that build 5 N at 300 N/m.
-        assert!(h.slid_m() > 0.03 && h.slid_m() < 0.06, "slid {}", h.slid_m());
+        // Hooked just past the bar (its y = 0): 8 cm plus the few mm that build 5 N at 300 N/m.
+        assert!(h.slid_m() > 0.08 && h.slid_m() < 0.10, "slid {}", h.slid_m());
         assert!(h.depth_m() > 0.0 && h.depth_m() <= 0.05, "pressing lightly on the surface: {}", h.depth_m());
     }
 
     #[test]
-    fn without_a_handle_it_gives_up_after_10_cm_and_without_a_surface_after_20_cm() {
+    fn without_a_handle_it_gives_up_after_20_cm_and_without_a_surface_after_20_cm() {
         let (mut h, w) = start(None);
         for _ in 0..2000 {
             let f = w.force(&h.cep());
             h.tick(&f, 0.1);
         }
         match h.phase() {
-            HookPhase::Failed(r) => assert!(r.contains("no handle felt after 10 cm"), "{r}"),
+            HookPhase::Failed(r) => assert!(r.contains("no handle felt after 20 cm"), "{r}"),
             p => panic!("{p:?}"),
         }
         let (mut h, _) = start(None);
