@@ -3,9 +3,7 @@
 //! standing 1 m back from a door, the laser's sweep puts points on the handle bar and the
 //! panel, and the camera shows the handle where the true handle projects.
 
-use mock_hardware_core::perception::{
-    FloorPattern, FrontCamera, FrontCameraConfig, ScanSchedule, SweepAssembler, TiltLaser, TiltLaserConfig,
-};
+use mock_hardware_core::perception::{FloorPattern, FrontCamera, FrontCameraConfig, TiltLaser, TiltLaserConfig};
 use mock_hardware_core::{load_mechanism, standing_back_simulation, SimConfig, Simulation, TargetPosition};
 use nalgebra::{Isometry3, Point3};
 use robot_model::{frames, HookOrientation, RobotModel};
@@ -23,19 +21,8 @@ fn standing_back(mechanism: &str, hook: HookOrientation) -> (Simulation, Point3<
 fn sweep(sim: &Simulation, cfg: TiltLaserConfig) -> Vec<Point3<f64>> {
     let scene = sim.scene(FloorPattern::default());
     let (world_from_joint, axis) = sim.world_from_laser_joint().unwrap();
-    let mut laser = TiltLaser::new(cfg, 11);
-    let schedule = ScanSchedule::new(&cfg, 0.001).unwrap();
-    let mut assembler = SweepAssembler::default();
     let world_from_base = sim.world_from_link(frames::BASE).unwrap();
-    for step in 0.. {
-        if let Some(t) = schedule.on_step(step) {
-            assembler.push(laser.scan(&scene, &TiltLaser::world_from_laser(&world_from_joint, &axis, t.tilt_rad)));
-            if t.closes_sweep {
-                break;
-            }
-        }
-    }
-    let cloud = assembler.finish(&world_from_base);
+    let cloud = TiltLaser::new(cfg, 11).sweep(&scene, &world_from_joint, &axis, &world_from_base, 0.001).unwrap();
     cloud.points.iter().map(|p| world_from_base * p.cast::<f64>()).collect()
 }
 

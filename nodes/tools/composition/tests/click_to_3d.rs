@@ -7,9 +7,7 @@
 //! the median range of the 5 nearest) and printed; ours is asserted.
 
 use click_ui_core::{fit_plane_around, pick, Intrinsics, PickMethod, PickParams};
-use mock_hardware_core::perception::{
-    FloorPattern, FrontCamera, FrontCameraConfig, ScanSchedule, SweepAssembler, TiltLaser, TiltLaserConfig,
-};
+use mock_hardware_core::perception::{FloorPattern, FrontCamera, FrontCameraConfig, TiltLaser, TiltLaserConfig};
 use mock_hardware_core::{load_mechanism, standing_back_simulation, SimConfig, TargetPosition};
 use nalgebra::{Point3, Vector3};
 use robot_model::{frames, RobotModel};
@@ -41,20 +39,10 @@ fn a_click_on_the_handle_picks_the_handle_within_2_cm_on_all_ten_mechanisms() {
         let scene = sim.scene(FloorPattern::default());
         // One sweep of the laser with its noise and dropouts.
         let lcfg = TiltLaserConfig::default();
-        let mut laser = TiltLaser::new(lcfg, cfg.seed);
-        let schedule = ScanSchedule::new(&lcfg, cfg.dt_s).unwrap();
         let (world_from_joint, axis) = sim.world_from_laser_joint().unwrap();
         let world_from_base = sim.world_from_link(frames::BASE).unwrap();
-        let mut sweep = SweepAssembler::default();
-        for step in 0.. {
-            if let Some(t) = schedule.on_step(step) {
-                sweep.push(laser.scan(&scene, &TiltLaser::world_from_laser(&world_from_joint, &axis, t.tilt_rad)));
-                if t.closes_sweep {
-                    break;
-                }
-            }
-        }
-        let cloud = sweep.finish(&world_from_base);
+        let cloud =
+            TiltLaser::new(lcfg, cfg.seed).sweep(&scene, &world_from_joint, &axis, &world_from_base, cfg.dt_s).unwrap();
         // The camera, and the click: the pixel nearest the true grasp point's projection.
         let camera = FrontCamera::new(FrontCameraConfig::default(), cfg.seed).unwrap();
         let p = camera.pinhole();

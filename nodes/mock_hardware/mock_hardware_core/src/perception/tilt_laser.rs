@@ -250,6 +250,27 @@ impl TiltLaser {
         world_from_joint * UnitQuaternion::from_axis_angle(axis, tilt_rad)
     }
 
+    /// One whole sweep of a robot standing still (`scene` and the poses fixed), on the schedule of
+    /// a `dt_s` physics step: the scans from `tilt_min_rad` down to `tilt_max_rad`, assembled in
+    /// `base_link` at `world_from_base`. `world_from_joint` and `axis` as for [`Self::world_from_laser`].
+    pub fn sweep(
+        &mut self,
+        scene: &Scene,
+        world_from_joint: &Isometry3<f64>,
+        axis: &Unit<Vector3<f64>>,
+        world_from_base: &Isometry3<f64>,
+        dt_s: f64,
+    ) -> Result<Cloud, PerceptionError> {
+        let schedule = ScanSchedule::new(&self.cfg, dt_s)?;
+        let mut assembler = SweepAssembler::default();
+        for scan in 0..schedule.scans_per_sweep {
+            let tick = schedule.on_step(scan * schedule.period_steps);
+            let tilt = tick.map_or(self.cfg.tilt_min_rad, |t| t.tilt_rad);
+            assembler.push(self.scan(scene, &Self::world_from_laser(world_from_joint, axis, tilt)));
+        }
+        Ok(assembler.finish(world_from_base))
+    }
+
     /// One scan from `world_from_laser` into `scene`.
     pub fn scan(&mut self, scene: &Scene, world_from_laser: &Isometry3<f64>) -> ScanPoints {
         let origin = Point3::from(world_from_laser.translation.vector);

@@ -13,9 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use mock_hardware_core::perception::{
-    FloorPattern, FrontCamera, FrontCameraConfig, ScanSchedule, SweepAssembler, TiltLaser, TiltLaserConfig,
-};
+use mock_hardware_core::perception::{FloorPattern, FrontCamera, FrontCameraConfig, TiltLaser, TiltLaserConfig};
 use mock_hardware_core::{load_mechanism, standing_back_simulation, SimConfig, TargetPosition};
 use nalgebra::Point3;
 use plots::canvas::{Canvas, BLACK, RED, WHITE};
@@ -59,21 +57,10 @@ fn run() -> anyhow::Result<()> {
     let render_ms = t0.elapsed().as_secs_f64() * 1e3;
 
     let cfg = TiltLaserConfig::default();
-    let mut laser = TiltLaser::new(cfg, 1);
-    let schedule = ScanSchedule::new(&cfg, sim.config().dt_s)?;
     let (world_from_joint, axis) = sim.world_from_laser_joint()?;
     let world_from_base = sim.world_from_link(frames::BASE)?;
-    let mut sweep = SweepAssembler::default();
     let t0 = Instant::now();
-    for step in 0.. {
-        if let Some(t) = schedule.on_step(step) {
-            sweep.push(laser.scan(&scene, &TiltLaser::world_from_laser(&world_from_joint, &axis, t.tilt_rad)));
-            if t.closes_sweep {
-                break;
-            }
-        }
-    }
-    let cloud = sweep.finish(&world_from_base);
+    let cloud = TiltLaser::new(cfg, 1).sweep(&scene, &world_from_joint, &axis, &world_from_base, sim.config().dt_s)?;
     let sweep_ms = t0.elapsed().as_secs_f64() * 1e3;
 
     let (w, h) = (image.width as i64, image.height as i64);
