@@ -8,22 +8,31 @@
 //!
 //! Frames: `odom` z up; the base faces the surface (its x axis = minus the horizontal part of the
 //! normal), so it stands parallel to it. The target positions are handle positions in the torso
-//! frame l: target 2 = [`TARGET_2_HANDLE_IN_TORSO_M`] (mid-workspace at the best torso height of
-//! our Fig. 7, as `mock_hardware_core::TargetPosition::TARGET_2`); the paper does not list the
-//! four, so ours (documented choice) are target 2 moved 10 cm along the surface either way
-//! (targets 1 and 3: 20 cm of parallel variation) and 10 cm along the normal away from the robot
-//! (target 4), [`TARGET_OFFSETS_M`].
+//! frame l: target 2 = [`TARGET_2_HANDLE_IN_TORSO_M`] at the best torso height of our Fig. 7; the
+//! paper does not list the four, so ours (documented choice) are target 2 moved 10 cm along the
+//! surface either way (targets 1 and 3: 20 cm of parallel variation) and 10 cm along the normal
+//! towards the robot (target 4), [`TARGET_OFFSETS_M`].
+//!
+//! Target 2 is (0.50, -0.20) m, not the hooked start's (0.56, -0.27) of
+//! `mock_hardware_core::TargetPosition::TARGET_2` (the pull tables' start, where the hook
+//! already holds the handle): the hooking must also reach its start 8 cm beside the handle and
+//! 10 cm out, and press into the surface 4.5 cm behind the bar. Measured with `evaluation`
+//! (`plots`): at x = 0.56 the IK of the hooking's CEP failed in 35 of 40 trials (the arm's reach
+//! with the hook's orientation ends near x = 0.59 in l); at x = 0.50, y = -0.27, target 3 (the
+//! handle at y = -0.37, a left hook's start 8 cm further right) reached 5 of 10; the y of the
+//! arm's shoulder line, -0.20, balances the two sides. A target 4 10 cm away from the robot
+//! (x = 0.60) has the same reach problem, so ours lies 10 cm towards it.
 
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::error::CepError;
 
 /// The handle in the torso frame at target position 2 (x forward, y left, z up; m).
-pub const TARGET_2_HANDLE_IN_TORSO_M: [f64; 3] = [0.56, -0.27, -0.16];
+pub const TARGET_2_HANDLE_IN_TORSO_M: [f64; 3] = [0.50, -0.20, -0.16];
 
 /// The four target positions as offsets of the handle from target 2, in the torso frame:
-/// (along x = normal to the surface, away from the robot; along y = parallel to it) (m).
-pub const TARGET_OFFSETS_M: [[f64; 2]; 4] = [[0.0, 0.10], [0.0, 0.0], [0.0, -0.10], [0.10, 0.0]];
+/// (along x = normal to the surface, positive away from the robot; along y = parallel to it) (m).
+pub const TARGET_OFFSETS_M: [[f64; 2]; 4] = [[0.0, 0.10], [0.0, 0.0], [0.0, -0.10], [-0.10, 0.0]];
 
 /// Where the approach ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,7 +121,8 @@ mod tests {
             let h = odom_from_torso.inverse() * handle;
             assert!((h.coords - g.handle_in_torso_m).norm() < 1e-9, "target {target}: {h:?}");
             let [dx, dy] = TARGET_OFFSETS_M[target - 1];
-            let expect = Vector3::new(0.56 + dx, -0.27 + dy, -0.16);
+            let [hx, hy, hz] = TARGET_2_HANDLE_IN_TORSO_M;
+            let expect = Vector3::new(hx + dx, hy + dy, hz);
             assert!((h.coords - expect).norm() < 1e-9);
         }
         let g2 = approach_goal(&handle, &n, 2, &torso0(), (0.0, 0.8)).unwrap();

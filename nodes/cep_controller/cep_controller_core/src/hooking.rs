@@ -165,6 +165,14 @@ impl Hooking {
         (self.surface_point - self.cep).dot(&self.n)
     }
 
+    /// Give up with `reason` (the caller's: an unreachable CEP, a cancel); a finished hooking
+    /// (hooked or failed) keeps its outcome.
+    pub fn fail(&mut self, reason: String) {
+        if !matches!(self.phase, HookPhase::Hooked | HookPhase::Failed(_)) {
+            self.phase = HookPhase::Failed(reason);
+        }
+    }
+
     /// One tick of `dt_s` with the measured force `force` (odom, on the hook): the next CEP.
     pub fn tick(&mut self, force: &Vector3<f64>, dt_s: f64) -> Point3<f64> {
         if !(force.iter().all(|v| v.is_finite()) && dt_s.is_finite() && dt_s > 0.0) {

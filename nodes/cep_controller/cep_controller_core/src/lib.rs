@@ -117,6 +117,7 @@ pub mod approach;
 pub mod config;
 pub mod controller;
 pub mod error;
+pub mod hook_arm;
 pub mod hooking;
 pub mod seed_table;
 pub mod stops;
@@ -127,6 +128,7 @@ pub use approach::{approach_goal, ApproachGoal, TARGET_2_HANDLE_IN_TORSO_M, TARG
 pub use config::CepConfig;
 pub use controller::CepController;
 pub use error::CepError;
+pub use hook_arm::{HookArm, HookArmParams, HookArmPhase, HookArmTick};
 pub use hooking::{HookPhase, Hooking, HookingParams};
 pub use robot_model::HookOrientation;
 pub use seed_table::{SeedGrid, SeedTable};

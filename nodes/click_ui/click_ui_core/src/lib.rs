@@ -315,6 +315,62 @@ fn least_squares_plane(points: &[Point3<f64>], towards: &Point3<f64>) -> Plane {
     Plane { centroid, normal, rms_m, points: points.len() }
 }
 
+/// Settings of [`snap_to_handle`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SnapParams {
+    /// Points within this distance of the pick, measured along the surface, are searched (m).
+    /// Default 0.04: a click off a 2 cm bar by up to 3 cm still finds it.
+    pub radius_m: f64,
+    /// A handle point stands at least this far out from the surface (m). Default 0.025: 2.5
+    /// sigma of the mock laser's 10 mm range noise (a bar's front stands 3.5-5.5 cm out).
+    pub min_height_m: f64,
+    /// ... and at most this far (m). Default 0.10.
+    pub max_height_m: f64,
+    /// Fewer handle points than this: no handle there (the pick stays). Default 4.
+    pub min_points: usize,
+}
+
+impl Default for SnapParams {
+    fn default() -> Self {
+        Self { radius_m: 0.04, min_height_m: 0.025, max_height_m: 0.10, min_points: 4 }
+    }
+}
+
+/// A pick moved onto the handle it was meant for (ours; the paper takes the point at the ray):
+/// a click that misses a thin bar by a pixel or two lands on the surface behind it, 4-5 cm
+/// deep and centimetres off along the surface, and the hooking then starts beside the wrong
+/// spot. Handles stand out from the surface, so: the cloud points within `radius_m` of the pick
+/// along the surface and between `min_height_m` and `max_height_m` out from `plane` (towards its
+/// normal) are the handle's; with at least `min_points` of them the answer is their
+/// component-wise median, else `None` (no handle near the pick: keep it).
+pub fn snap_to_handle(
+    cloud: &[Point3<f32>],
+    picked: &Point3<f64>,
+    plane: &Plane,
+    params: &SnapParams,
+) -> Option<Point3<f64>> {
+    let n = plane.normal.as_ref();
+    let handle: Vec<Point3<f64>> = cloud
+        .iter()
+        .map(|p| p.cast::<f64>())
+        .filter(|p| {
+            let h = (p - plane.centroid).dot(n);
+            let d = p - picked;
+            let along = d - n * d.dot(n);
+            (params.min_height_m..=params.max_height_m).contains(&h) && along.norm() <= params.radius_m
+        })
+        .collect();
+    if handle.len() < params.min_points.max(1) {
+        return None;
+    }
+    let median = |i: usize| {
+        let mut v: Vec<f64> = handle.iter().map(|p| p[i]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Some(Point3::new(median(0), median(1), median(2)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -408,6 +464,22 @@ mod tests {
         assert!(plane.rms_m < 0.004, "uniform noise of 1 cm: rms {}", plane.rms_m);
         let e = fit_plane_around(&cloud, &Point3::new(5.0, 5.0, 5.0), 0.06, 0.2, &Point3::origin()).unwrap_err();
         assert!(e.to_string().contains("a plane needs"), "{e}");
+    }
+
+    #[test]
+    fn a_pick_on_the_wall_below_the_bar_snaps_onto_the_bar() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let (cloud, bar) = scene(&mut rng);
+        let plane = fit_plane_around(&cloud, &bar, 0.06, 0.2, &Point3::origin()).unwrap();
+        // The ray missed the bar by 2 cm sideways: the pick is on the wall, 4.5 cm behind.
+        let missed = Point3::new(1.5, bar.y + 0.02, 1.0);
+        let snapped = snap_to_handle(&cloud, &missed, &plane, &SnapParams::default()).unwrap();
+        assert!((snapped.y - bar.y).abs() < 0.005, "{snapped:?} vs {bar:?}");
+        assert!((snapped.x - (bar.x - 0.008)).abs() < 0.005, "on the bar's front: {snapped:?}");
+        assert!((snapped.z - 1.0).abs() < 0.02, "at the click's height: {snapped:?}");
+        // Far from any handle the pick stays.
+        let wall = Point3::new(1.5, -0.3, 0.85);
+        assert_eq!(snap_to_handle(&cloud, &wall, &plane, &SnapParams::default()), None);
     }
 
     #[test]

@@ -36,6 +36,7 @@
 
 #![warn(missing_docs)]
 
+pub mod autonomy;
 pub mod trial;
 
 use arm_impedance_core::{

@@ -280,31 +280,33 @@ const ESTIMATE_EVERY: u64 = 200;
 const TICK_EVERY: u64 = 100;
 
 /// A trial in progress: the parts of the stack and what they last produced.
-struct Trial {
-    arm_loop: ArmLoop,
-    robot: RobotKinematics,
-    tracker: Tracker,
-    ft: FtAverager,
-    cep: CepController,
-    estimator: EstimatorConfig,
-    wrench: Wrench,
-    estimate: Option<MechanismEstimate>,
+pub(crate) struct Trial {
+    pub(crate) arm_loop: ArmLoop,
+    pub(crate) robot: RobotKinematics,
+    pub(crate) tracker: Tracker,
+    pub(crate) ft: FtAverager,
+    pub(crate) cep: CepController,
+    pub(crate) estimator: EstimatorConfig,
+    pub(crate) wrench: Wrench,
+    pub(crate) estimate: Option<MechanismEstimate>,
     /// Pull start (s, simulated).
-    t0: f64,
+    pub(crate) t0: f64,
     /// The hook tip's true pose at the start.
-    world_from_tip0: Isometry3<f64>,
-    mech0: MechanismTruth,
-    /// The moving base: its controller and the odometry the stack uses.
-    base: Option<(BaseController, OdometrySource)>,
+    pub(crate) world_from_tip0: Isometry3<f64>,
+    pub(crate) mech0: MechanismTruth,
+    /// The moving base's controller during the pull.
+    pub(crate) base: Option<BaseController>,
+    /// Where the base pose input comes from.
+    pub(crate) odometry: OdometrySource,
     /// Last base command (`base_link`).
-    base_cmd: [f64; 3],
+    pub(crate) base_cmd: [f64; 3],
     /// The floor camera and the visual odometry (`OdometrySource::Visual`).
-    camera: Option<CameraLoop>,
+    pub(crate) camera: Option<CameraLoop>,
 }
 
 /// The floor camera rendered at its rate (exposure from the true camera pose at its start to the
 /// one at its end) and the VO on every frame; `odom` = the world at the first frame.
-struct CameraLoop {
+pub(crate) struct CameraLoop {
     camera: FloorCamera,
     vo: VisualOdometry,
     base_from_camera: Isometry3<f64>,
@@ -320,7 +322,7 @@ struct CameraLoop {
 }
 
 impl CameraLoop {
-    fn new(model: &RobotModel, dt_s: f64) -> Result<Self> {
+    pub(crate) fn new(model: &RobotModel, dt_s: f64) -> Result<Self> {
         let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
         let cfg = FloorCameraConfig::default();
         let info = cfg.camera_info();
@@ -348,7 +350,7 @@ impl CameraLoop {
 
     /// After physics step `k` at `now_s` with the base at `world_from_base`: open the shutter,
     /// or close it, render and run the VO.
-    fn after_step(&mut self, k: u64, now_s: f64, world_from_base: &Isometry3<f64>) -> Result<()> {
+    pub(crate) fn after_step(&mut self, k: u64, now_s: f64, world_from_base: &Isometry3<f64>) -> Result<()> {
         let phase = k % self.period_steps;
         let world_from_camera = world_from_base * self.base_from_camera;
         if phase == 0 {
@@ -391,22 +393,44 @@ impl Trial {
     fn start(spec: MechanismSpec, hook: HookOrientation, cfg: &TrialConfig) -> Result<Self> {
         let model = RobotModel::epc_robot().map_err(|e| CompositionError::Sim(e.into()))?;
         let mut sim_cfg = cfg.sim.clone();
-        if let BaseSetup::Moving { .. } = cfg.base {
-            sim_cfg.base_mode = BaseMode::Omni;
-        }
+        let odometry = match &cfg.base {
+            BaseSetup::Moving { odometry, .. } => {
+                sim_cfg.base_mode = BaseMode::Omni;
+                *odometry
+            }
+            BaseSetup::Fixed => OdometrySource::GroundTruth,
+        };
         let (sim, start) = hooked_simulation(&model, &sim_cfg, spec, hook, &cfg.target)?;
         let controller = ImpedanceController::new(sim.model(), ImpedanceGains::default())?;
         let mut arm_loop = ArmLoop::from_parts(sim, controller);
         arm_loop.set_jep_position(start.q_arm)?;
         arm_loop.run_for(cfg.settle_s)?;
+        let mut trial = Self::from_loop(arm_loop, &model, cfg, odometry, None)?;
+        trial.begin_pull(&model, hook, cfg)?;
+        Ok(trial)
+    }
+
+    /// The stack around a running simulation (not pulling yet), with the base pose input from
+    /// `odometry` and, for visual odometry, `camera` (a new one when `None`).
+    pub(crate) fn from_loop(
+        arm_loop: ArmLoop,
+        model: &RobotModel,
+        cfg: &TrialConfig,
+        odometry: OdometrySource,
+        camera: Option<CameraLoop>,
+    ) -> Result<Self> {
         let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
-        let robot = RobotKinematics::new(&model).map_err(|e| CompositionError::Sim(e.into()))?;
+        let robot = RobotKinematics::new(model).map_err(|e| CompositionError::Sim(e.into()))?;
         let tracker = Tracker::new(cfg.estimator.clone()).map_err(|e| component(&e))?;
-        let cep = CepController::new(&model, cfg.cep.clone()).map_err(|e| component(&e))?;
+        let cep = CepController::new(model, cfg.cep.clone()).map_err(|e| component(&e))?;
         let truth0 = arm_loop.ground_truth();
         let mech0 = truth0.mechanism.clone().ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
-        let goal = PullGoal { hook, goal_angle_rad: cfg.goal_angle_rad, goal_distance_m: cfg.goal_distance_m };
-        let mut trial = Self {
+        let camera = match (odometry, camera) {
+            (OdometrySource::Visual, None) => Some(CameraLoop::new(model, arm_loop.sim().config().dt_s)?),
+            (OdometrySource::Visual, c) => c,
+            _ => None,
+        };
+        Ok(Self {
             arm_loop,
             robot,
             tracker,
@@ -419,37 +443,50 @@ impl Trial {
             world_from_tip0: truth0.world_from_hook_tip,
             mech0,
             base: None,
+            odometry,
             base_cmd: [0.0; 3],
-            camera: None,
-        };
-        trial.t0 = trial.arm_loop.time_s();
-        let inputs = trial.inputs(trial.t0);
+            camera,
+        })
+    }
+
+    /// Start the pull from the current posture (the hook on the handle): frame w, the tracker's
+    /// origin, and with the moving base the base controller and eq. (13)'s boundary.
+    pub(crate) fn begin_pull(&mut self, model: &RobotModel, hook: HookOrientation, cfg: &TrialConfig) -> Result<()> {
+        let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
+        self.tracker = Tracker::new(cfg.estimator.clone()).map_err(|e| component(&e))?;
+        self.estimate = None;
+        let truth0 = self.arm_loop.ground_truth();
+        self.world_from_tip0 = truth0.world_from_hook_tip;
+        self.mech0 = truth0.mechanism.ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
+        let goal = PullGoal { hook, goal_angle_rad: cfg.goal_angle_rad, goal_distance_m: cfg.goal_distance_m };
+        self.t0 = self.arm_loop.time_s();
+        let inputs = self.inputs(self.t0);
         match &cfg.base {
-            BaseSetup::Fixed => trial.cep.start(goal, &inputs).map_err(|e| component(&e))?,
-            BaseSetup::Moving { odometry, controller } => {
-                let z = trial.robot.arm().fk(&inputs.q_arm).map_err(|e| component(&e))?.translation.z;
-                let boundary = workspace_boundary(&trial.robot, hook, z)?;
+            BaseSetup::Fixed => self.cep.start(goal, &inputs).map_err(|e| component(&e))?,
+            BaseSetup::Moving { controller, .. } => {
+                let z = self.robot.arm().fk(&inputs.q_arm).map_err(|e| component(&e))?.translation.z;
+                let boundary = workspace_boundary(&self.robot, hook, z)?;
                 let mut base =
                     BaseController::new((**controller).clone(), vec![boundary.clone()]).map_err(|e| component(&e))?;
                 base.enable_pull(None);
-                trial.base = Some((base, *odometry));
-                if *odometry == OdometrySource::Visual {
-                    trial.camera = Some(CameraLoop::new(&model, trial.arm_loop.sim().config().dt_s)?);
+                self.base = Some(base);
+                if self.odometry == OdometrySource::Visual && self.camera.is_none() {
+                    self.camera = Some(CameraLoop::new(model, self.arm_loop.sim().config().dt_s)?);
                 }
-                let inputs = trial.inputs(trial.t0);
-                trial.cep.start_coordinated(goal, &inputs, Some(boundary)).map_err(|e| component(&e))?;
+                let inputs = self.inputs(self.t0);
+                self.cep.start_coordinated(goal, &inputs, Some(boundary)).map_err(|e| component(&e))?;
             }
         }
-        Ok(trial)
+        Ok(())
     }
 
     /// The base pose o the stack uses: the truth with the base fixed or on ground truth, else
     /// the wheel odometry.
-    fn odom_from_base(&self) -> Isometry3<f64> {
+    pub(crate) fn odom_from_base(&self) -> Isometry3<f64> {
         let truth = self.arm_loop.ground_truth().world_from_base_link;
-        match (&self.base, self.arm_loop.sim().omni_base()) {
-            (Some((_, OdometrySource::Visual)), _) => self.camera.as_ref().map_or(truth, |c| c.odom_from_base),
-            (Some((_, OdometrySource::Wheel)), Some(b)) => {
+        match (self.odometry, self.arm_loop.sim().omni_base()) {
+            (OdometrySource::Visual, _) => self.camera.as_ref().map_or(truth, |c| c.odom_from_base),
+            (OdometrySource::Wheel, Some(b)) => {
                 let p = b.odometry().pose;
                 Isometry3::from_parts(
                     Translation3::new(p.x_m, p.y_m, 0.0),
@@ -462,10 +499,10 @@ impl Trial {
 
     /// The base controller's tick after the CEP tick `out` (10 Hz): its twist goes to the omni
     /// base; after a stop the base is disabled (zero twist).
-    fn drive_base(&mut self, out: &TickOutput, now_s: f64) -> Result<()> {
+    pub(crate) fn drive_base(&mut self, out: &TickOutput, now_s: f64) -> Result<()> {
         let odom = self.odom_from_base();
         let s = self.arm_loop.state();
-        let Some((base, _)) = self.base.as_mut() else {
+        let Some(base) = self.base.as_mut() else {
             return Ok(());
         };
         if out.stop.is_some() {
@@ -500,7 +537,7 @@ impl Trial {
 
     /// The controller's inputs now: the measured joints, the true base pose (the fixed base's
     /// `ground_truth/odom`), the last F/T mean and estimate.
-    fn inputs(&self, time_s: f64) -> Inputs {
+    pub(crate) fn inputs(&self, time_s: f64) -> Inputs {
         let s = self.arm_loop.state();
         Inputs {
             time_s,
@@ -513,7 +550,7 @@ impl Trial {
     }
 
     /// The 100 Hz events: the F/T mean of the last 10 ms, one hook-tip sample into the track.
-    fn sample(&mut self, now_s: f64) {
+    pub(crate) fn sample(&mut self, now_s: f64) {
         if let Some(w) = self.ft.take_mean() {
             self.wrench = w;
         }
@@ -531,7 +568,7 @@ impl Trial {
     }
 
     /// The 5 Hz estimate, as the estimator node publishes it; returns its wall time (us).
-    fn estimate(&mut self, now_s: f64) -> f64 {
+    pub(crate) fn estimate(&mut self, now_s: f64) -> f64 {
         let started = std::time::Instant::now();
         let track = self.tracker.snapshot();
         let e = estimate(&track.points_xy_m, &self.estimator);
@@ -542,7 +579,7 @@ impl Trial {
 
     /// The 10 Hz CEP tick; the JEP goes to the impedance controller. Returns the output and the
     /// tick's wall time (us).
-    fn tick(&mut self, now_s: f64) -> Result<(TickOutput, f64)> {
+    pub(crate) fn tick(&mut self, now_s: f64) -> Result<(TickOutput, f64)> {
         let started = std::time::Instant::now();
         let out = self.cep.tick(&self.inputs(now_s)).map_err(|e| CompositionError::Component(e.to_string()))?;
         let wall_us = started.elapsed().as_secs_f64() * 1e6;
@@ -551,7 +588,7 @@ impl Trial {
     }
 
     /// The 10 Hz record of the tick that produced `out`.
-    fn record(&self, out: &TickOutput, now_s: f64) -> TrialSample {
+    pub(crate) fn record(&self, out: &TickOutput, now_s: f64) -> TrialSample {
         let truth = self.arm_loop.ground_truth();
         let x = truth.world_from_hook_tip.rotation * Vector3::x();
         let x0 = self.world_from_tip0.rotation * Vector3::x();
@@ -584,14 +621,18 @@ impl Trial {
 }
 
 /// x, y (m), yaw (rad) of a pose.
-fn planar(p: &Isometry3<f64>) -> [f64; 3] {
+pub(crate) fn planar(p: &Isometry3<f64>) -> [f64; 3] {
     [p.translation.x, p.translation.y, p.rotation.euler_angles().2]
 }
 
 /// The arm's planar workspace boundary for `hook` at height `z_m` in the torso frame (the
 /// paper's 1 cm grid, the workspace map's defaults), computed once per (hook, 1 cm of height) and
 /// kept for the process.
-fn workspace_boundary(robot: &RobotKinematics, hook: HookOrientation, z_m: f64) -> Result<WorkspaceBoundary> {
+pub(crate) fn workspace_boundary(
+    robot: &RobotKinematics,
+    hook: HookOrientation,
+    z_m: f64,
+) -> Result<WorkspaceBoundary> {
     use std::collections::HashMap;
     use std::sync::{Mutex, OnceLock};
     static CACHE: OnceLock<Mutex<HashMap<(HookOrientation, i64), WorkspaceBoundary>>> = OnceLock::new();
@@ -612,13 +653,13 @@ fn workspace_boundary(robot: &RobotKinematics, hook: HookOrientation, z_m: f64) 
 }
 
 /// Simulated seconds as the nanosecond stamps the nodes use.
-fn to_ns(time_s: f64) -> i64 {
+pub(crate) fn to_ns(time_s: f64) -> i64 {
     (time_s * 1e9).round() as i64
 }
 
 /// What the pull loop gathered.
 #[derive(Default)]
-struct Record {
+pub(crate) struct Record {
     samples: Vec<TrialSample>,
     last: Option<TickOutput>,
     cep_tick_us: Vec<f64>,
@@ -630,6 +671,13 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
     let hook = cfg.hook.unwrap_or(spec.hook);
     let (name, paper_name, kind) = (spec.name.clone(), spec.paper_name.clone(), spec.kind);
     let mut trial = Trial::start(spec, hook, cfg)?;
+    let rec = pull_loop(&mut trial, cfg, 0)?;
+    Ok(finish(trial, rec, name, paper_name, kind, hook, cfg))
+}
+
+/// The pull at the nodes' rates until a stop or `cfg.max_duration_s` (module docs); `k0` is the
+/// number of steps the camera loop has seen before (its frame phase).
+pub(crate) fn pull_loop(trial: &mut Trial, cfg: &TrialConfig, k0: u64) -> Result<Record> {
     let mut rec = Record::default();
     let steps = trial.arm_loop.steps_for(cfg.max_duration_s)?;
     for k in 1..=steps {
@@ -637,7 +685,7 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
         trial.ft.push(&s);
         let now = trial.arm_loop.time_s();
         if let Some(c) = trial.camera.as_mut() {
-            c.after_step(k, now, &trial.arm_loop.ground_truth().world_from_base_link)?;
+            c.after_step(k0 + k, now, &trial.arm_loop.ground_truth().world_from_base_link)?;
         }
         if k % SAMPLE_EVERY == 0 {
             trial.sample(now);
@@ -657,11 +705,11 @@ pub fn run_trial(spec: MechanismSpec, cfg: &TrialConfig) -> Result<TrialResult> 
             }
         }
     }
-    Ok(finish(trial, rec, name, paper_name, kind, hook, cfg))
+    Ok(rec)
 }
 
 /// The trial's result against the simulation's ground truth.
-fn finish(
+pub(crate) fn finish(
     trial: Trial,
     rec: Record,
     name: String,

@@ -1,12 +1,12 @@
 //! The approach's goal (`cep_controller_core::approach_goal`, sec. III, IX) agrees with the trial
 //! set-up it must reproduce: for each of the ten mechanisms, from the true handle and the
 //! mechanism's front normal, target position 2 gives the base pose and torso lift of
-//! `mock_hardware_core::hooked_start` (which places the mechanism so that the hook, at target 2,
+//! `mock_hardware_core::hooked_start` at the same handle position in the torso frame (which places the mechanism so that the hook, at target 2,
 //! holds the handle) within the hook's crook offset (the grasp point sits 0.9 cm behind and 1.7 cm along the finger
 //! from the hook tip, which is what hooked_start puts at target 2; measured: base within 1.9 cm,
 //! yaw 0, torso within 1.7 cm).
 
-use cep_controller_core::approach_goal;
+use cep_controller_core::{approach_goal, TARGET_2_HANDLE_IN_TORSO_M};
 use mock_hardware_core::{hooked_start, load_mechanism, SimConfig, TargetPosition};
 use nalgebra::{Point3, Unit, Vector3};
 use robot_model::{frames, RobotModel};
@@ -33,7 +33,10 @@ fn target_2_of_the_approach_is_the_hooked_start_of_every_mechanism() {
     for name in MECHANISMS {
         let spec = load_mechanism(name).unwrap();
         let hook = spec.hook;
-        let start = hooked_start(&model, &SimConfig::default(), spec, hook, &TargetPosition::TARGET_2).unwrap();
+        let [hx, hy, hz] = TARGET_2_HANDLE_IN_TORSO_M;
+        let target =
+            TargetPosition { handle_xy_in_torso_m: [hx, hy], handle_z_in_torso_m: hz, ..TargetPosition::TARGET_2 };
+        let start = hooked_start(&model, &SimConfig::default(), spec, hook, &target).unwrap();
         let p = &start.placed;
         let world_from_grasp = p.world_from_root * p.spec.root_from_link(&p.spec.grasp_link, 0.0).unwrap();
         let handle = Point3::from(world_from_grasp.translation.vector);

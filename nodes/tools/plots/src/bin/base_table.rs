@@ -16,23 +16,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 use composition::trial::{run_trial, BaseSetup, OdometrySource, TrialConfig, TrialResult};
-use mock_hardware_core::mechanism::{load_directory, MechanismSpec, REPOSITORY_MECHANISM_DIR};
+use mock_hardware_core::mechanism::MechanismSpec;
+use plots::load_mechanisms;
 use plots::trial::plot_trial;
 use robot_model::MechanismKind;
-
-/// The paper's Table I (mean, std over 4 trials): pulled (deg or m) and estimated radius (m).
-const TABLE_I: &[(&str, &str, &str)] = &[
-    ("Right Door 1", "85.0 deg (11.2)", "0.37 m (0.01)"),
-    ("Right Door 2", "67.5 deg (17.9)", "1.77 m (1.63)"),
-    ("Right Door 3", "75.0 deg (3.5)", "0.58 m (0.03)"),
-    ("Right Door 4", "85.0 deg (8.7)", "0.40 m (0.04)"),
-    ("Left Door 1", "83.8 deg (8.2)", "0.33 m (0.02)"),
-    ("Left Door 2", "103.8 deg (8.2)", "0.47 m (0.02)"),
-    ("Left Door 3", "93.3 deg (2.4)", "0.33 m (0.05)"),
-    ("Drawer 1", "0.44 m (0.0)", "-"),
-    ("Drawer 2", "0.48 m (0.0)", "-"),
-    ("Drawer 3", "0.39 m (0.0)", "-"),
-];
 
 struct Args {
     out: PathBuf,
@@ -78,23 +65,6 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
     }
     anyhow::ensure!(a.jobs >= 1, "--jobs must be >= 1");
     Ok(Some(a))
-}
-
-/// The mechanisms of `paths` (files or directories), or of the repository's directory.
-pub fn load_mechanisms(paths: &[PathBuf]) -> anyhow::Result<Vec<MechanismSpec>> {
-    if paths.is_empty() {
-        return Ok(load_directory(REPOSITORY_MECHANISM_DIR)?);
-    }
-    let mut specs = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            specs.extend(load_directory(p).with_context(|| format!("mechanisms in {}", p.display()))?);
-        } else {
-            specs.push(MechanismSpec::from_file(p).with_context(|| format!("mechanism {}", p.display()))?);
-        }
-    }
-    anyhow::ensure!(!specs.is_empty(), "no mechanism in {paths:?}");
-    Ok(specs)
 }
 
 /// A trial's result and its wall time (s).
@@ -170,8 +140,8 @@ const MD_HEADER: &str = "| mechanism | paper: pulled | paper: est. radius | fixe
 const CSV_HEADER: &str = "name,paper_name,kind,hook,fixed_opening,fixed_success,fixed_stop,fixed_radius_m,fixed_radius_error_m,moving_opening,moving_success,moving_stop,moving_radius_m,moving_radius_error_m,radius_true_m,base_distance_m,odom_drift_m,peak_force_over_threshold_n,peak_force_n,moving_sim_s,moving_wall_s\n";
 
 fn row(f: &TrialResult, m: &TrialResult) -> (String, String) {
-    let paper = TABLE_I.iter().find(|(n, _, _)| *n == m.paper_name);
-    let (pp, pr) = paper.map_or(("-", "-"), |(_, p, r)| (*p, *r));
+    let paper = plots::paper_row(&m.paper_name);
+    let (pp, pr) = paper.map_or(("-".into(), "-".into()), |p| (p.pulled_text(), p.radius_text()));
     let name = if m.paper_name.is_empty() { &m.name } else { &m.paper_name };
     let (fr, fe) = radius(f);
     let (mr, me) = radius(m);

@@ -1,0 +1,59 @@
+//! The autonomous trial of sec. IX end to end in process (`composition::autonomy`): from about
+//! 1 m away, with only a clicked pixel (with its simulated error) and the hook orientation, the
+//! robot perceives the handle in the laser cloud, drives up on visual odometry, hooks the handle
+//! and pulls it open with the base moving; one door per hook orientation and a drawer. A too
+//! short approach budget fails in the approach phase with the reason, and nothing after it runs.
+
+use composition::autonomy::{run_autonomous_trial, AutonomyConfig, Phase};
+use composition::trial::{BaseSetup, OdometrySource};
+use mock_hardware_core::load_mechanism;
+
+fn config(target: usize, seed: u64) -> AutonomyConfig {
+    let mut cfg = AutonomyConfig { target_position: target, ..AutonomyConfig::default() };
+    cfg.trial.sim.seed = seed;
+    cfg.trial.base = BaseSetup::moving(OdometrySource::Visual);
+    cfg
+}
+
+#[test]
+fn from_a_click_one_metre_away_the_robot_drives_up_hooks_and_opens_the_mechanism() {
+    for (name, target, seed) in [("right_door_1", 2, 1062), ("left_door_3", 1, 1051), ("drawer_2", 4, 1014)] {
+        let r = run_autonomous_trial(load_mechanism(name).unwrap(), &config(target, seed)).unwrap();
+        println!(
+            "{name} target {target}: {} ({}), start {:.2} m, handle {:.1} mm off (pick {:.1} mm, snapped {}), normal {:.1} deg, approach {:.1} s ({:.0} mm), hook {:.1} s slid {:.1} cm, opened {:.3}",
+            r.success,
+            r.message,
+            r.start_distance_m,
+            r.handle_error_m * 1e3,
+            r.pick_error_m * 1e3,
+            r.snapped,
+            r.normal_error_deg,
+            r.approach_s,
+            r.approach_error_m * 1e3,
+            r.hook_s,
+            r.hook_slid_m * 100.0,
+            r.opening_true
+        );
+        assert_eq!(r.failed, None, "{name}: {}", r.message);
+        assert!(r.success, "{name}: {}", r.message);
+        assert!((0.85..1.2).contains(&r.start_distance_m), "{name}: started {} m away", r.start_distance_m);
+        assert!(r.handle_error_m < 0.02, "{name}: handle {} m off", r.handle_error_m);
+        assert!(r.normal_error_deg < 8.0, "{name}: normal {} deg off", r.normal_error_deg);
+        assert!(r.approach_error_m < 0.05, "{name}: the handle {} m off its target", r.approach_error_m);
+        assert!(r.hook_slid_m > 0.02 && r.hook_slid_m < 0.20, "{name}: slid {}", r.hook_slid_m);
+        let pull = r.pull.as_ref().unwrap();
+        assert!(pull.base_moving && pull.base_distance_m > 0.05, "{name}: the base moved {} m", pull.base_distance_m);
+        assert!(r.hook_trace.iter().any(|(_, p, _)| *p == "slide"), "{name}: the trace shows the slide");
+    }
+}
+
+#[test]
+fn an_approach_out_of_time_fails_in_the_approach_with_the_reason() {
+    let mut cfg = config(2, 7);
+    cfg.approach_timeout_s = 1.0;
+    let r = run_autonomous_trial(load_mechanism("right_door_1").unwrap(), &cfg).unwrap();
+    assert_eq!(r.failed, Some(Phase::Approach), "{}", r.message);
+    assert!(r.message.contains("not at the goal after 1 s"), "{}", r.message);
+    assert!(!r.success && r.pull.is_none() && r.hook_trace.is_empty());
+    assert!(r.opening_true.abs() < 0.01, "nothing touched the door: {}", r.opening_true);
+}
