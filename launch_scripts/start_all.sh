@@ -15,6 +15,8 @@
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.
 # EPC_PERCEPTION=off: no tilting laser, no front camera and no click_ui (a pull that starts
 # hooked needs none of them; the lock step runs ~15 % faster without).
+# EPC_START_BACK_M=0.45: mock_hardware starts not hooked, the base this far behind the hooked
+# start (~1 m from the handle), for an open_mechanism goal with start_hooked = false.
 # EPC_NAMESPACE: a ROS namespace for every node (`-r __ns:=...`); /tf, /tf_static, /clock and
 # RViz's /clicked_point stay global, as ROS 2 tools expect.
 # DDS: by default the script runs itself inside launch_scripts/netns_run.sh (a private
@@ -73,7 +75,9 @@ if [ "$base" = moving ]; then
     sleep 0.2
   done
 fi
-"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
+back=()
+[ -n "${EPC_START_BACK_M:-}" ] && back=(-p "start_back_m:=$EPC_START_BACK_M")
+"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${back[@]}" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
 "$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
 if [ "$base" = moving ]; then
   "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)

@@ -15,15 +15,19 @@
 // Product code: no bare unwrap() (an error carries its context); tests may unwrap.
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
 
+mod approach;
 pub mod params;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use cep_controller_core::{CepController, CepError, Inputs, PullGoal, StopReason, TickOutput};
-use epc_msgs::epc_msgs::action::{OpenMechanism, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult};
+use epc_msgs::epc_msgs::action::{
+    MoveBase, OpenMechanism, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult,
+};
 use epc_msgs::epc_msgs::msg::{CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics};
 use epc_msgs::nav_msgs::msg::Odometry;
+use epc_msgs::std_msgs::msg::Float64;
 use epc_msgs::std_srvs::srv::{Trigger, TriggerRequest, TriggerResponse};
 use epc_msgs::RosMessage;
 use epc_ros::action::{GoalContext, GoalOutcome};
@@ -50,23 +54,25 @@ pub const ODOM_FRAME: &str = "odom";
 
 /// A sample with the node-clock time it arrived.
 #[derive(Debug, Clone, Copy)]
-struct Received<T> {
-    value: T,
-    rx_ns: i64,
+pub(crate) struct Received<T> {
+    pub(crate) value: T,
+    pub(crate) rx_ns: i64,
 }
 
 /// The latest accepted input of every stream.
 #[derive(Default)]
-struct Latest {
-    joints: Option<Received<ArmJoints>>,
+pub(crate) struct Latest {
+    pub(crate) joints: Option<Received<ArmJoints>>,
     wrench: Option<Received<Wrench>>,
-    odom: Option<Received<Isometry3<f64>>>,
+    pub(crate) odom: Option<Received<Isometry3<f64>>>,
     estimate: Option<MechanismEstimate>,
+    /// The newest `tilt_laser/points` cloud (the approach's surface).
+    pub(crate) cloud: Option<approach::CloudSample>,
 }
 
 impl Latest {
     /// Inputs at `now_ns`, or what is missing or older than `timeout_s`.
-    fn inputs(&self, now_ns: i64, timeout_s: f64) -> Result<Inputs, String> {
+    pub(crate) fn inputs(&self, now_ns: i64, timeout_s: f64) -> Result<Inputs, String> {
         fn fresh<T: Copy>(name: &str, rx: Option<Received<T>>, now_ns: i64, timeout_s: f64) -> Result<T, String> {
             let r = rx.ok_or_else(|| format!("no {name} received"))?;
             let age = (now_ns - r.rx_ns) as f64 * 1e-9;
@@ -90,15 +96,17 @@ impl Latest {
 }
 
 /// What a goal's task needs.
-struct Ctx {
-    latest: Arc<Mutex<Latest>>,
-    jep_pub: ros2_client::Publisher<JointEquilibriumPoint>,
-    cep_pub: ros2_client::Publisher<CartesianEquilibriumPoint>,
+pub(crate) struct Ctx {
+    pub(crate) latest: Arc<Mutex<Latest>>,
+    pub(crate) jep_pub: ros2_client::Publisher<JointEquilibriumPoint>,
+    pub(crate) cep_pub: ros2_client::Publisher<CartesianEquilibriumPoint>,
     reset: ros2_client::Client<TriggerRequest, TriggerResponse>,
-    clock: RosClock,
-    logger: Logger,
+    /// The approach's and the hooking's interfaces.
+    approach: approach::ApproachIo,
+    pub(crate) clock: RosClock,
+    pub(crate) logger: Logger,
     store: Arc<ParamStore<Params>>,
-    model: RobotModel,
+    pub(crate) model: RobotModel,
     /// The arm's workspace map (`coordinate_with_base`), the same sweep the base controller loads.
     workspace: Option<WorkspaceReport>,
 }
@@ -241,23 +249,36 @@ async fn start_inputs(ctx: &Ctx, params: &Params) -> Result<Inputs, String> {
     }
 }
 
-/// The goal's start: the estimator reset, fresh inputs, the controller started (frame w, first
-/// JEP, seed table). A goal that cannot start ends here with its stop reason.
+/// A failure of the approach or the hooking as the goal's end (a cancel as Canceled).
+fn approach_outcome((reason, message): approach::Failure, logger: &Logger) -> GoalOutcome<OpenMechanismResult> {
+    if reason == OpenMechanismResult::STOP_CANCELED {
+        logger.info(&format!("open_mechanism: {message}"));
+        return GoalOutcome::Canceled(result(reason, message, false, None));
+    }
+    aborted(reason, message, logger)
+}
+
+/// The goal's start: with `start_hooked = false` the approach and the hooking first
+/// ([`approach`]); then the estimator reset, fresh inputs, the controller started (frame w,
+/// first JEP, seed table). A goal that cannot start ends here with its stop reason.
 async fn begin(
     ctx: &Ctx,
     goal: &OpenMechanismGoal,
     params: &Params,
+    gctx: &mut GoalContext<OpenMechanismFeedback>,
 ) -> Result<(CepController, Inputs), GoalOutcome<OpenMechanismResult>> {
     let logger = &ctx.logger;
-    if !goal.start_hooked {
-        return Err(aborted(
-            OpenMechanismResult::STOP_INVALID_GOAL,
-            "start_hooked = false: this node only pulls a mechanism that is already hooked (the approach and the hooking are not implemented yet)".into(),
-            logger,
-        ));
-    }
     let hook =
         hook_orientation(goal).map_err(|e| aborted(OpenMechanismResult::STOP_INVALID_GOAL, e.to_string(), logger))?;
+    if !goal.start_hooked {
+        let inputs = start_inputs(ctx, params)
+            .await
+            .map_err(|e| aborted(OpenMechanismResult::STOP_SENSOR_TIMEOUT, format!("cannot start: {e}"), logger))?;
+        logger.info(&format!("open_mechanism: approach and hooking (hook {hook})"));
+        approach::approach_and_hook(ctx, &ctx.approach, goal, hook, params, gctx, &inputs)
+            .await
+            .map_err(|f| approach_outcome(f, logger))?;
+    }
     if let Err(e) = call_reset(ctx, params.reset_timeout_s).await {
         return Err(aborted(OpenMechanismResult::STOP_FAULT, format!("cannot start: {e}"), logger));
     }
@@ -307,7 +328,7 @@ async fn execute(
     mut gctx: GoalContext<OpenMechanismFeedback>,
 ) -> GoalOutcome<OpenMechanismResult> {
     let params = ctx.store.snapshot();
-    let (mut ctl, mut last_inputs) = match begin(&ctx, &goal, &params).await {
+    let (mut ctl, mut last_inputs) = match begin(&ctx, &goal, &params, &mut gctx).await {
         Ok(started) => started,
         Err(outcome) => return outcome,
     };
@@ -381,11 +402,18 @@ pub async fn run() -> anyhow::Result<()> {
     };
     let latest = Arc::new(Mutex::new(Latest::default()));
     spawn_inputs(&mut node, &latest)?;
+    approach::spawn_cloud(&mut node, latest.clone())?;
+    let approach = approach::ApproachIo {
+        move_to: node.action_client::<MoveBase>("base_controller/move_to")?,
+        tare: node.service_client::<Trigger>("mock_hardware/tare_ft")?,
+        torso_pub: node.publisher::<Float64>("torso/command", qos::reliable())?,
+    };
     let ctx = Arc::new(Ctx {
         latest,
         jep_pub: node.publisher::<JointEquilibriumPoint>("arm/jep", qos::reliable())?,
         cep_pub: node.publisher::<CartesianEquilibriumPoint>("cep", qos::reliable())?,
         reset: node.service_client::<Trigger>("kinematics_estimator/reset")?,
+        approach,
         clock: node.clock(),
         logger: logger.clone(),
         store: node.param_store(),

@@ -24,6 +24,24 @@ pub struct Params {
     pub workspace_cache_dir: String,
     /// Threads to compute the workspace map with when it is not cached.
     pub workspace_threads: usize,
+    /// The paper's target position the approach ends at (1..=4).
+    pub approach_target: usize,
+    /// The approach's MoveBase tolerances (m, rad).
+    pub approach_tolerance_xy_m: f64,
+    /// See `approach_tolerance_xy_m`.
+    pub approach_tolerance_yaw_rad: f64,
+    /// Give up the approach after this (s, wall clock).
+    pub approach_timeout_s: f64,
+    /// Give up the hooking after this (s, node clock).
+    pub hook_timeout_s: f64,
+    /// The newest laser cloud may be this old at goal start (s, node clock).
+    pub max_cloud_age_s: f64,
+    /// The plane fit's ring around the handle: inner radius (m).
+    pub plane_inner_m: f64,
+    /// ... outer radius (m).
+    pub plane_outer_m: f64,
+    /// Move a handle point that missed the bar onto it.
+    pub snap_to_handle: bool,
 }
 
 impl NodeParams for Params {
@@ -66,6 +84,15 @@ impl NodeParams for Params {
             ParamSpec::integer("frozen_tick_limit", d.frozen_tick_limit as i64, "ticks", "Eq. (13): consecutive frozen ticks that stop the pull with STOP_LEFT_WORKSPACE (released code: 20).").range(1.0, 10000.0),
             ParamSpec::string("workspace_cache_dir", "", "Directory of the workspace map cache shared with base_controller and workspace_report (empty = $XDG_CACHE_HOME/epc, else ~/.cache/epc).").read_only(),
             ParamSpec::integer("workspace_threads", 2, "", "Threads to compute the workspace map with when it is not cached (coordinate_with_base only).").range(1.0, 64.0).read_only(),
+            ParamSpec::integer("approach_target", 2, "", "start_hooked = false: the paper's target position the approach ends at (1-4: the handle at (0.50, -0.10 | -0.20 | -0.30) m, or (0.40, -0.20) m, in the torso frame, 0.16 m below it; sec. IX).").range(1.0, 4.0),
+            ParamSpec::double("approach_tolerance_xy_m", 0.015, "m", "The approach's base_controller/move_to tolerance along each axis of the goal pose (ours; the released code 0.03).").range(0.001, 0.2),
+            ParamSpec::double("approach_tolerance_yaw_rad", 1.5f64.to_radians(), "rad", "... and in yaw (ours 1.5 deg; the released code 4 deg).").range(0.001, 0.5),
+            ParamSpec::double("approach_timeout_s", 40.0, "s", "The approach (the base at its goal, the torso lift at its target) gives up after this much wall time: STOP_APPROACH_FAILED.").range(1.0, 600.0),
+            ParamSpec::double("hook_timeout_s", 60.0, "s", "The hooking gives up after this (node clock): STOP_HOOK_FAILED.").range(1.0, 600.0),
+            ParamSpec::double("max_cloud_age_s", 30.0, "s", "start_hooked = false: the newest tilt_laser/points cloud (for the surface around the handle) may be this old.").range(0.1, 3600.0),
+            ParamSpec::double("plane_inner_m", 0.06, "m", "The surface's plane is fitted to the cloud points between plane_inner_m and plane_outer_m of the handle.").range(0.0, 0.5),
+            ParamSpec::double("plane_outer_m", 0.20, "m", "See plane_inner_m.").range(0.02, 1.0),
+            ParamSpec::bool("snap_to_handle", true, "Move a handle point that missed the bar (on the surface behind it) onto the bar standing out of the surface within 4 cm (ours; false = the point as given)."),
         ]
     }
 
@@ -107,6 +134,10 @@ impl NodeParams for Params {
             ..CepConfig::default()
         };
         cep.validate().map_err(|e| e.to_string())?;
+        let (plane_inner_m, plane_outer_m) = (v.f64("plane_inner_m")?, v.f64("plane_outer_m")?);
+        if plane_inner_m >= plane_outer_m {
+            return Err(format!("plane_inner_m = {plane_inner_m} must be below plane_outer_m = {plane_outer_m}"));
+        }
         Ok(Self {
             cep,
             rate_hz,
@@ -116,6 +147,15 @@ impl NodeParams for Params {
             coordinate_with_base: v.bool("coordinate_with_base")?,
             workspace_cache_dir: v.string("workspace_cache_dir")?,
             workspace_threads: v.i64("workspace_threads")? as usize,
+            approach_target: v.i64("approach_target")? as usize,
+            approach_tolerance_xy_m: v.f64("approach_tolerance_xy_m")?,
+            approach_tolerance_yaw_rad: v.f64("approach_tolerance_yaw_rad")?,
+            approach_timeout_s: v.f64("approach_timeout_s")?,
+            hook_timeout_s: v.f64("hook_timeout_s")?,
+            max_cloud_age_s: v.f64("max_cloud_age_s")?,
+            plane_inner_m,
+            plane_outer_m,
+            snap_to_handle: v.bool("snap_to_handle")?,
         })
     }
 }

@@ -13,9 +13,10 @@
 //!    [`cep_controller_core::approach_goal`] for the target position, the torso lift set, the base
 //!    driven by [`base_controller_core::BaseController`]'s move-to on visual odometry (the floor
 //!    camera and the VO core running from the first step).
-//! 3. **Hook** (sec. VIII-C, `cep_controller`): the F/T sensor tared with the arm still (as
-//!    `mock_hardware`'s `~/tare_ft`), then [`cep_controller_core::HookArm`]: the reach to the
-//!    hooking's start, the move to the surface, the bang-bang slide until the handle is felt.
+//! 3. **Hook** (sec. VIII-C, `cep_controller`): [`cep_controller_core::HookArm`]: the reach to
+//!    the hooking's start, the F/T sensor tared there with the arm at rest (as `cep_controller`
+//!    calls `mock_hardware`'s `~/tare_ft`), the move to the surface, the bang-bang slide until
+//!    the handle is felt.
 //! 4. **Pull**: the pull of [`crate::trial`] from there, the base fixed (not commanded) or moving
 //!    (eqs. 9-13), the estimator's track started afresh.
 //!
@@ -408,12 +409,8 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
         out.approach_error_m = (h.coords - goal.handle_in_torso_m).norm();
     }
 
-    // 3. Hook: tare with the arm still and free, then reach and hook.
+    // 3. Hook: reach, tare with the arm at rest and free at the hooking's start, hook.
     let t_hook = st.trial.arm_loop.time_s();
-    st.trial.arm_loop.sim_mut().tare_ft();
-    for _ in 0..2 {
-        st.run_to_tick()?;
-    }
     let inputs = |st: &Stack, now: f64| -> Inputs { st.trial.inputs(now) };
     let now = st.trial.arm_loop.time_s();
     let mut arm =
