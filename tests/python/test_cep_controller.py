@@ -268,13 +268,13 @@ def test_cancel_holds_the_last_jep_and_reports_canceled(harness):
     assert harness.ceps[-1].mode == CartesianEquilibriumPoint.MODE_HOLD
 
 
-def test_start_hooked_false_and_bad_goals_are_refused(harness):
+def test_start_hooked_false_without_a_handle_frame_and_bad_goals_are_refused(harness):
     handle = harness.send(start_hooked=False)
     assert handle.accepted
     res = harness.result(handle)
     assert res.status == STATUS_ABORTED
     assert res.result.stop_reason == R.STOP_INVALID_GOAL
-    assert "start_hooked" in res.result.message
+    assert "handle.header.frame_id ''" in res.result.message, res.result.message
     for bad in (dict(goal_angle=-0.1), dict(goal_distance=math.nan), dict(goal_angle=math.inf), dict(hook_orientation=7)):
         assert not harness.send(**bad).accepted, bad
     assert spin_until(harness.node, lambda: "goal_angle = -0.1" in harness.proc.text(), 5)
