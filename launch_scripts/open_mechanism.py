@@ -62,8 +62,10 @@ def apply(m, p):
     return [sum(m[i][k] * p[k] for k in range(3)) + m[i][3] for i in range(3)]
 
 
-def click(node, timeout):
-    """The simulated user's click on the true handle, through click_ui: a PointStamped (base_link)."""
+def click(node, timeout, sigma_px=0.0, rng=None):
+    """The simulated user's click on the true handle, through click_ui: a PointStamped (base_link).
+    With sigma_px > 0 the click misses the handle's pixel by Gaussian noise of that sigma per axis
+    (drawn from rng, a random.Random)."""
     infos, handle, odom, tf, tf_static = [], [], [], [], []
     node.create_subscription(CameraInfo, "front_camera/camera_info", infos.append, 10)
     node.create_subscription(PointStamped, "ground_truth/handle", handle.append, 10)
@@ -87,7 +89,8 @@ def click(node, timeout):
     in_base = apply(inverse(matrix(o.orientation, o.position)), [h.x, h.y, h.z])
     x, y, z = apply(inverse(base_from_optical), in_base)
     k = infos[-1].k
-    u, v = round(k[0] * x / z + k[2]), round(k[4] * y / z + k[5])
+    du, dv = (rng.gauss(0.0, sigma_px), rng.gauss(0.0, sigma_px)) if sigma_px > 0 and rng else (0.0, 0.0)
+    u, v = round(k[0] * x / z + k[2] + du), round(k[4] * y / z + k[5] + dv)
     if not service.wait_for_service(timeout_sec=timeout):
         raise RuntimeError("no click_ui/pixel_to_point service: is click_ui running?")
     # click_ui answers once it has a cloud: the laser's first sweep takes a few seconds.

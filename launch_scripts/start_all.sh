@@ -16,7 +16,8 @@
 # EPC_PERCEPTION=off: no tilting laser, no front camera and no click_ui (a pull that starts
 # hooked needs none of them; the lock step runs ~15 % faster without).
 # EPC_START_BACK_M=0.45: mock_hardware starts not hooked, the base this far behind the hooked
-# start (~1 m from the handle), for an open_mechanism goal with start_hooked = false.
+# start (~1 m from the handle), for an open_mechanism goal with start_hooked = false;
+# EPC_APPROACH_TARGET=1..4: cep_controller's approach_target (the paper's target positions).
 # EPC_NAMESPACE: a ROS namespace for every node (`-r __ns:=...`); /tf, /tf_static, /clock and
 # RViz's /clicked_point stay global, as ROS 2 tools expect.
 # DDS: by default the script runs itself inside launch_scripts/netns_run.sh (a private
@@ -83,7 +84,9 @@ if [ "$base" = moving ]; then
   "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)
 fi
 "$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
-"$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" \
+target=()
+[ -n "${EPC_APPROACH_TARGET:-}" ] && target=(-p "approach_target:=$EPC_APPROACH_TARGET")
+"$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" "${target[@]}" \
   >"$logs/cep_controller.log" 2>&1 & pids+=($!)
 if [ "${EPC_PERCEPTION:-on}" = on ]; then
   "$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)

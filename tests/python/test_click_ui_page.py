@@ -3,7 +3,7 @@ camera image and chooses the hook): headless Chromium, driven by selenium, loads
 by the node, clicks the true handle's pixel in the live front camera image, and the point
 published on `clicked_point` over DDS lies within 2 cm of the true handle (`ground_truth/handle`);
 a click on empty space shows the reason; "Open" sends `open_mechanism` to `cep_controller` and the
-result appears on the page. A screenshot goes to the test's directory (and to $EPC_SCREENSHOT
+result appears on the page (aborted in the approach: no base_controller runs here). A screenshot goes to the test's directory (and to $EPC_SCREENSHOT
 when set: docs/click_ui/page.png is made that way)."""
 import os
 import shutil
@@ -120,9 +120,9 @@ def test_a_click_on_the_page_gives_the_handle_and_a_goal_runs_from_it(node, spaw
         assert wait(lambda: goal_result.text, 30), driver.find_element(By.ID, "open-result").text + ui.text()[-2000:]
         state = driver.find_element(By.ID, "goal-state").text
         print(f"goal {state}: {goal_result.text}")
-        # The approach is not built yet: cep_controller ends a goal that does not start hooked
-        # with its reason, and the page shows it.
-        assert state == "aborted" and "start_hooked = false" in goal_result.text, (state, goal_result.text)
+        # No base_controller runs here: cep_controller's approach ends the goal with its reason,
+        # and the page shows it (tests/python/test_autonomy.py runs the whole path to an open door).
+        assert state == "aborted" and "base_controller/move_to" in goal_result.text, (state, goal_result.text)
         assert "open_mechanism" in cep.text()
         shot = tmp_path / "page.png"
         driver.save_screenshot(str(shot))

@@ -61,6 +61,9 @@ pub(crate) struct ApproachIo {
     pub(crate) torso_pub: ros2_client::Publisher<Float64>,
 }
 
+/// How long `base_controller/move_to` may take to accept or refuse a goal (s, wall clock).
+const MOVE_TO_ANSWER_S: f64 = 10.0;
+
 /// Why the approach or the hooking ended the goal: stop reason and message.
 pub(crate) type Failure = (u8, String);
 
@@ -170,9 +173,17 @@ async fn drive(
         tolerance_xy: params.approach_tolerance_xy_m,
         tolerance_yaw: params.approach_tolerance_yaw_rad,
     };
-    let (goal_id, response) = io.move_to.async_send_goal(goal).await.map_err(|e| {
-        (failed, format!("base_controller/move_to could not be sent: {e:?} (is base_controller running?)"))
-    })?;
+    let sent = tokio::time::timeout(Duration::from_secs_f64(MOVE_TO_ANSWER_S), io.move_to.async_send_goal(goal)).await;
+    let (goal_id, response) = match sent {
+        Ok(Ok(answer)) => answer,
+        Ok(Err(e)) => return fail(failed, format!("base_controller/move_to could not be sent: {e:?}")),
+        Err(_) => {
+            return fail(
+                failed,
+                format!("base_controller/move_to did not answer within {MOVE_TO_ANSWER_S} s (is base_controller running?)"),
+            )
+        }
+    };
     if !response.accepted {
         return fail(failed, "base_controller/move_to refused the goal (see base_controller's log)");
     }

@@ -6,7 +6,8 @@
 //! the four trials, successes) and writes `table.md`, `trials.csv` and a plot of each moving-base
 //! pull that failed (`--all-plots`: of every moving-base pull).
 //!
-//! Usage: `evaluation [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--base both|fixed|moving] [--all-plots] [PATH ...]`:
+//! Usage: `evaluation [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--base both|fixed|moving] [--all-plots] [--dds] [PATH ...]`
+//! (`--dds`: the same trials over DDS with the seven nodes, [`run_over_dds`]):
 //! PATH = mechanism files (`.urdf`) or directories of them (default `urdf/mechanisms/`, the
 //! paper's ten); `--jobs` trials at once (default 2; results do not depend on it). Default out
 //! `docs/evaluation`, seed 1. Trial (mechanism m, target t) uses simulation seed `seed * 1000 +
@@ -33,10 +34,12 @@ struct Args {
     fixed: bool,
     moving: bool,
     all_plots: bool,
+    dds: bool,
+    out_given: bool,
     paths: Vec<PathBuf>,
 }
 
-const USAGE: &str = "usage: evaluation [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--base both|fixed|moving] [--all-plots] [PATH ...]";
+const USAGE: &str = "usage: evaluation [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--base both|fixed|moving] [--all-plots] [--dds] [PATH ...]";
 
 fn parse_args() -> anyhow::Result<Option<Args>> {
     let mut a = Args {
@@ -47,12 +50,18 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
         fixed: true,
         moving: true,
         all_plots: false,
+        dds: false,
+        out_given: false,
         paths: Vec::new(),
     };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
-            "--out" => a.out = PathBuf::from(args.next().context("--out needs a directory")?),
+            "--out" => {
+                a.out = PathBuf::from(args.next().context("--out needs a directory")?);
+                a.out_given = true;
+            }
+            "--dds" => a.dds = true,
             "--seed" => a.seed = args.next().context("--seed needs a number")?.parse().context("--seed")?,
             "--jobs" => a.jobs = args.next().context("--jobs needs a number")?.parse().context("--jobs")?,
             "--targets" => {
@@ -236,8 +245,37 @@ fn median_max(mut v: Vec<f64>) -> (f64, f64) {
     (benchmarks::percentile(&v, 0.5), v[v.len() - 1])
 }
 
+/// `--dds`: the same trials over DDS, all seven nodes on sim time, one fresh stack per trial
+/// (`launch_scripts/evaluation_dds.py` in the loopback-only network namespace; the base moving;
+/// the nodes built: `cargo build`). PATH: mechanism names of `urdf/mechanisms`.
+fn run_over_dds(args: &Args) -> anyhow::Result<()> {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../..").canonicalize()?;
+    let targets: Vec<String> = args.targets.iter().map(|t| t.to_string()).collect();
+    let mut cmd = std::process::Command::new("bash");
+    cmd.current_dir(&repo)
+        .arg("launch_scripts/netns_run.sh")
+        .arg("env")
+        .arg(format!("AMENT_PREFIX_PATH={}", repo.join(".venv").display()))
+        .arg(repo.join(".venv/bin/python"))
+        .arg("launch_scripts/evaluation_dds.py")
+        .args(["--targets", &targets.join(","), "--seed", &args.seed.to_string()]);
+    if args.out_given {
+        cmd.arg("--out").arg(std::env::current_dir()?.join(&args.out));
+    }
+    for p in &args.paths {
+        let name = p.file_stem().and_then(|s| s.to_str()).context("a mechanism name")?;
+        cmd.arg(name);
+    }
+    let status = cmd.status().context("running launch_scripts/evaluation_dds.py")?;
+    anyhow::ensure!(status.success(), "evaluation over DDS: {status} (not every trial succeeded, or it could not run)");
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let Some(args) = parse_args()? else { return Ok(()) };
+    if args.dds {
+        return run_over_dds(&args);
+    }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let specs = load_mechanisms(&args.paths)?;
     let mut jobs = Vec::new();

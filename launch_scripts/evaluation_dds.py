@@ -1,0 +1,158 @@
+#!/usr/bin/env python3
+"""The paper's evaluation (sec. IX) over DDS: every mechanism x target position, each trial a
+fresh stack of all seven nodes on simulated time (launch_scripts/start_all.sh, the base moving,
+mock_hardware standing ~1 m back: EPC_START_BACK_M), the simulated user's click on the handle's
+pixel (Gaussian pixel noise, seeded) through click_ui's ~/pixel_to_point, and one open_mechanism
+goal with start_hooked = false (cep_controller's approach_target = the target). Prints the
+successes and the openings per mechanism (mean, std) and writes table.md and trials.csv. Run it
+inside the loopback-only network namespace, with the venv (what `evaluation --dds` does):
+
+    launch_scripts/netns_run.sh env AMENT_PREFIX_PATH=.venv .venv/bin/python \\
+        launch_scripts/evaluation_dds.py [--out DIR] [--targets 1,2,3,4] [--seed N] [MECHANISM ...]
+
+MECHANISM: names in urdf/mechanisms (default: the paper's ten). Unlike the in-process run, the
+start pose has no random error (mock_hardware's start is the hooked start moved back).
+"""
+import argparse
+import math
+import os
+import pathlib
+import random
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from epc_msgs.action import OpenMechanism
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from open_mechanism import click  # noqa: E402
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+STOPS = {v: k[5:] for k, v in vars(OpenMechanism.Result).items() if k.startswith("STOP_")}
+
+
+def hook_of(name):
+    text = (REPO / "urdf" / "mechanisms" / f"{name}.urdf").read_text()
+    m = re.search(r'<epc_mechanism[^>]* hook="([a-z]+)"', text)
+    paper = re.search(r'<epc_mechanism[^>]* paper_name="([^"]*)"', text)
+    return (m.group(1) if m else "left"), (paper.group(1) if paper else name)
+
+
+def trial(name, target, seed, out, sigma_px, timeout):
+    hook, paper = hook_of(name)
+    logs = out / "logs" / f"{name}_t{target}"
+    env = dict(os.environ, EPC_START_BACK_M="0.45", EPC_APPROACH_TARGET=str(target), EPC_LOG_DIR=str(logs),
+               EPC_IN_NETNS="1")
+    stack = subprocess.Popen(["bash", str(REPO / "launch_scripts" / "start_all.sh"), name], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=False)
+    started = time.monotonic()
+    node = Node(f"evaluation_{name}_{target}")
+    truth = []
+    node.create_subscription(JointState, "ground_truth/mechanism", truth.append, 10)
+    client = ActionClient(node, OpenMechanism, "open_mechanism")
+    row = dict(name=name, paper=paper, hook=hook, target=target, success=False, stop="", message="", opening=0.0,
+               wall_s=0.0)
+    try:
+        if not client.wait_for_server(timeout_sec=60.0):
+            row["message"] = "no open_mechanism server"
+            return row
+        point = click(node, 60.0, sigma_px, random.Random(seed * 1000 + target * 7 + len(name)))
+        goal = OpenMechanism.Goal(handle=point, start_hooked=False,
+                                  hook_orientation=OpenMechanism.Goal.HOOK_LEFT if hook == "left" else OpenMechanism.Goal.HOOK_UP)
+        fut = client.send_goal_async(goal)
+        rclpy.spin_until_future_complete(node, fut, timeout_sec=30.0)
+        handle = fut.result()
+        if handle is None or not handle.accepted:
+            row["message"] = "goal refused"
+            return row
+        res = handle.get_result_async()
+        rclpy.spin_until_future_complete(node, res, timeout_sec=timeout)
+        if not res.done():
+            row["message"] = f"no result within {timeout} s"
+            return row
+        r = res.result().result
+        rclpy.spin_once(node, timeout_sec=0.2)
+        opened = truth[-1].position[0] if truth and truth[-1].position else 0.0
+        kind_rotary = "door" in name or "Door" in paper
+        row.update(stop=STOPS.get(r.stop_reason, str(r.stop_reason)), message=r.message, opening=opened,
+                   success=opened > (math.radians(60.0) if kind_rotary else 0.30), rotary=kind_rotary)
+        return row
+    except RuntimeError as e:
+        row["message"] = str(e)
+        return row
+    finally:
+        row["wall_s"] = time.monotonic() - started
+        node.destroy_node()
+        stack.send_signal(signal.SIGTERM)
+        try:
+            stack.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            stack.kill()
+            stack.wait()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(REPO / "out" / "evaluation_dds"))
+    ap.add_argument("--targets", default="1,2,3,4")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--click-sigma-px", type=float, default=1.5)
+    ap.add_argument("--timeout", type=float, default=300.0)
+    ap.add_argument("mechanisms", nargs="*")
+    args = ap.parse_args()
+    targets = [int(t) for t in args.targets.split(",")]
+    if not all(1 <= t <= 4 for t in targets):
+        print("--targets: the targets are 1 to 4", file=sys.stderr)
+        return 2
+    names = args.mechanisms or sorted(p.stem for p in (REPO / "urdf" / "mechanisms").glob("*.urdf"))
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rclpy.init()
+    rows, started = [], time.monotonic()
+    for name in names:
+        for t in targets:
+            row = trial(name, t, args.seed, out, args.click_sigma_px, args.timeout)
+            rows.append(row)
+            print(f"{name} target {t}: {'success' if row['success'] else 'FAILED'} opened "
+                  f"{math.degrees(row['opening']) if row.get('rotary') else row['opening']:.2f} "
+                  f"{'deg' if row.get('rotary') else 'm'} ({row['stop']}: {row['message'][:120]}) in {row['wall_s']:.0f} s",
+                  flush=True)
+    rclpy.shutdown()
+    wall = time.monotonic() - started
+    md = ["| mechanism | hook | opened: mean (std) | success |", "|---|---|---|---|"]
+    for name in names:
+        rs = [r for r in rows if r["name"] == name]
+        vals = [math.degrees(r["opening"]) if r.get("rotary") else r["opening"] for r in rs]
+        unit = "deg" if rs and rs[0].get("rotary") else "m"
+        mean = statistics.fmean(vals) if vals else 0.0
+        std = statistics.pstdev(vals) if len(vals) > 1 else 0.0
+        md.append(f"| {rs[0]['paper']} | {rs[0]['hook']} | {mean:.2f} {unit} ({std:.2f}) | "
+                  f"{sum(r['success'] for r in rs)}/{len(rs)} |")
+    ok = sum(r["success"] for r in rows)
+    md.append("")
+    md.append(f"**Over DDS, base moving: {ok}/{len(rows)}** past the paper's criteria (60 deg, 0.30 m); "
+              f"{len(rows)} trials in {wall:.0f} s of wall time, seed {args.seed}, click sigma {args.click_sigma_px} px.")
+    for r in rows:
+        if not r["success"]:
+            md.append(f"- failed: {r['name']} target {r['target']}: {r['stop']}: {r['message']}")
+    (out / "table.md").write_text("\n".join(md) + "\n")
+    with open(out / "trials.csv", "w") as f:
+        f.write("name,paper_name,hook,target,success,stop,opening,wall_s,message\n")
+        for r in rows:
+            f.write(f"{r['name']},{r['paper']},{r['hook']},{r['target']},{r['success']},{r['stop']},{r['opening']:.4f},"
+                    f"{r['wall_s']:.1f},\"{r['message'].replace(chr(34), chr(39))}\"\n")
+    print("\n".join(md))
+    print(f"wrote {out}/table.md and trials.csv")
+    return 0 if ok == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
