@@ -11,7 +11,9 @@
 //! at our 10 Hz tick 0.035 m/s, since 7 mm per tick drove the hook 2 cm into a drawer front at
 //! once and tripped the 30 N limit in `composition/tests/hooking.rs`), 0.2 cm along the hook direction per tick, in by
 //! 0.3 cm below 1 N (the paper: 0.2 cm), never more than 5 cm into the surface, "hooked" when the
-//! force against the slide exceeds 5 N, give up above 30 N or after 20 cm of slide (the released
+//! force against the slide exceeds 5 N (ours: a stop within the first 5 cm of slide, short of
+//! where the handle should be, is an obstacle, a panel's edge or a bar's underside, and the CEP
+//! hops 3 cm out and slides on, at most 3 times), give up above 30 N or after 20 cm of slide (the released
 //! code's limit: from a start 8 cm before the handle, the paper's 10 cm would leave 2 cm past it,
 //! and the compliant arm, ~126 N/m along the surface, needs ~4 cm of CEP past the handle to build
 //! the 5 N; measured in `composition/tests/hooking.rs`).
@@ -62,6 +64,18 @@ pub struct HookingParams {
     pub max_slide_m: f64,
     /// Distance covered towards the surface without contact after which it gives up (m).
     pub max_approach_m: f64,
+    /// A stop against the slide before this much slide is an obstacle, not the handle (ours):
+    /// the handle lies `start_offset_m + finger_length_m` (8 cm) ahead, so a stop after 4 cm is
+    /// a panel's edge or the underside of a bar the hook is in front of (a handle estimate that
+    /// landed on the panel behind a bar starts the hooking centimetres short) (m). Default 0.05.
+    pub min_slide_m: f64,
+    /// The hop over such an obstacle: the CEP moves this far out from the surface at once, then
+    /// slides on without moving in for `hop_ticks` ticks (m). Default 0.03.
+    pub hop_out_m: f64,
+    /// See `hop_out_m` (ticks). Default 5.
+    pub hop_ticks: u32,
+    /// More hops than this give up (STOP_HOOK_FAILED). Default 3.
+    pub max_hops: u32,
 }
 
 impl Default for HookingParams {
@@ -82,6 +96,10 @@ impl Default for HookingParams {
             give_up_force_n: 30.0,
             max_slide_m: 0.20,
             max_approach_m: 0.20,
+            min_slide_m: 0.05,
+            hop_out_m: 0.03,
+            hop_ticks: 5,
+            max_hops: 3,
         }
     }
 }
@@ -109,6 +127,8 @@ pub struct Hooking {
     cep: Point3<f64>,
     approached_m: f64,
     slid_m: f64,
+    hops: u32,
+    hop_left: u32,
     phase: HookPhase,
 }
 
@@ -141,6 +161,8 @@ impl Hooking {
             cep,
             approached_m: 0.0,
             slid_m: 0.0,
+            hops: 0,
+            hop_left: 0,
             phase: HookPhase::ToSurface,
         })
     }
@@ -158,6 +180,11 @@ impl Hooking {
     /// How far the slide went (m).
     pub fn slid_m(&self) -> f64 {
         self.slid_m
+    }
+
+    /// Hops over obstacles so far ([`HookingParams::min_slide_m`]).
+    pub fn hops(&self) -> u32 {
+        self.hops
     }
 
     /// The CEP's depth behind the surface (m; negative in front of it).
@@ -208,7 +235,22 @@ impl Hooking {
                 }
             }
             HookPhase::Slide => {
-                if -force.dot(&self.d) > self.p.hooked_force_n {
+                let stopped = -force.dot(&self.d) > self.p.hooked_force_n;
+                if stopped && self.hop_left == 0 && self.slid_m < self.p.min_slide_m {
+                    if self.hops >= self.p.max_hops {
+                        self.phase = HookPhase::Failed(format!(
+                            "stopped {} times within {:.0} cm of slide: obstacles, not the handle",
+                            self.hops + 1,
+                            self.p.min_slide_m * 100.0
+                        ));
+                        return self.cep;
+                    }
+                    self.hops += 1;
+                    self.hop_left = self.p.hop_ticks;
+                    self.cep += self.n.as_ref() * self.p.hop_out_m;
+                    return self.cep;
+                }
+                if stopped && self.hop_left == 0 {
                     self.phase = HookPhase::Hooked;
                     return self.cep;
                 }
@@ -221,7 +263,9 @@ impl Hooking {
                 }
                 self.cep += self.d.as_ref() * self.p.slide_step_m;
                 self.slid_m += self.p.slide_step_m;
-                if push > self.p.push_high_n {
+                if self.hop_left > 0 {
+                    self.hop_left -= 1;
+                } else if push > self.p.push_high_n {
                     self.cep += self.n.as_ref() * self.p.out_step_m;
                 } else if push < self.p.push_low_n && self.depth_m() + self.p.in_step_m <= self.p.max_depth_m {
                     self.cep -= self.n.as_ref() * self.p.in_step_m;
@@ -315,6 +359,37 @@ mod tests {
             "{:?}",
             h.phase()
         );
+    }
+
+    #[test]
+    fn a_stop_before_the_handle_is_hopped_over_and_the_bar_is_hooked_after_it() {
+        // A ridge on the wall 3 cm into the slide (y = -0.05 .. -0.035, standing 1.5 cm out) stops
+        // the hook first; the bar at y = 0 is the handle.
+        let (mut h, w) = start(Some(0.0));
+        let mut ticks = 0;
+        while !matches!(h.phase(), HookPhase::Hooked | HookPhase::Failed(_)) && ticks < 1000 {
+            let c = h.cep();
+            let mut f = w.force(&c);
+            if c.x > 1.0 - 0.015 && c.y > -0.05 && c.y < -0.035 {
+                f.y -= 1000.0 * (c.y + 0.05); // the ridge's face against the slide
+            }
+            h.tick(&f, 0.1);
+            ticks += 1;
+        }
+        assert_eq!(*h.phase(), HookPhase::Hooked, "after {ticks} ticks, slid {} m", h.slid_m());
+        assert!(h.hops() >= 1, "the ridge was hopped");
+        assert!(h.slid_m() > 0.08, "hooked at the bar, not the ridge: slid {}", h.slid_m());
+        // Obstacles all along (min_slide_m beyond the whole slide): after max_hops it gives up.
+        let handle = Point3::new(1.0 - 0.053, 0.0, 0.9);
+        let p = HookingParams { min_slide_m: 0.5, ..HookingParams::default() };
+        let mut h =
+            Hooking::new(&handle, &Point3::new(1.0, 0.2, 0.9), &-Vector3::x_axis(), &Vector3::y(), p).unwrap();
+        for _ in 0..400 {
+            let c = h.cep();
+            let f = if c.x > 0.999 { Vector3::new(-3.0 * (c.x - 0.999) * 1000.0, -8.0, 0.0) } else { Vector3::zeros() };
+            h.tick(&f, 0.1);
+        }
+        assert!(matches!(h.phase(), HookPhase::Failed(r) if r.contains("obstacles")), "{:?}", h.phase());
     }
 
     #[test]
