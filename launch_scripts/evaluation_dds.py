@@ -19,6 +19,7 @@ import os
 import pathlib
 import random
 import re
+import shutil
 import signal
 import statistics
 import subprocess
@@ -49,6 +50,7 @@ def hook_of(name):
 def trial(name, target, seed, out, sigma_px, timeout):
     hook, paper = hook_of(name)
     logs = out / "logs" / f"{name}_t{target}"
+    shutil.rmtree(logs, ignore_errors=True)  # "ready:" must come from this trial's nodes
     env = dict(os.environ, EPC_START_BACK_M="0.45", EPC_APPROACH_TARGET=str(target), EPC_LOG_DIR=str(logs),
                EPC_IN_NETNS="1")
     stack = subprocess.Popen(["bash", str(REPO / "launch_scripts" / "start_all.sh"), name], env=env,
@@ -61,17 +63,29 @@ def trial(name, target, seed, out, sigma_px, timeout):
     row = dict(name=name, paper=paper, hook=hook, target=target, success=False, stop="", message="", opening=0.0,
                wall_s=0.0)
     try:
+        # This process's DDS participant still knows the previous trial's (stopped) nodes for a
+        # while: wait for this stack's cep_controller and click_ui to say they are ready.
+        ready = [logs / "cep_controller.log", logs / "click_ui.log"]
+        while not all(p.exists() and "ready:" in p.read_text(errors="replace") for p in ready):
+            if time.monotonic() - started > 120.0 or stack.poll() is not None:
+                row["message"] = "the stack did not come up (see its logs)"
+                return row
+            time.sleep(0.2)
         if not client.wait_for_server(timeout_sec=60.0):
             row["message"] = "no open_mechanism server"
             return row
         point = click(node, 60.0, sigma_px, random.Random(seed * 1000 + target * 7 + len(name)))
         goal = OpenMechanism.Goal(handle=point, start_hooked=False,
                                   hook_orientation=OpenMechanism.Goal.HOOK_LEFT if hook == "left" else OpenMechanism.Goal.HOOK_UP)
-        fut = client.send_goal_async(goal)
-        rclpy.spin_until_future_complete(node, fut, timeout_sec=30.0)
-        handle = fut.result()
+        handle = None
+        for _ in range(3):  # a goal sent to the previous stack's server gets no answer: resend
+            fut = client.send_goal_async(goal)
+            rclpy.spin_until_future_complete(node, fut, timeout_sec=20.0)
+            handle = fut.result()
+            if handle is not None:
+                break
         if handle is None or not handle.accepted:
-            row["message"] = "goal refused"
+            row["message"] = "goal refused" if handle is not None else "no answer to the goal"
             return row
         res = handle.get_result_async()
         rclpy.spin_until_future_complete(node, res, timeout_sec=timeout)

@@ -117,3 +117,22 @@ def test_before_any_cloud_a_pick_is_refused_and_rviz_clicks_are_the_handle(node,
     assert (c.header.frame_id, c.point.x, c.point.y, c.point.z) == ("odom", 1.2, -0.1, 0.9)
     assert spin_until(node, lambda: "rejected input" in r.ui.text() and "point.x" in r.ui.text(), 10), r.ui.text()[-2000:]
     assert all(math.isfinite(m.point.x) for m in r.clicked)
+
+
+def test_in_the_root_namespace_an_rviz_click_is_not_fed_back_to_itself(node, spawn):
+    """In the root namespace `clicked_point` is `/clicked_point` itself: republishing an RViz
+    click there fed the node its own output without end (150,000 log lines in a 30 s demo run,
+    DDS saturated). The click is logged once and nothing more is published."""
+    seen = []
+    node.create_subscription(PointStamped, "/clicked_point", seen.append, 100)
+    ui = spawn("click_ui", "--ros-args", "-p", "use_sim_time:=true", "-p", "http_port:=0")
+    assert spin_until(node, lambda: "not republished" in ui.text(), 20), ui.text()[-2000:]
+    rviz = node.create_publisher(PointStamped, "/clicked_point", 10)
+    assert spin_until(node, lambda: rviz.get_subscription_count() > 1, 20)
+    click = PointStamped(point=Point(x=1.0, y=-0.2, z=0.9))
+    click.header.frame_id = "base_link"
+    rviz.publish(click)
+    assert spin_until(node, lambda: "handle from RViz" in ui.text(), 10), ui.text()[-2000:]
+    spin_until(node, lambda: False, 2.0)
+    assert len(seen) == 1, f"{len(seen)} messages on /clicked_point for one click"
+    assert ui.text().count("handle from RViz") == 1, ui.text()[-2000:]

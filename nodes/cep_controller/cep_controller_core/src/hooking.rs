@@ -382,8 +382,7 @@ mod tests {
         // Obstacles all along (min_slide_m beyond the whole slide): after max_hops it gives up.
         let handle = Point3::new(1.0 - 0.053, 0.0, 0.9);
         let p = HookingParams { min_slide_m: 0.5, ..HookingParams::default() };
-        let mut h =
-            Hooking::new(&handle, &Point3::new(1.0, 0.2, 0.9), &-Vector3::x_axis(), &Vector3::y(), p).unwrap();
+        let mut h = Hooking::new(&handle, &Point3::new(1.0, 0.2, 0.9), &-Vector3::x_axis(), &Vector3::y(), p).unwrap();
         for _ in 0..400 {
             let c = h.cep();
             let f = if c.x > 0.999 { Vector3::new(-3.0 * (c.x - 0.999) * 1000.0, -8.0, 0.0) } else { Vector3::zeros() };

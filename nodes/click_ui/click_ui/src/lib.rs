@@ -227,10 +227,18 @@ fn spawn_tf(
     Ok(())
 }
 
+/// RViz's `/clicked_point` taken as the handle and published on `clicked_point`. In the root
+/// namespace `clicked_point` is `/clicked_point` itself: the click is already there, and
+/// republishing it would feed the node its own output without end (measured: 150,000 log lines
+/// and a saturated DDS in a 30 s run), so it is only logged.
 fn spawn_rviz_clicks(node: &mut EpcNode<Params>, out: Arc<ros2_client::Publisher<PointStamped>>) -> anyhow::Result<()> {
     let clicks = node.subscription::<PointStamped>("/clicked_point", qos::reliable())?;
     let mut guard = InputGuard::new("/clicked_point");
     let logger = node.logger();
+    let same_topic = node.resolve("clicked_point")?.to_string() == "/clicked_point";
+    if same_topic {
+        logger.info("clicked_point is /clicked_point (root namespace): RViz clicks are not republished");
+    }
     tokio::spawn(async move {
         let mut stream = Box::pin(clicks.async_stream());
         while let Some(sample) = stream.next().await {
@@ -249,6 +257,9 @@ fn spawn_rviz_clicks(node: &mut EpcNode<Params>, out: Arc<ros2_client::Publisher
             let p = &msg.point;
             logger
                 .info(&format!("handle from RViz: ({:.3}, {:.3}, {:.3}) m in {}", p.x, p.y, p.z, msg.header.frame_id));
+            if same_topic {
+                continue;
+            }
             if let Err(e) = out.async_publish(msg).await {
                 logger.warn_throttled("clicked_pub", &format!("cannot publish clicked_point: {e:?}"));
             }
