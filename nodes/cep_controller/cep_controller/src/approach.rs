@@ -174,17 +174,18 @@ async fn drive(
         tolerance_yaw: params.approach_tolerance_yaw_rad,
     };
     let sent = tokio::time::timeout(Duration::from_secs_f64(MOVE_TO_ANSWER_S), io.move_to.async_send_goal(goal)).await;
-    let (goal_id, response) =
-        match sent {
-            Ok(Ok(answer)) => answer,
-            Ok(Err(e)) => return fail(failed, format!("base_controller/move_to could not be sent: {e:?}")),
-            Err(_) => return fail(
+    let (goal_id, response) = match sent {
+        Ok(Ok(answer)) => answer,
+        Ok(Err(e)) => return fail(failed, format!("base_controller/move_to could not be sent: {e:?}")),
+        Err(_) => {
+            return fail(
                 failed,
                 format!(
                     "base_controller/move_to did not answer within {MOVE_TO_ANSWER_S} s (is base_controller running?)"
                 ),
-            ),
-        };
+            )
+        }
+    };
     if !response.accepted {
         return fail(failed, "base_controller/move_to refused the goal (see base_controller's log)");
     }
