@@ -36,9 +36,17 @@ class Base:
         assert spin_until(node, lambda: self.cmd.get_subscription_count() > 0, 30), self.hw.text()[-2000:]
 
     def drive(self, vx, vy, wz, sim_seconds):
-        """Publish the twist every 20 ms of wall time until `sim_seconds` of sim time passed."""
-        t0 = stamp(self.truth[-1])
+        """Publish the twist every 20 ms of wall time until `sim_seconds` of sim time passed,
+        counted from the first sim time the base moves (the first commands may arrive late in a
+        loaded full suite: 0.28 m driven for ~0.49 m in one fresh-machine run)."""
         msg = Twist(linear=Vector3(x=vx, y=vy), angular=Vector3(z=wz))
+
+        def moving():
+            v = self.truth[-1].twist.twist
+            return math.hypot(v.linear.x, v.linear.y) > 0.01 or abs(v.angular.z) > 0.01
+
+        assert repeat_until(self.node, lambda: self.cmd.publish(msg), moving, 60, 0.02)
+        t0 = stamp(self.truth[-1])
         assert repeat_until(self.node, lambda: self.cmd.publish(msg),
                             lambda: stamp(self.truth[-1]) - t0 >= sim_seconds, 60, 0.02)
 
