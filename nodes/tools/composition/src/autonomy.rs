@@ -181,6 +181,19 @@ pub struct AutonomyResult {
     pub total_s: f64,
 }
 
+/// The front camera's pinhole as the click-to-3D pick takes it (square pixels, no distortion).
+pub fn front_camera_intrinsics(cfg: &FrontCameraConfig) -> Intrinsics {
+    let p = cfg.pinhole();
+    Intrinsics {
+        width_px: p.width_px,
+        height_px: p.height_px,
+        fx_px: p.f_px,
+        fy_px: p.f_px,
+        cx_px: p.cx_px,
+        cy_px: p.cy_px,
+    }
+}
+
 /// A standard normal sample (Box-Muller).
 fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = rng.random::<f64>().max(1e-300);
@@ -299,15 +312,7 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
     let cloud = TiltLaser::new(TiltLaserConfig::default(), cfg.trial.sim.seed ^ 0x1a5e)
         .sweep(&scene, &world_from_joint, &axis, &world_from_base, sim.config().dt_s)
         .map_err(|e| component(&e))?;
-    let p = FrontCameraConfig::default().pinhole();
-    let k = Intrinsics {
-        width_px: p.width_px,
-        height_px: p.height_px,
-        fx_px: p.f_px,
-        fy_px: p.f_px,
-        cx_px: p.cx_px,
-        cy_px: p.cy_px,
-    };
+    let k = front_camera_intrinsics(&FrontCameraConfig::default());
     let world_from_optical = sim.world_from_link(frames::FRONT_CAMERA_OPTICAL)?;
     let Some((u, v)) = k.project(&(world_from_optical.inverse() * grasp_world)) else {
         return fail(out, &st, Phase::Perceive, "the handle is behind the camera".into());

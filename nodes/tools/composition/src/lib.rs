@@ -44,6 +44,20 @@ use arm_impedance_core::{
 };
 use mock_hardware_core::{ArmCommand, ArmState, GroundTruth, SimConfig, SimError, Simulation};
 
+/// The paper's ten mechanisms (Table I), by their file names in `urdf/mechanisms/`.
+pub const PAPER_MECHANISMS: [&str; 10] = [
+    "drawer_1",
+    "drawer_2",
+    "drawer_3",
+    "left_door_1",
+    "left_door_2",
+    "left_door_3",
+    "right_door_1",
+    "right_door_2",
+    "right_door_3",
+    "right_door_4",
+];
+
 /// Errors of the composition: those of its parts, and bad arguments.
 #[derive(Debug, thiserror::Error)]
 pub enum CompositionError {

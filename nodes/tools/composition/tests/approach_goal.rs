@@ -11,18 +11,7 @@ use mock_hardware_core::{hooked_start, load_mechanism, SimConfig, TargetPosition
 use nalgebra::{Point3, Unit, Vector3};
 use robot_model::{frames, RobotModel};
 
-const MECHANISMS: [&str; 10] = [
-    "drawer_1",
-    "drawer_2",
-    "drawer_3",
-    "left_door_1",
-    "left_door_2",
-    "left_door_3",
-    "right_door_1",
-    "right_door_2",
-    "right_door_3",
-    "right_door_4",
-];
+use composition::PAPER_MECHANISMS as MECHANISMS;
 
 #[test]
 fn target_2_of_the_approach_is_the_hooked_start_of_every_mechanism() {

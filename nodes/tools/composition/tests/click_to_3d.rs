@@ -6,24 +6,14 @@
 //! paper's pick (the cloud point nearest the ray) is measured beside ours (the point on the ray at
 //! the median range of the 5 nearest) and printed; ours is asserted.
 
-use click_ui_core::{fit_plane_around, pick, Intrinsics, PickMethod, PickParams};
-use mock_hardware_core::perception::{FloorPattern, FrontCamera, FrontCameraConfig, TiltLaser, TiltLaserConfig};
+use click_ui_core::{fit_plane_around, pick, PickMethod, PickParams};
+use composition::autonomy::front_camera_intrinsics;
+use mock_hardware_core::perception::{FloorPattern, FrontCameraConfig, TiltLaser, TiltLaserConfig};
 use mock_hardware_core::{load_mechanism, standing_back_simulation, SimConfig, TargetPosition};
 use nalgebra::{Point3, Vector3};
 use robot_model::{frames, RobotModel};
 
-const MECHANISMS: [&str; 10] = [
-    "drawer_1",
-    "drawer_2",
-    "drawer_3",
-    "left_door_1",
-    "left_door_2",
-    "left_door_3",
-    "right_door_1",
-    "right_door_2",
-    "right_door_3",
-    "right_door_4",
-];
+use composition::PAPER_MECHANISMS as MECHANISMS;
 
 #[test]
 fn a_click_on_the_handle_picks_the_handle_within_2_cm_on_all_ten_mechanisms() {
@@ -44,16 +34,7 @@ fn a_click_on_the_handle_picks_the_handle_within_2_cm_on_all_ten_mechanisms() {
         let cloud =
             TiltLaser::new(lcfg, cfg.seed).sweep(&scene, &world_from_joint, &axis, &world_from_base, cfg.dt_s).unwrap();
         // The camera, and the click: the pixel nearest the true grasp point's projection.
-        let camera = FrontCamera::new(FrontCameraConfig::default(), cfg.seed).unwrap();
-        let p = camera.pinhole();
-        let k = Intrinsics {
-            width_px: p.width_px,
-            height_px: p.height_px,
-            fx_px: p.f_px,
-            fy_px: p.f_px,
-            cx_px: p.cx_px,
-            cy_px: p.cy_px,
-        };
+        let k = front_camera_intrinsics(&FrontCameraConfig::default());
         let world_from_optical = sim.world_from_link(frames::FRONT_CAMERA_OPTICAL).unwrap();
         let grasp_world = Point3::from(world_from_grasp.translation.vector);
         let (u, v) = k.project(&(world_from_optical.inverse() * grasp_world)).expect("handle in front of the camera");

@@ -90,6 +90,35 @@ pub fn load_mechanisms(paths: &[PathBuf]) -> anyhow::Result<Vec<MechanismSpec>> 
     Ok(specs)
 }
 
+/// `f` on every job, on `threads` threads taking the next job as they finish (results do not
+/// depend on the count), each result with its wall time (s), in the order of `jobs`. `None`:
+/// the job was not run (a worker panicked or a lock was poisoned).
+pub fn run_parallel<J: Sync, R: Send>(jobs: &[J], threads: usize, f: impl Fn(&J) -> R + Sync) -> Vec<Option<(R, f64)>> {
+    let next = std::sync::Mutex::new(0usize);
+    let results: std::sync::Mutex<Vec<Option<(R, f64)>>> =
+        std::sync::Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(jobs.len()) {
+            scope.spawn(|| loop {
+                let i = {
+                    let Ok(mut n) = next.lock() else { return };
+                    let i = *n;
+                    *n += 1;
+                    i
+                };
+                let Some(job) = jobs.get(i) else { return };
+                let t = std::time::Instant::now();
+                let r = f(job);
+                let wall_s = t.elapsed().as_secs_f64();
+                if let Ok(mut all) = results.lock() {
+                    all[i] = Some((r, wall_s));
+                }
+            });
+        }
+    });
+    results.into_inner().unwrap_or_default()
+}
+
 /// Why a figure could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {

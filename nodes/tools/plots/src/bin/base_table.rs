@@ -11,8 +11,6 @@
 //! odometry `wheel` (the base's wheel odometry, drifting with its slip).
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::time::Instant;
 
 use anyhow::Context;
 use composition::trial::{run_trial, BaseSetup, OdometrySource, TrialConfig, TrialResult};
@@ -73,34 +71,15 @@ type Timed = anyhow::Result<(TrialResult, f64)>;
 /// Run `specs` under `cfg` on `jobs` threads; results in the order of `specs`, each with its
 /// wall time (s).
 fn run_all(specs: &[MechanismSpec], cfg: &TrialConfig, jobs: usize) -> Vec<Timed> {
-    let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Timed>>> = Mutex::new((0..specs.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.min(specs.len()) {
-            scope.spawn(|| loop {
-                let i = {
-                    let Ok(mut n) = next.lock() else { return };
-                    let i = *n;
-                    *n += 1;
-                    i
-                };
-                let Some(spec) = specs.get(i) else { return };
-                let t = Instant::now();
-                let r = run_trial(spec.clone(), cfg)
-                    .map(|r| (r, t.elapsed().as_secs_f64()))
-                    .with_context(|| format!("trial {}", spec.name));
-                if let Ok(mut all) = results.lock() {
-                    all[i] = Some(r);
-                }
-            });
-        }
-    });
-    results
-        .into_inner()
-        .unwrap_or_default()
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(anyhow::anyhow!("not run"))))
-        .collect()
+    plots::run_parallel(specs, jobs, |spec| {
+        run_trial(spec.clone(), cfg).with_context(|| format!("trial {}", spec.name))
+    })
+    .into_iter()
+    .map(|r| match r {
+        Some((r, wall_s)) => r.map(|r| (r, wall_s)),
+        None => Err(anyhow::anyhow!("not run")),
+    })
+    .collect()
 }
 
 fn opening(r: &TrialResult) -> String {

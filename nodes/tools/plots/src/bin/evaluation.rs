@@ -15,7 +15,6 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -106,49 +105,33 @@ struct Job {
 type Timed = anyhow::Result<(AutonomyResult, f64)>;
 
 fn run_all(specs: &[MechanismSpec], jobs: &[Job], seed: u64, threads: usize) -> Vec<Timed> {
-    let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Timed>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..threads.min(jobs.len()) {
-            scope.spawn(|| loop {
-                let i = {
-                    let Ok(mut n) = next.lock() else { return };
-                    let i = *n;
-                    *n += 1;
-                    i
-                };
-                let Some(job) = jobs.get(i) else { return };
-                let spec = &specs[job.mechanism];
-                let mut cfg = AutonomyConfig { target_position: job.target, ..AutonomyConfig::default() };
-                cfg.trial.sim.seed = seed * 1000 + 10 * job.mechanism as u64 + job.target as u64;
-                if job.moving {
-                    cfg.trial.base = BaseSetup::moving(OdometrySource::Visual);
-                }
-                let t = Instant::now();
-                let r = run_autonomous_trial(spec.clone(), &cfg)
-                    .map(|r| (r, t.elapsed().as_secs_f64()))
-                    .with_context(|| format!("trial {} target {}", spec.name, job.target));
-                if let Ok((r, wall)) = r.as_ref() {
-                    eprintln!(
-                        "{} target {} {}: {} ({}) in {wall:.1} s",
-                        r.name,
-                        r.target_position,
-                        if job.moving { "moving" } else { "fixed" },
-                        if r.success { "success" } else { "FAILED" },
-                        r.failed.map_or(r.message.clone(), |p| format!("{}: {}", p.as_str(), r.message))
-                    );
-                }
-                if let Ok(mut all) = results.lock() {
-                    all[i] = Some(r);
-                }
-            });
+    let run = |job: &Job| {
+        let spec = &specs[job.mechanism];
+        let mut cfg = AutonomyConfig { target_position: job.target, ..AutonomyConfig::default() };
+        cfg.trial.sim.seed = seed * 1000 + 10 * job.mechanism as u64 + job.target as u64;
+        if job.moving {
+            cfg.trial.base = BaseSetup::moving(OdometrySource::Visual);
         }
-    });
-    results
-        .into_inner()
-        .unwrap_or_default()
+        let r = run_autonomous_trial(spec.clone(), &cfg)
+            .with_context(|| format!("trial {} target {}", spec.name, job.target));
+        if let Ok(r) = r.as_ref() {
+            eprintln!(
+                "{} target {} {}: {} ({})",
+                r.name,
+                r.target_position,
+                if job.moving { "moving" } else { "fixed" },
+                if r.success { "success" } else { "FAILED" },
+                r.failed.map_or(r.message.clone(), |p| format!("{}: {}", p.as_str(), r.message))
+            );
+        }
+        r
+    };
+    plots::run_parallel(jobs, threads, run)
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(anyhow::anyhow!("not run"))))
+        .map(|r| match r {
+            Some((r, wall_s)) => r.map(|r| (r, wall_s)),
+            None => Err(anyhow::anyhow!("not run")),
+        })
         .collect()
 }
 
