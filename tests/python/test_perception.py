@@ -84,7 +84,10 @@ def test_the_laser_cloud_shows_the_door_where_it_is_and_the_camera_streams(node,
     assert (im.encoding, im.width, im.height, im.step, len(im.data)) == ("rgb8", 320, 240, 960, 320 * 240 * 3)
     assert im.header.frame_id == info.header.frame_id == "front_camera_optical_frame"
     assert abs(stamp(s.images[-1]) - stamp(s.images[-2]) - 0.5) < 0.01
-    assert {stamp(i) for i in s.infos} >= {stamp(i) for i in s.images[-2:]}
+    # Each image has its camera_info with the same stamp; the two are separate topics, so the info of
+    # the newest image may arrive a moment after it (a CI run read {5.0, 5.5} against {5.5, 6.0}).
+    want = {stamp(i) for i in s.images[-2:]}
+    assert spin_until(node, lambda: {stamp(i) for i in s.infos} >= want, 10), (want, [stamp(i) for i in s.infos])
     fx = info.k[0]
     assert abs(fx - 160 / math.tan(math.radians(30))) < 0.01 and info.k[4] == fx and info.distortion_model == "plumb_bob"
     pixels = np.frombuffer(bytes(im.data), dtype=np.uint8).reshape(240, 320, 3)
