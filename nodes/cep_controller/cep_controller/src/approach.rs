@@ -9,7 +9,8 @@
 //!    `tilt_laser/points` cloud (PointCloud2 in `base_link`, at most `max_cloud_age_s` old, taken
 //!    with the `odom` pose at its arrival): [`click_ui_core::fit_plane_around`] around the
 //!    handle gives the surface and its normal; [`click_ui_core::snap_to_handle`] moves a handle
-//!    point that missed the bar onto it (`snap_to_handle`).
+//!    point that missed the bar onto it, or with no bar there [`click_ui_core::snap_to_recess`]
+//!    onto the lip of a recessed handle (both with `snap_to_handle`).
 //! 3. **Approach**: [`cep_controller_core::approach_goal`] for `approach_target`: the torso lift
 //!    on `torso/command` (std_msgs/Float64, m), the base by `base_controller/move_to`
 //!    (epc_msgs/action/MoveBase, tolerances `approach_tolerance_xy_m`, `approach_tolerance_yaw_rad`);
@@ -27,7 +28,7 @@
 use std::time::Duration;
 
 use cep_controller_core::{approach_goal, HookArm, HookArmParams, HookArmPhase, Inputs};
-use click_ui_core::{fit_plane_around, snap_to_handle, SnapParams};
+use click_ui_core::{fit_plane_around, snap_to_handle, snap_to_recess, RecessParams, SnapParams};
 use epc_msgs::epc_msgs::action::{
     MoveBase, MoveBaseGoal, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult,
 };
@@ -109,8 +110,15 @@ struct Surface {
     normal: Unit<nalgebra::Vector3<f64>>,
 }
 
-/// The surface around the handle and the handle snapped onto its bar, in `odom` (step 2).
-fn surface(ctx: &Ctx, params: &Params, handle_odom: &Point3<f64>, now_ns: i64) -> Result<Surface, Failure> {
+/// The surface around the handle and the handle snapped onto its bar or a recess's lip, in
+/// `odom` (step 2); `finger_base` is the hook's finger direction in `base_link`.
+fn surface(
+    ctx: &Ctx,
+    params: &Params,
+    handle_odom: &Point3<f64>,
+    finger_base: &nalgebra::Vector3<f64>,
+    now_ns: i64,
+) -> Result<Surface, Failure> {
     let failed = OpenMechanismResult::STOP_APPROACH_FAILED;
     let cloud = lock(&ctx.latest).cloud.clone();
     let Some(cloud) = cloud else {
@@ -133,17 +141,24 @@ fn surface(ctx: &Ctx, params: &Params, handle_odom: &Point3<f64>, now_ns: i64) -
     let plane =
         fit_plane_around(&cloud.points, &handle_cloud, params.plane_inner_m, params.plane_outer_m, &Point3::origin())
             .map_err(|e| (failed, format!("no surface around the handle: {e}")))?;
-    let snapped = params
+    let bar = params
         .snap_to_handle
         .then(|| snap_to_handle(&cloud.points, &handle_cloud, &plane, &SnapParams::default()))
         .flatten();
-    let handle = odom_from_cloud * snapped.unwrap_or(handle_cloud);
+    let lip = (params.snap_to_handle && bar.is_none())
+        .then(|| snap_to_recess(&cloud.points, &handle_cloud, &plane, finger_base, &RecessParams::default()))
+        .flatten();
+    let handle = odom_from_cloud * bar.or(lip).unwrap_or(handle_cloud);
     ctx.logger.info(&format!(
         "approach: surface normal {:?} (rms {:.1} mm over {} points), handle {}",
         (odom_from_cloud.rotation * plane.normal.as_ref()).as_slice(),
         plane.rms_m * 1e3,
         plane.points,
-        if snapped.is_some() { "snapped onto the bar" } else { "as given" }
+        match (bar, lip) {
+            (Some(_), _) => "snapped onto the bar",
+            (None, Some(_)) => "snapped onto a recess's lip",
+            (None, None) => "as given",
+        }
     ));
     Ok(Surface {
         handle,
@@ -341,10 +356,11 @@ pub(crate) async fn approach_and_hook(
 ) -> Result<(), Failure> {
     let now = ctx.clock.now_ns();
     let handle = handle_in_odom(goal, inputs)?;
-    let Surface { handle, point: surface_point, normal } = surface(ctx, params, &handle, now)?;
     let lift =
         ctx.model.chain(frames::BASE, frames::TORSO).map_err(|e| (OpenMechanismResult::STOP_FAULT, e.to_string()))?;
     let base_from_torso0 = lift.fk(&[0.0]).map_err(|e| (OpenMechanismResult::STOP_FAULT, e.to_string()))?;
+    let finger_base = base_from_torso0.rotation * hook_orientation.finger_direction_in_torso();
+    let Surface { handle, point: surface_point, normal } = surface(ctx, params, &handle, &finger_base, now)?;
     let j = &lift.joints()[0];
     let target = approach_goal(&handle, &normal, params.approach_target, &base_from_torso0, (j.lower, j.upper))
         .map_err(|e| (OpenMechanismResult::STOP_APPROACH_FAILED, e.to_string()))?;

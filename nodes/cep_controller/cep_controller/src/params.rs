@@ -92,7 +92,7 @@ impl NodeParams for Params {
             ParamSpec::double("max_cloud_age_s", 30.0, "s", "start_hooked = false: the newest tilt_laser/points cloud (for the surface around the handle) may be this old.").range(0.1, 3600.0),
             ParamSpec::double("plane_inner_m", 0.06, "m", "The surface's plane is fitted to the cloud points between plane_inner_m and plane_outer_m of the handle.").range(0.0, 0.5),
             ParamSpec::double("plane_outer_m", 0.20, "m", "See plane_inner_m.").range(0.02, 1.0),
-            ParamSpec::bool("snap_to_handle", true, "Move a handle point that missed the bar (on the surface behind it) onto the bar standing out of the surface within 4 cm (ours; false = the point as given)."),
+            ParamSpec::bool("snap_to_handle", true, "Move a handle point that missed the bar (on the surface behind it) onto the bar standing out of the surface within 4 cm, or, with no bar there, onto the lip of a recessed handle whose pocket lies within 8 cm (ours; false = the point as given)."),
         ]
     }
 

@@ -260,8 +260,9 @@ pub enum PlaneError {
 
 /// The surface around a handle (sec. III: the approach aligns the base parallel to it): a
 /// least-squares plane (the eigenvector of the smallest eigenvalue of the points' scatter) through
-/// the cloud's points between `inner_m` and `outer_m` of `handle`, refitted twice without the
-/// points more than 3 RMS (at least 1 cm) off it (the bar and its posts stand off the surface),
+/// the cloud's points between `inner_m` and `outer_m` of `handle`, refitted up to six times on
+/// the points within 3 robust sigmas (MAD; at least 1 cm) of the last fit (the bar and its posts
+/// stand off the surface, a recess's pocket lies behind it),
 /// with the normal oriented towards `towards` (the robot).
 pub fn fit_plane_around(
     cloud: &[Point3<f32>],
@@ -282,14 +283,19 @@ pub fn fit_plane_around(
     if near.len() < NEEDED {
         return Err(PlaneError::TooFewPoints { found: near.len(), needed: NEEDED, inner_m, outer_m });
     }
-    // Least squares, then two refits without the points more than 3 RMS (at least 1 cm) off the
-    // plane: the handle's bar and posts stand 3-5 cm off the surface along their whole length.
-    let mut used = near;
+    // Least squares, then up to six refits on the points of the ring within 3 robust sigmas (at
+    // least 1 cm) of the last plane, sigma = 1.4826 x the median distance of the points it was
+    // fitted to (MAD). The bar and its posts stand 3-5 cm off the surface, a recess's pocket lies
+    // 4 cm behind it and a panel's edge shows what is behind: with a pocket in the ring the RMS
+    // was 2 cm, which kept the pocket in a 3-RMS trim and the plane 1 cm behind the front.
+    let mut used = near.clone();
     let mut plane = least_squares_plane(&used, towards);
-    for _ in 0..2 {
-        let keep = (3.0 * plane.rms_m).max(0.01);
+    for _ in 0..6 {
+        let mut dist: Vec<f64> = used.iter().map(|p| (p - plane.centroid).dot(&plane.normal).abs()).collect();
+        dist.sort_by(f64::total_cmp);
+        let keep = (3.0 * 1.4826 * dist[dist.len() / 2]).max(0.01);
         let inliers: Vec<Point3<f64>> =
-            used.iter().copied().filter(|p| (p - plane.centroid).dot(&plane.normal).abs() <= keep).collect();
+            near.iter().copied().filter(|p| (p - plane.centroid).dot(&plane.normal).abs() <= keep).collect();
         if inliers.len() < NEEDED || inliers.len() == used.len() {
             break;
         }
@@ -341,8 +347,10 @@ impl Default for SnapParams {
 /// deep and centimetres off along the surface, and the hooking then starts beside the wrong
 /// spot. Handles stand out from the surface, so: the cloud points within `radius_m` of the pick
 /// along the surface and between `min_height_m` and `max_height_m` out from `plane` (towards its
-/// normal) are the handle's; with at least `min_points` of them the answer is their
-/// component-wise median, else `None` (no handle near the pick: keep it).
+/// normal) are the handle's; with at least `min_points` of them, and more of them than points as
+/// far behind the surface (range noise is symmetric; a recess's pocket lies behind: see
+/// [`snap_to_recess`]), the answer is their component-wise median, else `None` (no handle near
+/// the pick: keep it).
 pub fn snap_to_handle(
     cloud: &[Point3<f32>],
     picked: &Point3<f64>,
@@ -350,6 +358,7 @@ pub fn snap_to_handle(
     params: &SnapParams,
 ) -> Option<Point3<f64>> {
     let n = plane.normal.as_ref();
+    let mut behind = 0;
     let handle: Vec<Point3<f64>> = cloud
         .iter()
         .map(|p| p.cast::<f64>())
@@ -357,10 +366,16 @@ pub fn snap_to_handle(
             let h = (p - plane.centroid).dot(n);
             let d = p - picked;
             let along = d - n * d.dot(n);
-            (params.min_height_m..=params.max_height_m).contains(&h) && along.norm() <= params.radius_m
+            if along.norm() > params.radius_m {
+                return false;
+            }
+            behind += usize::from((params.min_height_m..=params.max_height_m).contains(&-h));
+            (params.min_height_m..=params.max_height_m).contains(&h)
         })
         .collect();
-    if handle.len() < params.min_points.max(1) {
+    // The laser's noise puts as many points behind the surface as in front of it; a recess puts
+    // more behind: a bar is more points in front than behind.
+    if handle.len() < params.min_points.max(1) || handle.len() <= behind {
         return None;
     }
     let median = |i: usize| {
@@ -369,6 +384,94 @@ pub fn snap_to_handle(
         v[v.len() / 2]
     };
     Some(Point3::new(median(0), median(1), median(2)))
+}
+
+/// The constants of [`snap_to_recess`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecessParams {
+    /// Points within this distance of the pick along the surface are searched (m). Default
+    /// 0.08: a slot up to 12 cm wide picked at either edge.
+    pub radius_m: f64,
+    /// A pocket point lies at least this far behind the surface (m). Default 0.015: 1.5 sigma
+    /// of the laser's range noise (a pocket's back wall lies 4 cm behind).
+    pub min_depth_m: f64,
+    /// ... and at most this far (m). Default 0.08.
+    pub max_depth_m: f64,
+    /// Fewer pocket points than this: no recess there. Default 10.
+    pub min_points: usize,
+    /// The grasp point lies this far beyond the lip's edge along the hook direction (m). Default
+    /// 0.01: about the middle of an 18 mm lip (urdf/mechanisms/generate.py).
+    pub lip_offset_m: f64,
+}
+
+impl Default for RecessParams {
+    fn default() -> Self {
+        Self { radius_m: 0.08, min_depth_m: 0.015, max_depth_m: 0.08, min_points: 10, lip_offset_m: 0.01 }
+    }
+}
+
+/// A pick on a recessed handle moved onto the lip the hook will hold (ours; the paper says only
+/// that its hooking works for recessed handles too): a user clicks the dark slot, and the point
+/// the laser gives lies inside the pocket, centimetres short of the lip along the hook direction,
+/// so the hooking would start over the lip instead of over the slot. The pocket points (between
+/// `min_depth_m` and `max_depth_m` behind `plane`, within `radius_m` of the pick along it) give
+/// the slot's middle across the hook direction `finger` (the finger's direction, projected on
+/// the plane) and their median along it; the lip's edge is where the surface's own points start
+/// again beyond that median in the slot's middle strip (the 3rd nearest, against stray points;
+/// the pocket's far end when the surface shows none there). The answer lies on the plane,
+/// `lip_offset_m` beyond the edge, or `None` without a pocket (fewer than `min_points`).
+pub fn snap_to_recess(
+    cloud: &[Point3<f32>],
+    picked: &Point3<f64>,
+    plane: &Plane,
+    finger: &Vector3<f64>,
+    params: &RecessParams,
+) -> Option<Point3<f64>> {
+    let n = plane.normal.as_ref();
+    // The finger must lie mostly along the surface (as for the hooking's slide).
+    let d = Unit::try_new(finger - n * finger.dot(n), 0.5 * finger.norm().max(1e-9))?;
+    let e = n.cross(&d);
+    let on_plane = picked - n * (picked - plane.centroid).dot(n);
+    // (s along the finger, t across, h out of the plane) of every cloud point near the pick.
+    let near: Vec<[f64; 3]> = cloud
+        .iter()
+        .map(|p| {
+            let p = p.cast::<f64>();
+            let r = p - on_plane;
+            [r.dot(&d), r.dot(&e), (p - plane.centroid).dot(n)]
+        })
+        .filter(|[s, t, _]| (s * s + t * t).sqrt() <= params.radius_m + 0.05)
+        .collect();
+    let pocket: Vec<&[f64; 3]> = near
+        .iter()
+        .filter(|[s, t, h]| {
+            (s * s + t * t).sqrt() <= params.radius_m && (-params.max_depth_m..=-params.min_depth_m).contains(h)
+        })
+        .collect();
+    if pocket.len() < params.min_points.max(1) {
+        return None;
+    }
+    let quantile = |mut v: Vec<f64>, q: f64| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    };
+    let s_mid = quantile(pocket.iter().map(|p| p[0]).collect(), 0.5);
+    let (t_lo, t_mid, t_hi) = {
+        let t: Vec<f64> = pocket.iter().map(|p| p[1]).collect();
+        (quantile(t.clone(), 0.05), quantile(t.clone(), 0.5), quantile(t, 0.95))
+    };
+    let strip = (0.25 * (t_hi - t_lo)).max(0.005);
+    let mut beyond: Vec<f64> = near
+        .iter()
+        .filter(|[s, t, h]| *s > s_mid && (t - t_mid).abs() <= strip && h.abs() < 0.01)
+        .map(|p| p[0])
+        .collect();
+    beyond.sort_by(f64::total_cmp);
+    let edge = match beyond.get(2) {
+        Some(&s) => s,
+        None => quantile(pocket.iter().map(|p| p[0]).collect(), 0.95),
+    };
+    Some(on_plane + d.as_ref() * (edge + params.lip_offset_m) + e * t_mid)
 }
 
 #[cfg(test)]
@@ -480,6 +583,44 @@ mod tests {
         // Far from any handle the pick stays.
         let wall = Point3::new(1.5, -0.3, 0.85);
         assert_eq!(snap_to_handle(&cloud, &wall, &plane, &SnapParams::default()), None);
+    }
+
+    #[test]
+    fn a_pick_in_a_recess_moves_onto_its_lip() {
+        // A wall at x = 1.5 (normal -x towards the robot at the origin) with a slot 10 cm wide
+        // along y (the finger's +y: hook LEFT) and 20 cm high, y in [0, 0.10]; the lip's edge at
+        // y = 0.10. Behind it a pocket wall 4 cm deep seen through the slot, its part under the
+        // lip hidden (y in [0, 0.085]).
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut cloud = Vec::new();
+        for iy in 0..120 {
+            for iz in 0..60 {
+                let (y, z) = (-0.2 + iy as f64 * 0.005, 0.85 + iz as f64 * 0.005);
+                let in_slot = (0.0..0.10).contains(&y) && (0.9..1.1).contains(&z);
+                let x = if in_slot { 1.54 } else { 1.5 };
+                if in_slot && y > 0.085 {
+                    continue;
+                }
+                cloud.push(Point3::new(x + rng.random_range(-0.005..0.005), y, z).cast::<f32>());
+            }
+        }
+        let plane = fit_plane_around(&cloud, &Point3::new(1.5, 0.05, 1.0), 0.06, 0.2, &Point3::origin()).unwrap();
+        assert!((plane.centroid.x - 1.5).abs() < 0.005, "the pocket is not the surface: {:?}", plane.centroid);
+        let picked = Point3::new(1.54, 0.03, 0.98);
+        let lip = snap_to_recess(&cloud, &picked, &plane, &Vector3::y(), &RecessParams::default()).unwrap();
+        // (The cloud's 5 mm grid: the first wall point beyond the slot is at 0.100-0.105.)
+        assert!((lip.y - 0.11).abs() < 0.008, "10 mm beyond the lip's edge at 0.10: {lip:?}");
+        // Across the slot the pick's height stays (the pocket points within 8 cm of it).
+        assert!(
+            (lip.x - 1.5).abs() < 0.005 && (lip.z - 0.98).abs() < 0.01,
+            "on the surface at the pick's height: {lip:?}"
+        );
+        // A bar handle has no pocket: nothing behind the surface near it.
+        let (bar_cloud, bar) = scene(&mut rng);
+        let bar_plane = fit_plane_around(&bar_cloud, &bar, 0.06, 0.2, &Point3::origin()).unwrap();
+        assert_eq!(snap_to_recess(&bar_cloud, &bar, &bar_plane, &Vector3::z(), &RecessParams::default()), None);
+        // A finger along the normal has no direction along the surface.
+        assert_eq!(snap_to_recess(&cloud, &picked, &plane, &Vector3::x(), &RecessParams::default()), None);
     }
 
     #[test]

@@ -19,7 +19,11 @@
 //!   joint, rest position in joint units (soft-close hinges, self-closing doors);
 //! - `grasp_link`: a link whose origin is the grasp point (moves with the handle);
 //! - `hook`: the hook orientation (`up` or `left`) the handle is meant for;
-//! - `bar_radius`: the radius of the handle bar at the grasp point (m);
+//! - `handle` (optional): `bar` (default; a bar on two posts standing off the front) or
+//!   `recessed` (a slot through the front with a pocket behind it that reaches under the front on
+//!   the hook side: the hook holds the lip; urdf/mechanisms/generate.py writes both);
+//! - `bar_radius`: the radius of the handle bar at the grasp point (m); for a recessed handle half
+//!   the lip's thickness (the grasp point is the middle of the lip's edge);
 //! - `handle_height`: the height of the grasp point above the floor (m) where the mechanism is
 //!   placed by default.
 //!
@@ -74,6 +78,29 @@ struct Extension {
     handle_height: f64,
     #[serde(rename = "@bar_radius")]
     bar_radius: f64,
+    #[serde(rename = "@handle", default)]
+    handle: Option<String>,
+}
+
+/// What the hook holds: a bar standing off the front, or the lip of a recess in it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HandleKind {
+    /// A bar on posts (the paper's ten mechanisms).
+    #[default]
+    Bar,
+    /// A slot through the front with a pocket behind it (paper sec. VIII-C: the hooking "works
+    /// for recessed handles too").
+    Recessed,
+}
+
+impl HandleKind {
+    /// `bar` or `recessed`, as in the file.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Bar => "bar",
+            Self::Recessed => "recessed",
+        }
+    }
 }
 
 /// A mechanism read from its file (see the module docs).
@@ -99,8 +126,10 @@ pub struct MechanismSpec {
     pub hook: HookOrientation,
     /// Default height of the grasp point above the floor (m).
     pub handle_height_m: f64,
-    /// Radius of the handle bar at the grasp point (m).
+    /// Radius of the handle bar at the grasp point (m); half the lip's thickness for a recess.
     pub bar_radius_m: f64,
+    /// A bar or a recess.
+    pub handle: HandleKind,
     /// Link whose origin is the grasp point.
     pub grasp_link: String,
     /// The kinematic tree.
@@ -169,6 +198,11 @@ impl MechanismSpec {
         if !(ext.bar_radius.is_finite() && ext.bar_radius > 0.0 && ext.bar_radius < 0.05) {
             return Err(bad(format!("bar_radius = {} must be in (0, 0.05) m", ext.bar_radius)));
         }
+        let handle = match ext.handle.as_deref() {
+            None | Some("bar") => HandleKind::Bar,
+            Some("recessed") => HandleKind::Recessed,
+            Some(other) => return Err(bad(format!("handle = `{other}`: must be `bar` or `recessed`"))),
+        };
         let hook = match ext.hook.as_str() {
             "up" => HookOrientation::Up,
             "left" => HookOrientation::Left,
@@ -187,6 +221,7 @@ impl MechanismSpec {
             hook,
             handle_height_m: ext.handle_height,
             bar_radius_m: ext.bar_radius,
+            handle,
             grasp_link: ext.grasp_link,
             model,
             urdf,

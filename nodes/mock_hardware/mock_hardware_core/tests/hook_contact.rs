@@ -1,11 +1,13 @@
 //! Mechanisms, hook-handle contact and the wrist F/T sensor.
 
-use mock_hardware_core::mechanism::{load_directory, MechanismSpec};
+use mock_hardware_core::mechanism::{load_directory, HandleKind, MechanismSpec};
 use mock_hardware_core::{hooked_start, ArmCommand, MechanismKind, SimConfig, Simulation, TargetPosition};
 use nalgebra::{DVector, Vector3};
 use robot_model::epc_arm_chain;
 
 const DIR: &str = mock_hardware_core::mechanism::REPOSITORY_MECHANISM_DIR;
+/// The recessed-handle examples (urdf/mechanisms/recessed/, written by generate.py).
+const RECESSED_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../urdf/mechanisms/recessed");
 
 fn spec(name: &str) -> MechanismSpec {
     MechanismSpec::from_file(format!("{DIR}/{name}.urdf")).unwrap()
@@ -39,6 +41,7 @@ fn the_ten_paper_mechanisms_load_and_start_hooked() {
     assert_eq!(all.len(), 10, "{:?}", all.iter().map(|s| &s.name).collect::<Vec<_>>());
     let rotary = all.iter().filter(|s| s.kind == MechanismKind::Rotary).count();
     assert_eq!(rotary, 7);
+    assert!(all.iter().all(|s| s.handle == HandleKind::Bar));
     let model = robot_model::RobotModel::epc_robot().unwrap();
     for s in all {
         let hook = s.hook;
@@ -61,6 +64,42 @@ fn bad_mechanism_files_are_refused_with_the_reason() {
     assert!(e.contains("friction"), "{e}");
     let e = MechanismSpec::from_urdf_str(&text.replace("<epc_mechanism", "<not_epc")).unwrap_err().to_string();
     assert!(e.contains("epc_mechanism"), "{e}");
+    let e = MechanismSpec::from_urdf_str(&text.replace("hook=\"left\"", "hook=\"left\" handle=\"knob\""))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("handle = `knob`") && e.contains("recessed"), "{e}");
+}
+
+#[test]
+fn the_recessed_handles_load_and_start_hooked_behind_the_lip() {
+    let all = load_directory(RECESSED_DIR).unwrap();
+    assert_eq!(all.len(), 3, "{:?}", all.iter().map(|s| &s.name).collect::<Vec<_>>());
+    for s in all {
+        assert_eq!(s.handle, HandleKind::Recessed, "{}", s.name);
+        let name = s.name.clone();
+        let mut sim = hooked(s.clone(), SimConfig::default());
+        // At rest in the hooked posture: the finger sits in the pocket, touching nothing hard
+        // (no interpenetration pushing the door open).
+        for _ in 0..300 {
+            let q = sim.ground_truth().position_rad;
+            let g = sim.gravity_torques_nm(&q);
+            sim.step(&ArmCommand::effort(std::array::from_fn(|i| -g[i]), [q[5], q[6]]));
+        }
+        let m = sim.ground_truth().mechanism.unwrap();
+        assert!(m.opening.abs() < 0.01, "{name}: opened {} at rest", m.opening);
+        // Pulled towards the robot, the lip takes the hook's pull and the mechanism opens.
+        let mut sim = hooked(s, SimConfig::default());
+        for _ in 0..350 {
+            let cmd = pull_command(&sim, Vector3::new(-15.0, 0.0, 0.0));
+            sim.step(&cmd);
+        }
+        let gt = sim.ground_truth();
+        let m = gt.mechanism.unwrap();
+        assert!(m.opening > 0.02, "{name}: opening {}", m.opening);
+        assert!(gt.hook_contact_points > 0, "{name}: hook lost contact");
+        let d = (m.world_from_grasp.translation.vector - gt.world_from_hook_tip.translation.vector).norm();
+        assert!(d < 0.03, "{name}: lip {d} m from the hook tip");
+    }
 }
 
 #[test]

@@ -15,13 +15,15 @@ fn main() -> anyhow::Result<()> {
     let r = run_autonomous_trial(load_mechanism(name)?, &cfg)?;
     let pull = r.pull.as_ref();
     println!(
-        "{name} target {} ({:?}): success {} failed {:?}: {}\n  start {:.2} m, handle err {:.1} mm (n/h/v {:?} mm), normal {:.2} deg, approach {:.1} s err {:.1} mm, hook {:.1} s slid {:.1} cm peak {:.1} N, opening {:.3}, radius {:.3}/{:.3}, total {:.1} s sim, {:.1} s wall",
+        "{name} target {} ({:?}): success {} failed {:?}: {}\n  start {:.2} m, snapped {} recess {}, handle err {:.1} mm (n/h/v {:?} mm), normal {:.2} deg, approach {:.1} s err {:.1} mm, hook {:.1} s slid {:.1} cm peak {:.1} N, opening {:.3}, radius {:.3}/{:.3}, total {:.1} s sim, {:.1} s wall",
         r.target_position,
         r.hook,
         r.success,
         r.failed,
         r.message,
         r.start_distance_m,
+        r.snapped,
+        r.recess_snapped,
         r.handle_error_m * 1e3,
         r.handle_error_nhv_m.map(|v| (v * 1e3).round()),
         r.normal_error_deg,

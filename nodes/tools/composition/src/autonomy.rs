@@ -7,7 +7,8 @@
 //!    robot, the front camera's pinhole; the click is the true grasp point's pixel plus Gaussian
 //!    pixel noise (`click_sigma_px`); [`click_ui_core::pick`] turns it into a point,
 //!    [`click_ui_core::fit_plane_around`] gives the surface and its normal,
-//!    [`click_ui_core::snap_to_handle`] moves a pick that missed the bar onto it (ours), all into
+//!    [`click_ui_core::snap_to_handle`] moves a pick that missed the bar onto it (ours), or,
+//!    with no bar there, [`click_ui_core::snap_to_recess`] onto a recess's lip (ours), all into
 //!    `odom` through the visual-odometry pose.
 //! 2. **Approach** (sec. III, `cep_controller` + `base_controller` `~/move_to`):
 //!    [`cep_controller_core::approach_goal`] for the target position, the torso lift set, the base
@@ -31,7 +32,9 @@
 use arm_impedance_core::{ImpedanceController, ImpedanceGains};
 use base_controller_core::{planar_pose, BaseController, BaseInputs, BaseStatus, MoveToState, Stamped};
 use cep_controller_core::{approach_goal, HookArm, HookArmParams, HookArmPhase, Inputs};
-use click_ui_core::{fit_plane_around, pick, snap_to_handle, Intrinsics, PickParams, SnapParams};
+use click_ui_core::{
+    fit_plane_around, pick, snap_to_handle, snap_to_recess, Intrinsics, PickParams, RecessParams, SnapParams,
+};
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::perception::{FloorPattern, FrontCameraConfig, TiltLaser, TiltLaserConfig};
 use mock_hardware_core::{hooked_start, BaseMode, PlanarTwist, SimConfig, Simulation, TargetPosition};
@@ -95,6 +98,9 @@ pub struct AutonomyConfig {
     /// Move the pick onto the handle standing out of the surface near it
     /// ([`click_ui_core::snap_to_handle`]); `None`: the pick as it is (the paper).
     pub snap: Option<SnapParams>,
+    /// With no bar near the pick, move it onto the lip of a recess there
+    /// ([`click_ui_core::snap_to_recess`]); `None`: keep it.
+    pub recess: Option<RecessParams>,
     /// The reach and the hooking.
     pub hook_arm: HookArmParams,
     /// The approach's `~/move_to` tolerances (MoveBase `tolerance_xy`, `tolerance_yaw`): m, rad.
@@ -118,6 +124,7 @@ impl Default for AutonomyConfig {
             pick: PickParams::default(),
             plane_ring_m: (0.06, 0.20),
             snap: Some(SnapParams::default()),
+            recess: Some(RecessParams::default()),
             hook_arm: HookArmParams::default(),
             approach_tolerance: (0.015, 1.5f64.to_radians()),
             approach_timeout_s: 40.0,
@@ -151,6 +158,8 @@ pub struct AutonomyResult {
     pub pick_error_m: f64,
     /// The pick was moved onto a handle ([`AutonomyConfig::snap`]).
     pub snapped: bool,
+    /// The pick was moved onto a recess's lip ([`AutonomyConfig::recess`]).
+    pub recess_snapped: bool,
     /// |handle estimate (the pick, snapped) - true grasp point| (m; NaN without one).
     pub handle_error_m: f64,
     /// The picked handle's error along the true front normal (m; positive: in front of the grasp
@@ -279,6 +288,7 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
         start_distance_m,
         pick_error_m: f64::NAN,
         snapped: false,
+        recess_snapped: false,
         handle_error_m: f64::NAN,
         handle_error_nhv_m: [f64::NAN; 3],
         normal_error_deg: f64::NAN,
@@ -331,8 +341,15 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
     };
     out.normal_error_deg = (world_from_base.rotation * plane.normal.as_ref()).angle(&normal_world).to_degrees();
     let snapped = cfg.snap.and_then(|p| snap_to_handle(&cloud.points, &picked.point, &plane, &p));
+    let finger_base =
+        st.trial.robot.base_from_torso(0.0).map_err(|e| component(&e))?.rotation * hook.finger_direction_in_torso();
+    let recess = snapped
+        .is_none()
+        .then(|| cfg.recess.and_then(|p| snap_to_recess(&cloud.points, &picked.point, &plane, &finger_base, &p)))
+        .flatten();
     out.snapped = snapped.is_some();
-    let handle_base = snapped.unwrap_or(picked.point);
+    out.recess_snapped = recess.is_some();
+    let handle_base = snapped.or(recess).unwrap_or(picked.point);
     let err = world_from_base * handle_base - grasp_world;
     out.handle_error_m = err.norm();
     let horizontal = Vector3::z().cross(&normal_world).normalize();

@@ -57,3 +57,27 @@ fn an_approach_out_of_time_fails_in_the_approach_with_the_reason() {
     assert!(!r.success && r.pull.is_none() && r.hook_trace.is_empty());
     assert!(r.opening_true.abs() < 0.01, "nothing touched the door: {}", r.opening_true);
 }
+
+#[test]
+fn a_recessed_handle_is_found_from_its_pocket_and_hooked_by_its_lip() {
+    // urdf/mechanisms/recessed/: a vertical slot hooked LEFT, a horizontal one hooked UP. The
+    // click lands in the pocket or on the lip; `snap_to_recess` moves it onto the lip, the
+    // hooking starts over the slot and the finger catches the lip.
+    for (name, target, seed) in [("recessed_right_door", 2, 1022), ("recessed_left_door", 3, 1013)] {
+        let path = format!("{}/recessed/{name}.urdf", mock_hardware_core::mechanism::REPOSITORY_MECHANISM_DIR);
+        let r = run_autonomous_trial(load_mechanism(&path).unwrap(), &config(target, seed)).unwrap();
+        println!(
+            "{name} target {target}: {} ({}), handle {:.1} mm off (pick {:.1} mm), slid {:.1} cm, opened {:.3}",
+            r.success,
+            r.message,
+            r.handle_error_m * 1e3,
+            r.pick_error_m * 1e3,
+            r.hook_slid_m * 100.0,
+            r.opening_true
+        );
+        assert!(r.recess_snapped && !r.snapped, "{name}: the lip, not a bar ({})", r.message);
+        assert!(r.handle_error_m < 0.025, "{name}: the lip estimate {} m off the grasp point", r.handle_error_m);
+        assert_eq!(r.failed, None, "{name}: {}", r.message);
+        assert!(r.success && r.opening_true > 60f64.to_radians(), "{name}: {} ({})", r.opening_true, r.message);
+    }
+}
