@@ -50,7 +50,7 @@
   - base 0.70 x 0.50 m footprint incl. four 0.15 m radius Mecanum wheels at x = +-0.20 m,
     y = +-0.215 m (a 0.40 m wheelbase: an 80 N pull at the hook's ~1 m height tips the robot
     at no less than twice that force, measured in mock_hardware_core's tests); torso travel 0.80 m at
-    0.08 m/s; front camera pitched down 0.35 rad; laser tilt +-0.8 rad.
+    0.08 m/s; front camera pitched down 0.45 rad; laser tilt +-0.8 rad.
 -->
 <robot name="epc_robot">
   <material name="base_grey"><color rgba="0.35 0.35 0.38 1"/></material>
@@ -234,11 +234,14 @@
     </collision>
   </link>
 
-  <!-- calibrated front camera registered with the tilting laser range finder (click UI) -->
+  <!-- calibrated front camera registered with the tilting laser range finder (click UI), pitched
+       down 0.45 rad (26 deg): with the torso at its start (the camera 1.40 m up) the 47 deg
+       vertical view spans 2-50 deg down, every handle 0.55-1.10 m high from about 1 m away (at
+       0.35 rad the lowest ones fell below the image) -->
   <joint name="front_camera_joint" type="fixed">
     <parent link="torso_link"/>
     <child link="front_camera_link"/>
-    <origin xyz="0.06 0 0.3" rpy="0 0.35 0"/>
+    <origin xyz="0.06 0 0.3" rpy="0 0.45 0"/>
   </joint>
   <link name="front_camera_link">
     <inertial>

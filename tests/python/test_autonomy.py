@@ -5,7 +5,8 @@ run on simulated time; a pixel on the handle goes through click_ui's `~/pixel_to
 point in `base_link`; `open_mechanism` with `start_hooked = false` drives the base up on visual
 odometry (`base_controller/move_to`), lifts the torso, hooks the handle and pulls the door open.
 The feedback runs through the phases approach, hook, pull in order, and the simulation's truth
-shows it open past the paper's criteria (60 deg, 0.30 m). Refusals: a handle in an unknown frame
+shows it open past the paper's criteria (60 deg, 0.30 m). A recessed handle (a vertical slot hooked
+left, urdf/mechanisms/recessed/) is found from its pocket and hooked by its lip. Refusals: a handle in an unknown frame
 (STOP_INVALID_GOAL), no laser cloud for the surface (STOP_APPROACH_FAILED), each with its reason.
 """
 import math
@@ -21,7 +22,7 @@ from tf2_msgs.msg import TFMessage
 
 from epc_msgs.action import OpenMechanism
 from epc_msgs.srv import PixelToPoint
-from conftest import spin_until
+from conftest import REPO, spin_until
 from test_click_ui import homogeneous
 from test_end_to_end import CACHE, call
 
@@ -36,6 +37,7 @@ R = OpenMechanism.Result
     ("right_door_3", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0)),
     ("drawer_1", OpenMechanism.Goal.HOOK_UP, 0.30),
     ("left_door_2", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0)),
+    ("recessed_right_door", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0)),
 ])
 def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns, spawn, mechanism, hook,
                                                                        success_opening):
@@ -54,7 +56,9 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
     ws = ["-p", f"workspace_cache_dir:={CACHE}"]
     procs = [spawn("base_controller", *common, *ws)]
     assert spin_until(node, lambda: "ready:" in procs[0].text(), 120), procs[0].text()[-2000:]
-    for c in [("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"mechanism:={mechanism}",
+    recessed = mechanism.startswith("recessed_")
+    mechanism_param = REPO / "urdf" / "mechanisms" / "recessed" / f"{mechanism}.urdf" if recessed else mechanism
+    for c in [("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"mechanism:={mechanism_param}",
                "-p", "base_mode:=omni", "-p", "start_back_m:=0.45"),
               ("arm_impedance", *common), ("visual_odometry", *common), ("kinematics_estimator", *common),
               ("cep_controller", *common, *ws, "-p", "coordinate_with_base:=true"), ("click_ui", *common)]:
@@ -102,6 +106,8 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
     cep_log = procs[5].text()
     for line in ("approach: at the goal", "F/T sensor tared", "hooking: hooked after", "open_mechanism: pulling"):
         assert line in cep_log, f"{line!r} not in the cep_controller log\n{cep_log[-3000:]}"
+    if recessed:
+        assert "snapped onto a recess's lip" in cep_log, f"no lip snap in the cep_controller log\n{cep_log[-3000:]}"
 
 
 def test_a_handle_in_an_unknown_frame_or_without_a_cloud_ends_with_the_reason(node, ns, spawn):

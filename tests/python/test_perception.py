@@ -97,7 +97,7 @@ def test_the_laser_cloud_shows_the_door_where_it_is_and_the_camera_streams(node,
     assert ("torso_link", "front_camera_link") in static and ("front_camera_link", "front_camera_optical_frame") in static
     mount = static[("torso_link", "front_camera_link")]
     assert (mount.translation.x, mount.translation.y, mount.translation.z) == (0.06, 0.0, 0.3)
-    assert abs(2 * math.asin(mount.rotation.y) - 0.35) < 1e-9
+    assert abs(2 * math.asin(mount.rotation.y) - 0.45) < 1e-9
     # A late subscriber gets /tf_static too (transient local).
     late = []
     node.create_subscription(TFMessage, "/tf_static", late.append, s.latched)

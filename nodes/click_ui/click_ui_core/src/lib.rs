@@ -260,8 +260,9 @@ pub enum PlaneError {
 
 /// The surface around a handle (sec. III: the approach aligns the base parallel to it): a
 /// least-squares plane (the eigenvector of the smallest eigenvalue of the points' scatter) through
-/// the cloud's points between `inner_m` and `outer_m` of `handle`, refitted up to six times on
-/// the points within 3 robust sigmas (MAD; at least 1 cm) of the last fit (the bar and its posts
+/// the cloud's points between `inner_m` and `outer_m` of `handle`: the largest plane among them
+/// (RANSAC, 1.5 cm band, fixed seed), then least squares refitted up to six times on the points
+/// within 3 robust sigmas (MAD; at least 1 cm) of the last fit (the bar and its posts
 /// stand off the surface, a recess's pocket lies behind it),
 /// with the normal oriented towards `towards` (the robot).
 pub fn fit_plane_around(
@@ -283,12 +284,17 @@ pub fn fit_plane_around(
     if near.len() < NEEDED {
         return Err(PlaneError::TooFewPoints { found: near.len(), needed: NEEDED, inner_m, outer_m });
     }
-    // Least squares, then up to six refits on the points of the ring within 3 robust sigmas (at
+    // The largest plane in the ring first (RANSAC, seeded: the same cloud gives the same plane):
+    // around a small drawer front or a recess the front may be only half the ring's points, the
+    // rest a pocket 4 cm behind, a carcass's edges, what shows past a panel; a least-squares
+    // start then lay between them (14 deg off on a drawer with a recess).
+    let mut used =
+        largest_plane_inliers(&near, RANSAC_TOLERANCE_M).filter(|v| v.len() >= NEEDED).unwrap_or(near.clone());
+    // Then least squares and up to six refits on the ring's points within 3 robust sigmas (at
     // least 1 cm) of the last plane, sigma = 1.4826 x the median distance of the points it was
-    // fitted to (MAD). The bar and its posts stand 3-5 cm off the surface, a recess's pocket lies
-    // 4 cm behind it and a panel's edge shows what is behind: with a pocket in the ring the RMS
-    // was 2 cm, which kept the pocket in a 3-RMS trim and the plane 1 cm behind the front.
-    let mut used = near.clone();
+    // fitted to (MAD). The bar and its posts stand 3-5 cm off the surface, a recess's pocket
+    // lies 4 cm behind it: with a pocket in the ring a 3-RMS trim (2 cm RMS) kept the pocket in
+    // the fit and the plane 1 cm behind the front.
     let mut plane = least_squares_plane(&used, towards);
     for _ in 0..6 {
         let mut dist: Vec<f64> = used.iter().map(|p| (p - plane.centroid).dot(&plane.normal).abs()).collect();
@@ -303,6 +309,37 @@ pub fn fit_plane_around(
         plane = least_squares_plane(&used, towards);
     }
     Ok(plane)
+}
+
+/// RANSAC's inlier band (m): 1.5 x the mock laser's 10 mm range noise.
+const RANSAC_TOLERANCE_M: f64 = 0.015;
+/// RANSAC's tries: with half the points on the plane, 1 - (1 - 0.5^3)^256 of finding it.
+const RANSAC_TRIES: usize = 256;
+
+/// The points within `tol` of the plane through three of `points` that has the most of them
+/// (fixed seed), or `None` for fewer than three points or no plane spanned.
+fn largest_plane_inliers(points: &[Point3<f64>], tol: f64) -> Option<Vec<Point3<f64>>> {
+    use rand::{Rng, SeedableRng};
+    if points.len() < 3 {
+        return None;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0070_6c61_6e65);
+    let mut best: Option<(usize, Point3<f64>, Vector3<f64>)> = None;
+    for _ in 0..RANSAC_TRIES {
+        let [a, b, c] = [(); 3].map(|_| points[rng.random_range(0..points.len())]);
+        let cross = (b - a).cross(&(c - a));
+        // Spread triples only: |cross| = twice the triangle's area, here >= 2 (2 cm)^2.
+        if cross.norm() < 8e-4 {
+            continue;
+        }
+        let n = cross.normalize();
+        let count = points.iter().filter(|p| (*p - a).dot(&n).abs() <= tol).count();
+        if best.as_ref().is_none_or(|(k, _, _)| count > *k) {
+            best = Some((count, a, n));
+        }
+    }
+    let (_, a, n) = best?;
+    Some(points.iter().copied().filter(|p| (p - a).dot(&n).abs() <= tol).collect())
 }
 
 fn least_squares_plane(points: &[Point3<f64>], towards: &Point3<f64>) -> Plane {
@@ -583,6 +620,33 @@ mod tests {
         // Far from any handle the pick stays.
         let wall = Point3::new(1.5, -0.3, 0.85);
         assert_eq!(snap_to_handle(&cloud, &wall, &plane, &SnapParams::default()), None);
+    }
+
+    #[test]
+    fn the_plane_is_the_front_even_when_most_of_the_ring_lies_behind_it() {
+        // A narrow front (x = 1.5, y in [-0.12, 0.12]; ~45 % of the ring's points), a wall 4 cm
+        // behind it on its left (a carcass, a pocket) and clutter 10 cm either side of it on its
+        // right (what shows past a panel's edge). From a least-squares start the trimmed refits
+        // (MAD) alone ended 5 mm behind the front.
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let mut cloud = Vec::new();
+        for iy in -50..50 {
+            for iz in -50..50 {
+                let (y, z) = (iy as f64 * 0.005, 1.0 + iz as f64 * 0.005);
+                let x = match y {
+                    y if y.abs() <= 0.12 => 1.5,
+                    y if y > 0.0 => 1.54,
+                    _ => 1.4 + 0.2 * rng.random::<f64>(),
+                };
+                cloud.push(Point3::new(x + 0.006 * (rng.random::<f64>() - 0.5) * 2.0, y, z).cast::<f32>());
+            }
+        }
+        let handle = Point3::new(1.5, 0.0, 1.0);
+        let plane = fit_plane_around(&cloud, &handle, 0.06, 0.2, &Point3::origin()).unwrap();
+        assert!((plane.centroid.x - 1.5).abs() < 0.003, "on the front: {:?}", plane.centroid);
+        assert!(plane.normal.x < -0.9995, "the front's normal: {:?}", plane.normal);
+        // Deterministic: the same cloud, the same plane.
+        assert_eq!(fit_plane_around(&cloud, &handle, 0.06, 0.2, &Point3::origin()).unwrap(), plane);
     }
 
     #[test]

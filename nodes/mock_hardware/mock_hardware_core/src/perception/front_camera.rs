@@ -1,5 +1,5 @@
 //! The front camera (paper sec. II-A: the user clicks the handle in its image): a colour
-//! pinhole camera at `front_camera_optical_frame` (URDF: on the torso, pitched down 0.35 rad;
+//! pinhole camera at `front_camera_optical_frame` (URDF: on the torso, pitched down 0.45 rad;
 //! REP-103 optical frame, z forward, x right, y down), rendered by ray casting the [`Scene`]:
 //! one ray through every pixel centre (no supersampling; edges alias as a real sensor's do not,
 //! a documented simplification).
