@@ -28,7 +28,7 @@
 use std::time::Duration;
 
 use cep_controller_core::{approach_goal, HookArm, HookArmParams, HookArmPhase, Inputs};
-use click_ui_core::{fit_plane_around, snap_to_handle, snap_to_recess, RecessParams, SnapParams};
+use click_ui_core::{fit_plane_around, snap, RecessParams, SnapParams, Snapped};
 use epc_msgs::epc_msgs::action::{
     MoveBase, MoveBaseGoal, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult,
 };
@@ -141,23 +141,21 @@ fn surface(
     let plane =
         fit_plane_around(&cloud.points, &handle_cloud, params.plane_inner_m, params.plane_outer_m, &Point3::origin())
             .map_err(|e| (failed, format!("no surface around the handle: {e}")))?;
-    let bar = params
+    let (bar, recess) = (SnapParams::default(), RecessParams::default());
+    let snapped = params
         .snap_to_handle
-        .then(|| snap_to_handle(&cloud.points, &handle_cloud, &plane, &SnapParams::default()))
+        .then(|| snap(&cloud.points, &handle_cloud, &plane, finger_base, Some(&bar), Some(&recess)))
         .flatten();
-    let lip = (params.snap_to_handle && bar.is_none())
-        .then(|| snap_to_recess(&cloud.points, &handle_cloud, &plane, finger_base, &RecessParams::default()))
-        .flatten();
-    let handle = odom_from_cloud * bar.or(lip).unwrap_or(handle_cloud);
+    let handle = odom_from_cloud * snapped.map_or(handle_cloud, |s| s.point());
     ctx.logger.info(&format!(
         "approach: surface normal {:?} (rms {:.1} mm over {} points), handle {}",
         (odom_from_cloud.rotation * plane.normal.as_ref()).as_slice(),
         plane.rms_m * 1e3,
         plane.points,
-        match (bar, lip) {
-            (Some(_), _) => "snapped onto the bar",
-            (None, Some(_)) => "snapped onto a recess's lip",
-            (None, None) => "as given",
+        match snapped {
+            Some(Snapped::Bar(_)) => "snapped onto the bar",
+            Some(Snapped::Lip(_)) => "snapped onto a recess's lip",
+            None => "as given",
         }
     ));
     Ok(Surface {

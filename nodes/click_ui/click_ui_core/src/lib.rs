@@ -511,6 +511,39 @@ pub fn snap_to_recess(
     Some(on_plane + d.as_ref() * (edge + params.lip_offset_m) + e * t_mid)
 }
 
+/// Where [`snap`] moved a handle point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Snapped {
+    /// Onto a bar standing out of the surface ([`snap_to_handle`]).
+    Bar(Point3<f64>),
+    /// Onto a recessed handle's lip ([`snap_to_recess`]).
+    Lip(Point3<f64>),
+}
+
+impl Snapped {
+    /// The moved point.
+    pub fn point(&self) -> Point3<f64> {
+        match self {
+            Self::Bar(p) | Self::Lip(p) => *p,
+        }
+    }
+}
+
+/// A pick moved onto the handle it was meant for: [`snap_to_handle`] (with `bar`), or with no
+/// bar there [`snap_to_recess`] (with `recess`, the hook's `finger` direction); `None` keeps it.
+pub fn snap(
+    cloud: &[Point3<f32>],
+    picked: &Point3<f64>,
+    plane: &Plane,
+    finger: &Vector3<f64>,
+    bar: Option<&SnapParams>,
+    recess: Option<&RecessParams>,
+) -> Option<Snapped> {
+    bar.and_then(|p| snap_to_handle(cloud, picked, plane, p))
+        .map(Snapped::Bar)
+        .or_else(|| recess.and_then(|p| snap_to_recess(cloud, picked, plane, finger, p)).map(Snapped::Lip))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

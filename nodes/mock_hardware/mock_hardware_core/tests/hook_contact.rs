@@ -88,17 +88,7 @@ fn the_recessed_handles_load_and_start_hooked_behind_the_lip() {
         let m = sim.ground_truth().mechanism.unwrap();
         assert!(m.opening.abs() < 0.01, "{name}: opened {} at rest", m.opening);
         // Pulled towards the robot, the lip takes the hook's pull and the mechanism opens.
-        let mut sim = hooked(s, SimConfig::default());
-        for _ in 0..350 {
-            let cmd = pull_command(&sim, Vector3::new(-15.0, 0.0, 0.0));
-            sim.step(&cmd);
-        }
-        let gt = sim.ground_truth();
-        let m = gt.mechanism.unwrap();
-        assert!(m.opening > 0.02, "{name}: opening {}", m.opening);
-        assert!(gt.hook_contact_points > 0, "{name}: hook lost contact");
-        let d = (m.world_from_grasp.translation.vector - gt.world_from_hook_tip.translation.vector).norm();
-        assert!(d < 0.03, "{name}: lip {d} m from the hook tip");
+        pull_opens_it(s);
     }
 }
 
@@ -166,18 +156,24 @@ fn ft_sensor_reads_a_sideways_load_carried_by_friction() {
 #[test]
 fn pulling_the_hook_opens_a_door_and_a_drawer() {
     for name in ["right_door_1", "left_door_1", "drawer_1"] {
-        let mut sim = hooked(spec(name), SimConfig::default());
-        // A constant force (not an equilibrium point) accelerates the arm out of its workspace
-        // within ~0.6 s; 0.35 s stays inside it.
-        for _ in 0..350 {
-            let cmd = pull_command(&sim, Vector3::new(-15.0, 0.0, 0.0));
-            sim.step(&cmd);
-        }
-        let gt = sim.ground_truth();
-        let m = gt.mechanism.unwrap();
-        assert!(m.opening > 0.02, "{name}: opening {}", m.opening);
-        assert!(gt.hook_contact_points > 0, "{name}: hook lost contact");
-        let d = (m.world_from_grasp.translation.vector - gt.world_from_hook_tip.translation.vector).norm();
-        assert!(d < 0.03, "{name}: handle {d} m from the hook tip");
+        pull_opens_it(spec(name));
     }
+}
+
+/// Hooked on `spec` at target 2, a 15 N pull towards the robot for 0.35 s opens it by more than
+/// 2 cm (or rad) with the handle still in the hook: a constant force (not an equilibrium point)
+/// accelerates the arm out of its workspace within ~0.6 s; 0.35 s stays inside it.
+fn pull_opens_it(spec: MechanismSpec) {
+    let name = spec.name.clone();
+    let mut sim = hooked(spec, SimConfig::default());
+    for _ in 0..350 {
+        let cmd = pull_command(&sim, Vector3::new(-15.0, 0.0, 0.0));
+        sim.step(&cmd);
+    }
+    let gt = sim.ground_truth();
+    let m = gt.mechanism.unwrap();
+    assert!(m.opening > 0.02, "{name}: opening {}", m.opening);
+    assert!(gt.hook_contact_points > 0, "{name}: hook lost contact");
+    let d = (m.world_from_grasp.translation.vector - gt.world_from_hook_tip.translation.vector).norm();
+    assert!(d < 0.03, "{name}: handle {d} m from the hook tip");
 }

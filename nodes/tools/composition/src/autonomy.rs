@@ -32,9 +32,7 @@
 use arm_impedance_core::{ImpedanceController, ImpedanceGains};
 use base_controller_core::{planar_pose, BaseController, BaseInputs, BaseStatus, MoveToState, Stamped};
 use cep_controller_core::{approach_goal, HookArm, HookArmParams, HookArmPhase, Inputs};
-use click_ui_core::{
-    fit_plane_around, pick, snap_to_handle, snap_to_recess, Intrinsics, PickParams, RecessParams, SnapParams,
-};
+use click_ui_core::{fit_plane_around, pick, snap, Intrinsics, PickParams, RecessParams, SnapParams, Snapped};
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::perception::{FloorPattern, FrontCameraConfig, TiltLaser, TiltLaserConfig};
 use mock_hardware_core::{hooked_start, BaseMode, PlanarTwist, SimConfig, Simulation, TargetPosition};
@@ -340,16 +338,12 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
         Err(e) => return fail(out, &st, Phase::Perceive, format!("no surface around the handle: {e}")),
     };
     out.normal_error_deg = (world_from_base.rotation * plane.normal.as_ref()).angle(&normal_world).to_degrees();
-    let snapped = cfg.snap.and_then(|p| snap_to_handle(&cloud.points, &picked.point, &plane, &p));
     let finger_base =
         st.trial.robot.base_from_torso(0.0).map_err(|e| component(&e))?.rotation * hook.finger_direction_in_torso();
-    let recess = snapped
-        .is_none()
-        .then(|| cfg.recess.and_then(|p| snap_to_recess(&cloud.points, &picked.point, &plane, &finger_base, &p)))
-        .flatten();
-    out.snapped = snapped.is_some();
-    out.recess_snapped = recess.is_some();
-    let handle_base = snapped.or(recess).unwrap_or(picked.point);
+    let snapped = snap(&cloud.points, &picked.point, &plane, &finger_base, cfg.snap.as_ref(), cfg.recess.as_ref());
+    out.snapped = matches!(snapped, Some(Snapped::Bar(_)));
+    out.recess_snapped = matches!(snapped, Some(Snapped::Lip(_)));
+    let handle_base = snapped.map_or(picked.point, |s| s.point());
     let err = world_from_base * handle_base - grasp_world;
     out.handle_error_m = err.norm();
     let horizontal = Vector3::z().cross(&normal_world).normalize();
