@@ -75,6 +75,7 @@ class Fake:
         self.cep = node.create_publisher(Cep, f"{ns}/cep", 10)
         self.send = {"joints": True, "odom": True, "cep": True}
         self.cep_xyz, self.cep_mode, self.cep_frame, self.cep_nan = None, Cep.MODE_PULL, "odom", False
+        self.q = Q
         node.create_timer(0.02, self._publish)
         assert spin_until(node, lambda: len(self.states) > 0 and self.cep.get_subscription_count() > 0
                           and self.js.get_subscription_count() > 0 and self.odom.get_subscription_count() > 0, 120), \
@@ -84,7 +85,7 @@ class Fake:
         now = self.node.get_clock().now().to_msg()
         if self.send["joints"]:
             self.js.publish(JointState(name=["torso_lift_joint"] + ARM_JOINTS[::-1],
-                                       position=[TORSO_M] + [float(v) for v in Q[::-1]]))
+                                       position=[TORSO_M] + [float(v) for v in self.q[::-1]]))
         if self.send["odom"]:
             o = Odometry()
             o.header.stamp, o.header.frame_id, o.child_frame_id = now, "odom", "base_link"
@@ -152,7 +153,7 @@ def test_parameters_are_listed_described_set_and_refused(node, spawn, ns, cache_
     for n in ("rate_hz", "activation_distance_m", "repulsion_radius_m", "base_speed_m_per_s", "yaw_hold_gain_per_s",
               "cep_timeout_s", "joints_timeout_s", "odom_timeout_s", "move_to.tolerance_xy_m",
               "move_to.tolerance_yaw_rad", "workspace_cache_dir", "use_sim_time", "door_clearance_m", "footprint_m",
-              "door_lookahead_rad", "mechanism_timeout_s"):
+              "door_lookahead_rad", "mechanism_timeout_s", "standoff_gain_per_s", "standoff_slack_m"):
         assert n in names, (n, names)
     f = client.describe_parameters(["base_speed_m_per_s"])
     assert spin_until(node, f.done, 10)
@@ -452,3 +453,47 @@ def test_a_door_panel_swinging_at_the_base_moves_it_away_and_a_bad_estimate_is_r
     n = len(fake.cmds)
     fake.wait(lambda: False, 1.0)
     assert all(x.linear.x == 0.0 and x.linear.y == 0.0 for x in fake.cmds[n:])
+
+
+def test_the_base_backs_away_when_the_hook_tip_comes_closer_than_at_the_pulls_start(node, spawn, ns, cache_dir,
+                                                                                     tip0):
+    """The standoff (our addition): the hook tip's x in base_link at the pull's first tick is
+    kept less `standoff_slack_m` (2 cm), at `standoff_gain_per_s` (2 /s) of the excess. The CEP
+    stays at the start tip, far inside the workspace (eqs. (9)-(12) give zero); the fake joint
+    states then bend the elbow so that the tip comes 5 cm closer: the base backs away at
+    2 x (0.05 - 0.02) = 0.06 m/s, and, in a new pull after the gain is set to 0, not at all."""
+    fake = Fake(node, ns, spawn, cache_dir)
+    d, s = fake.distance_at(tip0)
+    assert d > 0.05 and s.status == State.STATUS_PULL_INACTIVE, s
+    assert all(c.linear.x == 0.0 for c in fake.cmds[-3:])
+    # The elbow (arm_j3) angle that brings the tip 5 cm closer along base_link x, by bisection.
+    arm = Arm(root="base_link", tip="hook_tip")
+    tip_x = lambda q: float(np.asarray(arm.fk(dict(zip(ARM_JOINTS, q), torso_lift_joint=TORSO_M))[1])[0])
+    lo, hi = Q[3], Q[3] + 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        q = Q.copy()
+        q[3] = mid
+        lo, hi = (mid, hi) if tip0[0] - tip_x(q) < 0.05 else (lo, mid)
+    q = Q.copy()
+    q[3] = 0.5 * (lo + hi)
+    assert abs(tip0[0] - tip_x(q) - 0.05) < 1e-6
+    fake.q = q
+    backing = lambda: fake.cmds and fake.cmds[-1].linear.x < -0.05
+    assert fake.wait(backing, 10), (fake.cmds[-3:], fake.proc.text()[-1500:])
+    assert fake.wait(lambda: abs(fake.cmds[-1].linear.x + 0.06) < 2e-3, 5), fake.cmds[-1]
+    assert fake.states[-1].status == State.STATUS_PULL_INACTIVE, fake.states[-1]
+    # ros2 param set /ns/base_controller standoff_gain_per_s 0.0   (taken by the next pull)
+    client = AsyncParameterClient(node, f"{ns}/base_controller")
+    assert client.wait_for_services(timeout_sec=30)
+    f = client.set_parameters([Parameter("standoff_gain_per_s", Parameter.Type.DOUBLE, 0.0)])
+    assert spin_until(node, f.done, 10) and f.result().results[0].successful
+    fake.cep_mode = Cep.MODE_HOLD
+    fake.state_after(lambda s: s.status == State.STATUS_DISABLED)
+    fake.q = Q
+    fake.cep_mode = Cep.MODE_PULL
+    fake.state_after(lambda s: s.status == State.STATUS_PULL_INACTIVE)
+    fake.q = q
+    n = len(fake.cmds)
+    fake.wait(lambda: False, 1.5)
+    assert len(fake.cmds) > n + 5 and all(c.linear.x == 0.0 for c in fake.cmds[n:]), fake.cmds[-1]

@@ -82,6 +82,8 @@ impl NodeParams for Params {
             ParamSpec::double("door_clearance_m", d.door_clearance_m, "m", "Door clearance (our addition): move the base away from a rotary estimate's panel, swept door_lookahead_rad ahead, that comes within this of the footprint; 0 = off.").range(0.0, 1.0),
             ParamSpec::double("door_panel_margin_m", d.door_panel_margin_m, "m", "The door panel reaches this far beyond the handle.").range(0.0, 1.0),
             ParamSpec::double("door_lookahead_rad", d.door_lookahead_rad, "rad", "How far ahead of its current angle the door panel is swept (15 deg).").range(0.001, 1.6),
+            ParamSpec::double("standoff_gain_per_s", d.standoff_gain_per_s, "1/s", "Standoff (our addition): back the base away at this gain x how much more than standoff_slack_m the hook tip has come closer (base_link x) than at the pull's start; 0 = off.").range(0.0, 20.0),
+            ParamSpec::double("standoff_slack_m", d.standoff_slack_m, "m", "Standoff: the hook tip may come this much closer than at the pull's start before the base backs away.").range(0.0, 1.0),
             ParamSpec::double_array("footprint_m", &d.footprint_m, "m", "The base's footprint in base_link, [x_min, x_max, y_min, y_max] (the URDF's body and wheels).").range(-2.0, 2.0),
             ParamSpec::double("mechanism_timeout_s", d.mechanism_timeout_s, "s", "mechanism/kinematics (5 Hz) older than this (arrival, node clock) gives no door clearance.").range(0.01, 60.0),
             ParamSpec::double("cep_timeout_s", d.cep_timeout_s, "s", "cep (10 Hz) older than this (arrival, node clock) is stale: zero twist.").range(0.01, 60.0),
@@ -145,6 +147,8 @@ impl NodeParams for Params {
             door_panel_margin_m: v.f64("door_panel_margin_m")?,
             door_lookahead_rad: v.f64("door_lookahead_rad")?,
             footprint_m: v.f64_n("footprint_m")?,
+            standoff_gain_per_s: v.f64("standoff_gain_per_s")?,
+            standoff_slack_m: v.f64("standoff_slack_m")?,
             mechanism_timeout_s: v.f64("mechanism_timeout_s")?,
             move_to,
         };

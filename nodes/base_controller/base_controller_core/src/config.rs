@@ -113,6 +113,18 @@ pub struct BaseControllerConfig {
     pub footprint_m: [f64; 4],
     /// A mechanism estimate older than this (s) gives no door clearance. Default 1.0 (5 Hz).
     pub mechanism_timeout_s: f64,
+    /// Standoff (our addition; not in the paper, whose base moves only at the workspace
+    /// boundary): while the hook tip is more than `standoff_slack_m` closer to the base (along
+    /// `base_link` x) than at the pull's first tick, the base backs away at this gain times the
+    /// excess (1/s; within `max_speed_m_per_s`), so a door's panel or a drawer's front, which
+    /// come towards the robot with the handle, keep the distance they had from the base. It acts
+    /// before any estimate: the door clearance needs a rotary one, which an Up hook sliding along
+    /// a horizontal bar may never give (in the generated set, 12 of the 23 force-threshold stops
+    /// were such a door striking the base or a front wheel). 0 = off. Default 2.0.
+    pub standoff_gain_per_s: f64,
+    /// The hook tip may come this much closer than at the pull's start before the base backs
+    /// away (m). Default 0.02.
+    pub standoff_slack_m: f64,
     /// The move-to-pose controller (`~/move_to`).
     pub move_to: MoveToConfig,
 }
@@ -142,6 +154,8 @@ impl Default for BaseControllerConfig {
             door_lookahead_rad: 15f64.to_radians(),
             footprint_m: [-0.35, 0.35, -0.25, 0.25],
             mechanism_timeout_s: 1.0,
+            standoff_gain_per_s: 2.0,
+            standoff_slack_m: 0.02,
             move_to: MoveToConfig::default(),
         }
     }
@@ -262,6 +276,8 @@ impl BaseControllerConfig {
             ("fallback_distance_m", self.fallback_distance_m),
             ("fallback_min_resultant_per_m", self.fallback_min_resultant_per_m),
             ("follow_hook_yaw_gain_per_s", self.follow_hook_yaw_gain_per_s),
+            ("standoff_gain_per_s", self.standoff_gain_per_s),
+            ("standoff_slack_m", self.standoff_slack_m),
         ])?;
         if self.repulsion_min_distance_m >= self.repulsion_radius_m {
             return Err(bad(

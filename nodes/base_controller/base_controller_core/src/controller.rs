@@ -3,7 +3,10 @@
 //! eqs. (9)-(12), with the released code's yaw hold and limits, [`crate::command`]) and
 //! move-to ([`MoveTo`]). A tick is its steps, each a function: the input check (missing,
 //! stale, non-finite -> zero twist and the reason), the slice choice, eq. (9), eqs. (10)-(12),
-//! the command.
+//! the command, then our two additions: the standoff ([`standoff_velocity_m_per_s`]: the base
+//! backs away as the hook tip comes closer to it than at the pull's start, a `base_link` v_x that
+//! replaces a slower one) and the door clearance ([`crate::door`], added), each within
+//! `max_speed_m_per_s`.
 
 use nalgebra::{Isometry2, Isometry3, Point2, Point3, UnitQuaternion, Vector2, Vector3};
 use robot_model::workspace::WorkspaceBoundary;
@@ -207,7 +210,7 @@ impl BaseCommand {
 #[derive(Debug, Clone, PartialEq)]
 enum Mode {
     Disabled,
-    Pull { held_yaw_odom_rad: Option<f64> },
+    Pull { held_yaw_odom_rad: Option<f64>, standoff_tip_x_m: Option<f64> },
     MoveTo(Box<MoveTo>),
 }
 
@@ -253,7 +256,8 @@ impl BaseController {
     /// (rad, `base_link` in `odom`), or, when `None` or not finite, the yaw of the first tick
     /// with a usable pose (the released code re-origins VO before the pull and holds yaw 0).
     pub fn enable_pull(&mut self, held_yaw_odom_rad: Option<f64>) {
-        self.mode = Mode::Pull { held_yaw_odom_rad: held_yaw_odom_rad.filter(|y| y.is_finite()) };
+        self.mode =
+            Mode::Pull { held_yaw_odom_rad: held_yaw_odom_rad.filter(|y| y.is_finite()), standoff_tip_x_m: None };
     }
 
     /// Start driving `base_link` to `goal_odom_from_base` (replaces a pull or another goal).
@@ -343,9 +347,15 @@ impl BaseController {
             .hook_yaw_l_rad
             .filter(|y| y.is_finite() && cfg.follow_hook_yaw_gain_per_s > 0.0 && follows_this_hook);
         let held = match &mut self.mode {
-            Mode::Pull { held_yaw_odom_rad } if follow.is_some() => *held_yaw_odom_rad.insert(yaw_rad),
-            Mode::Pull { held_yaw_odom_rad } => *held_yaw_odom_rad.get_or_insert(yaw_rad),
+            Mode::Pull { held_yaw_odom_rad, .. } if follow.is_some() => *held_yaw_odom_rad.insert(yaw_rad),
+            Mode::Pull { held_yaw_odom_rad, .. } => *held_yaw_odom_rad.get_or_insert(yaw_rad),
             _ => yaw_rad,
+        };
+        // The hook tip's distance ahead of the base at the pull's first usable tick.
+        let tip_x_base_m = (inputs.base_from_torso * tip).x;
+        let start_tip_x_m = match &mut self.mode {
+            Mode::Pull { standoff_tip_x_m, .. } => *standoff_tip_x_m.get_or_insert(tip_x_base_m),
+            _ => tip_x_base_m,
         };
         let yaw_error_rad = wrap_angle_rad(yaw_rad - held);
         // The released code: the slice nearest min(CEP z, hook z).
@@ -359,6 +369,17 @@ impl BaseController {
         let repulsion = base_direction(boundary, &x, &self.cfg);
         let (mut twist, detail) =
             pull_command(repulsion.direction_l, &cep, &inputs.base_from_torso, yaw_error_rad, follow, &self.cfg);
+        let standoff = standoff_velocity_m_per_s(start_tip_x_m, tip_x_base_m, cfg);
+        if standoff < twist.vx_m_per_s {
+            twist.vx_m_per_s = standoff;
+            let v = Vector2::new(twist.vx_m_per_s, twist.vy_m_per_s);
+            let speed = v.norm();
+            if speed > cfg.max_speed_m_per_s {
+                let v = v * (cfg.max_speed_m_per_s / speed);
+                twist.vx_m_per_s = v.x;
+                twist.vy_m_per_s = v.y;
+            }
+        }
         let door = inputs
             .door_l
             .filter(|d| (now_s - d.stamp_s).abs() <= cfg.mechanism_timeout_s)
@@ -389,5 +410,17 @@ impl BaseController {
             door,
         };
         BaseCommand { twist, status: BaseStatus::Pull(repulsion.rule), pull: Some(report) }
+    }
+}
+
+/// The base's backward speed that keeps the hook tip's distance ahead of it (our addition, see
+/// [`BaseControllerConfig::standoff_gain_per_s`]): `-gain x (start - slack - now)` when the tip has
+/// come more than the slack closer than at the pull's start, else 0 (m/s, `base_link` x).
+pub fn standoff_velocity_m_per_s(start_tip_x_m: f64, tip_x_m: f64, cfg: &BaseControllerConfig) -> f64 {
+    let deficit = start_tip_x_m - cfg.standoff_slack_m - tip_x_m;
+    if cfg.standoff_gain_per_s > 0.0 && deficit > 0.0 {
+        -cfg.standoff_gain_per_s * deficit
+    } else {
+        0.0
     }
 }

@@ -32,7 +32,9 @@
 //! - [`command`]: the per-tick pull command of the released `segway_motion_local` (translation,
 //!   rotation compensation, yaw hold, clamp, limits).
 //! - [`move_to`]: [`MoveTo`], a base pose goal in `odom` (for the approach, sec. III).
-//! - [`controller`]: [`BaseController`], the modes, input checks and diagnostics.
+//! - [`controller`]: [`BaseController`], the modes, input checks and diagnostics; the standoff
+//!   (our addition: the base backs away as the hook tip comes closer than at the pull's start).
+//! - [`door`]: the door clearance (our addition: away from a rotary estimate's swinging panel).
 //! - [`config`]: every constant with unit, default and source.
 //!
 //! Units: m, rad, s throughout.

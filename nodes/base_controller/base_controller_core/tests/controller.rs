@@ -271,3 +271,33 @@ fn config_defaults_validate_and_bad_or_unknown_fields_are_refused_by_name() {
     assert_eq!(partial.base_speed_m_per_s, 0.15);
     assert_eq!(partial.activation_distance_m, 0.05);
 }
+
+#[test]
+fn the_base_backs_away_as_the_hook_tip_comes_closer_than_at_the_pulls_start() {
+    // The standoff (our addition): the tip's x in base_link at the first tick is kept, less
+    // the 2 cm slack, at 2 /s of the excess within the 0.1 m/s limit. The CEP stays far from
+    // the boundary (no eq. (12) translation) and the yaw is held (no rotation compensation).
+    let mut c = pulling();
+    let at = |c: &mut BaseController, t: f64, x: f64| c.tick(t, &inputs(t, [x, -0.2], [x, -0.2], 0.0)).twist;
+    let start = at(&mut c, 1.0, 0.40);
+    assert_eq!((start.vx_m_per_s, start.vy_m_per_s), (0.0, 0.0));
+    // 1.5 cm closer: within the slack.
+    assert_eq!(at(&mut c, 1.1, 0.385).vx_m_per_s, 0.0);
+    // 3 cm closer: 1 cm beyond the slack, 2 cm/s back.
+    let v = at(&mut c, 1.2, 0.37);
+    assert!(close(v.vx_m_per_s, -0.02, 1e-12) && v.vy_m_per_s == 0.0, "{v:?}");
+    // 10 cm closer: 16 cm/s asked, the pull's 0.1 m/s limit given.
+    assert!(close(at(&mut c, 1.3, 0.30).vx_m_per_s, -0.1, 1e-12));
+    // Further away than at the start: no motion towards the mechanism.
+    assert_eq!(at(&mut c, 1.4, 0.45).vx_m_per_s, 0.0);
+    // A new pull takes a new reference.
+    c.enable_pull(Some(0.0));
+    assert_eq!(at(&mut c, 1.5, 0.30).vx_m_per_s, 0.0);
+    assert_eq!(at(&mut c, 1.6, 0.30).vx_m_per_s, 0.0);
+    // Off with a gain of 0.
+    let cfg = BaseControllerConfig { standoff_gain_per_s: 0.0, ..Default::default() };
+    let mut off = BaseController::new(cfg, vec![rectangle()]).unwrap();
+    off.enable_pull(Some(0.0));
+    at(&mut off, 1.0, 0.40);
+    assert_eq!(at(&mut off, 1.1, 0.30).vx_m_per_s, 0.0);
+}
