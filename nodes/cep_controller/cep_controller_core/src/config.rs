@@ -138,6 +138,20 @@ pub struct CepConfig {
     pub max_opening_rad: f64,
     /// See `max_opening_rad`. Default 3.
     pub max_opening_ticks: u32,
+    /// The hook's own track must agree before `max_opening_rad` ends a pull (our addition): the
+    /// turn of its tangent by the chord rule ([`crate::controller::chord_turn_rad`], exact for a
+    /// circle through the start tangent to -x_w) at least `max_opening_rad` less this (rad).
+    /// A radius estimated short inflates the estimate's opening: in the generated set four pulls
+    /// ended at 90-93 deg estimated with the door 45-59 deg open. A hook sliding along a bar
+    /// turns less than the door, so its pull goes on to the force threshold instead.
+    /// Default 0.349 (20 deg); pi = the estimate alone, as in the released code.
+    pub max_opening_track_tolerance_rad: f64,
+    /// Without a rotary estimate, v_tan is the horizontal direction the hook tip moved over its
+    /// last this much of path, when within 90 deg of the previous v_tan (m; our addition, after
+    /// Niemeyer and Slotine, ICRA 1997): the compliant arm lets the handle carry the hook along
+    /// the mechanism's own path, which an Up hook sliding along a horizontal bar hides from the
+    /// estimator. 0 = -x_w or the prismatic estimate's direction, as in the paper. Default 0.05.
+    pub follow_motion_m: f64,
     /// Consecutive frozen ticks after which the pull stops: the base cannot move the CEP away
     /// from the boundary (STOP_LEFT_WORKSPACE). Default 20 (released code).
     pub frozen_tick_limit: u32,
@@ -177,6 +191,8 @@ impl Default for CepConfig {
             ik: IkConfig::default(),
             max_opening_rad: 90f64.to_radians(),
             max_opening_ticks: 3,
+            max_opening_track_tolerance_rad: 20f64.to_radians(),
+            follow_motion_m: 0.05,
             freeze_distance_m: 0.03,
             freeze_outward_distance_m: 0.04,
             freeze_outward_angle_rad: 100f64.to_radians(),
@@ -227,6 +243,8 @@ impl CepConfig {
             ("max_yaw_lead_rad", self.max_yaw_lead_rad),
             ("freeze_distance_m", self.freeze_distance_m),
             ("max_opening_rad", self.max_opening_rad),
+            ("max_opening_track_tolerance_rad", self.max_opening_track_tolerance_rad),
+            ("follow_motion_m", self.follow_motion_m),
             ("freeze_outward_distance_m", self.freeze_outward_distance_m),
             ("freeze_outward_angle_rad", self.freeze_outward_angle_rad),
         ];

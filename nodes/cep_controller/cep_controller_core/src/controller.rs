@@ -16,8 +16,8 @@ use crate::error::CepError;
 use crate::seed_table::{SeedGrid, SeedTable};
 use crate::stops::StopMonitor;
 use crate::task::{
-    approach_yaw_rad, lift_step_m, radial_step, tangential_step, task_frame, wrap_angle, EstimateGeometryW, TaskFrame,
-    TaskFrameSource,
+    approach_yaw_rad, lift_step_m, radial_step, tangential_step, task_frame, task_frame_along, wrap_angle,
+    EstimateGeometryW, TaskFrame, TaskFrameSource,
 };
 use crate::types::{
     BoundaryReport, CepMode, ClosePoint, Inputs, MechanismEstimate, PullGoal, Stop, StopReason, TickOutput, ARM_DOF,
@@ -72,6 +72,9 @@ struct Active {
     frozen_ticks: u32,
     /// Consecutive ticks with the tangent turned past `max_opening_rad`.
     opened_ticks: u32,
+    /// The hook tip's horizontal track in w, one point per tick (newest last), as far back as
+    /// `follow_motion_m` of path needs.
+    track_w: std::collections::VecDeque<nalgebra::Point2<f64>>,
 }
 
 /// Measured quantities of one tick, in w.
@@ -231,6 +234,7 @@ impl CepController {
             torso_yaw_start_w: torso_yaw_w(&(w_from_odom * odom_from_torso)),
             jep: q0,
             prev_tan_w: -Vector3::x(),
+            track_w: std::collections::VecDeque::new(),
             stops: StopMonitor::default(),
             last_good_time_s: inputs.time_s,
             non_finite_ticks: 0,
@@ -408,6 +412,7 @@ impl CepController {
         };
         let t = inputs.time_s;
         let frame = self.latch_estimate(a, inputs, &m);
+        let frame = self.follow_motion(a, &m, frame);
         let forces = Forces::new(&m.force_w, &frame);
         let f_th = a.stops.threshold((m.hook_tip_w - a.hook_tip_start_w).norm(), forces.magnitude_n, &self.cfg);
         let out = Self::observation(a, &m, &frame, &forces, f_th, t);
@@ -420,7 +425,7 @@ impl CepController {
             Self::stop_with(a, reason, message, t);
             return Self::hold(a, out);
         }
-        if let Some(message) = self.opened_past_limit(a) {
+        if let Some(message) = self.opened_past_limit(a, &m) {
             Self::stop_with(a, StopReason::GoalReached, message, t);
             return Self::hold(a, out);
         }
@@ -444,18 +449,24 @@ impl CepController {
     }
 
     /// Step 3b: with no goal angle, a rotary estimate opened more than `max_opening_rad` on
-    /// `max_opening_ticks` ticks in a row ends the pull (the released code's end of a door pull).
-    fn opened_past_limit(&self, a: &mut Active) -> Option<String> {
+    /// `max_opening_ticks` ticks in a row ends the pull (the released code's end of a door pull),
+    /// when the hook's track turned at least `max_opening_track_tolerance_rad` less (ours).
+    fn opened_past_limit(&self, a: &mut Active, m: &Measured) -> Option<String> {
         let limit = self.cfg.max_opening_rad;
         let opening = a.estimate.filter(|e| e.kind == Some(MechanismKind::Rotary)).map_or(0.0, |e| e.opening);
-        let past = limit > 0.0 && a.goal.goal_angle_rad == 0.0 && opening > limit;
+        let track = chord_turn_rad(&(m.hook_tip_w - a.hook_tip_start_w).xy()).abs();
+        let past = limit > 0.0
+            && a.goal.goal_angle_rad == 0.0
+            && opening > limit
+            && track >= limit - self.cfg.max_opening_track_tolerance_rad;
         a.opened_ticks = if past { a.opened_ticks + 1 } else { 0 };
         (a.opened_ticks >= self.cfg.max_opening_ticks).then(|| {
             format!(
-                "opened {:.1} deg > {:.1} deg for {} ticks with no goal angle (the released code's end of a door pull)",
+                "opened {:.1} deg > {:.1} deg for {} ticks with no goal angle (the released code's end of a door pull; the hook's track turned {:.1} deg)",
                 opening.to_degrees(),
                 limit.to_degrees(),
-                a.opened_ticks
+                a.opened_ticks,
+                track.to_degrees()
             )
         })
     }
@@ -566,6 +577,36 @@ impl CepController {
         });
         let finger_w = Self::hook_rotation_w(a, a.yaw_rad) * Vector3::z();
         task_frame(geometry.as_ref(), &m.hook_tip_w, &a.prev_tan_w, a.goal.hook, &finger_w)
+    }
+
+    /// Without a rotary estimate, the direction the hook tip moved over its last
+    /// `follow_motion_m` of path replaces v_tan (our addition, after G. Niemeyer and J.-J. E.
+    /// Slotine, "A simple strategy for opening an unknown door", ICRA 1997): the compliant arm
+    /// lets the handle carry the hook along the mechanism's own path.
+    fn follow_motion(&self, a: &mut Active, m: &Measured, frame: TaskFrame) -> TaskFrame {
+        let reach = self.cfg.follow_motion_m;
+        let p = m.hook_tip_w.xy();
+        if reach <= 0.0 {
+            return frame;
+        }
+        a.track_w.push_back(p);
+        while a.track_w.len() > 2 && (p - a.track_w[1]).norm() >= reach {
+            a.track_w.pop_front();
+        }
+        if frame.source == TaskFrameSource::Rotary {
+            return frame;
+        }
+        let Some(back) = a.track_w.front().filter(|b| (p - *b).norm() >= reach) else {
+            return frame;
+        };
+        let d = (p - back).normalize();
+        let v_tan = Vector3::new(d.x, d.y, 0.0);
+        // Only a direction that goes on opening: within 90 deg of the last tangent.
+        if v_tan.dot(&a.prev_tan_w) <= 0.0 {
+            return frame;
+        }
+        let finger_w = Self::hook_rotation_w(a, a.yaw_rad) * Vector3::z();
+        task_frame_along(v_tan, a.goal.hook, &finger_w, frame.source)
     }
 
     /// What this tick observed, with the CEP and JEP where they are (a hold unless the CEP

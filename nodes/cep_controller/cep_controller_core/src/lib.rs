@@ -69,6 +69,10 @@
 //!   previous v_tan (so it points towards the robot at start).
 //! - **No usable estimate** (none yet, UNKNOWN, too few points, stamped before this goal's
 //!   start, or non-finite): straight pull, v_tan = -x_w (mode STRAIGHT_PULL).
+//! - **Following the hook's motion** (our addition, after Niemeyer and Slotine, "A simple
+//!   strategy for opening an unknown door", ICRA 1997): without a rotary estimate, once the hook
+//!   tip has moved `follow_motion_m` (5 cm), v_tan is the horizontal direction of its last 5 cm
+//!   of path instead of either rule above, when within 90 deg of the previous v_tan.
 //! - **v_rad without a rotary estimate** (prismatic or straight pull): for hook LEFT the hook is
 //!   kept on by pressing the handle towards its finger side, so the handle pushes the hook
 //!   against the finger: v_rad = -f_h, where f_h is the finger direction (z of the desired hook

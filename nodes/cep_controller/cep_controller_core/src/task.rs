@@ -116,6 +116,17 @@ pub fn task_frame(
     }
 }
 
+/// The task frame of a given tangent `v_tan` (unit, horizontal) without a rotary estimate: v_rad
+/// as [`task_frame`] gives it for a straight or prismatic frame.
+pub fn task_frame_along(
+    v_tan: Vector3<f64>,
+    hook: HookOrientation,
+    finger_w: &Vector3<f64>,
+    source: TaskFrameSource,
+) -> TaskFrame {
+    TaskFrame { v_tan_w: v_tan, v_rad_w: finger_radial(hook, finger_w, &v_tan), source }
+}
+
 /// v_rad without a rotary estimate: hook Left: -(horizontal finger direction), made
 /// perpendicular to `v_tan` (the hook presses the handle towards its finger side, so the handle
 /// pushes the hook along v_rad); hook Up: none.

@@ -6,7 +6,8 @@ mod common;
 use cep_controller_core::task::{force_threshold_n, radial_step_length_m};
 use cep_controller_core::*;
 use common::*;
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use robot_model::{IkBudget, IkConfig, IkMode, IkSolver};
 
 /// Hinge 0.5 m to the robot's right of the handle (a door opening to the right, towards the
 /// robot): centre (0, -0.5, 0) in w, axis +z, so at the handle v_rad = -y_w, v_tan = -x_w.
@@ -345,6 +346,29 @@ fn goal_opening_stops_the_pull_and_no_goal_continues() {
 }
 
 #[test]
+fn the_90_deg_end_of_a_door_pull_needs_the_hooks_track_to_agree() {
+    // An estimate of 100 deg with the hook where it started (its track has not turned): the
+    // released code ends the pull after 3 ticks; with the track check (default) it goes on.
+    let rig = Rig::identity();
+    let q = rig.start_q(HookOrientation::Up);
+    let ow0 = rig.documented_odom_from_w(&q);
+    let est = rotary_estimate(&ow0, hinge(), Vector3::z(), 100f64.to_radians(), 0.05);
+    let w = rig.wrench(&q, &ow0, Vector3::new(10.0, 0.0, 0.0));
+    for (tolerance, stops) in
+        [(CepConfig::default().max_opening_track_tolerance_rad, false), (std::f64::consts::PI, true)]
+    {
+        let cfg = CepConfig { max_opening_track_tolerance_rad: tolerance, ..Default::default() };
+        let mut ctl = rig.controller_with(cfg);
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
+        let stop = (1..=4).filter_map(|k| ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, Some(est))).unwrap().stop).next();
+        assert_eq!(stop.as_ref().map(|s| s.reason), stops.then_some(StopReason::GoalReached), "{tolerance}");
+        if let Some(s) = stop {
+            assert!(s.message.contains("the hook's track turned 0.0 deg"), "{}", s.message);
+        }
+    }
+}
+
+#[test]
 fn jep_forward_kinematics_equals_the_cep_along_a_door_arc() {
     for rig in [Rig::identity(), Rig::moved_base()] {
         let q0 = rig.start_q(HookOrientation::Up);
@@ -627,4 +651,42 @@ fn an_up_hook_lifts_the_cep_until_the_bar_presses_down_with_the_lift_target() {
     let light = rig.wrench(&q, &ow, Vector3::new(0.5, 0.0, 0.0));
     let out = ctl.tick(&rig.inputs(0.1, &q, light, None)).unwrap();
     assert!(out.cep_w.translation.z.abs() < 1e-12, "hook Left stays at the start height");
+}
+
+#[test]
+fn without_a_rotary_estimate_the_tangent_follows_the_hooks_last_5_cm_of_motion() {
+    // The hook tip is carried 1 cm a tick along a line 30 deg to the right of -x (the handle
+    // leading it, as a door's would); no estimate. Until 5 cm of path v_tan is -x_w (the
+    // straight pull), then the direction of the last 5 cm (the track starts at the first tick's
+    // point, 5 cm from tick 6's only within rounding: checked from tick 7).
+    let rig = Rig::identity();
+    let q0 = rig.start_q(HookOrientation::Up);
+    let ow = rig.documented_odom_from_w(&q0);
+    let solver = IkSolver::new(rig.arm.clone(), IkConfig::default()).unwrap();
+    let torso_from_hook0 = rig.arm.fk(&q0).unwrap();
+    let a = 30f64.to_radians();
+    let dir_torso = Vector3::new(-a.cos(), -a.sin(), 0.0);
+    let dir_w = ow.rotation.inverse() * (rig.odom_from_torso().rotation * dir_torso);
+    let cfg = CepConfig { follow_motion_m: 0.05, ..Default::default() };
+    let mut ctl = rig.controller_with(cfg);
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
+    let mut q = q0;
+    for k in 1..=8 {
+        let p = torso_from_hook0.translation.vector + dir_torso * (0.01 * k as f64);
+        let target = Isometry3::from_parts(Translation3::from(p), torso_from_hook0.rotation);
+        let sol = solver.solve(&target, &q, IkMode::Pose, IkBudget::deterministic(200)).unwrap();
+        q.copy_from_slice(&sol.q);
+        let out = ctl.tick(&rig.inputs(0.1 * k as f64, &q, Wrench::zero(), None)).unwrap();
+        assert!(out.stop.is_none(), "{:?}", out.stop);
+        if k <= 4 {
+            assert!((out.v_tan_w + Vector3::x()).norm() < 1e-9, "tick {k}: {:?}", out.v_tan_w);
+        } else if k >= 7 {
+            assert!((out.v_tan_w - dir_w).norm() < 1e-4, "tick {k}: {:?} vs {dir_w:?}", out.v_tan_w);
+        }
+    }
+    // Off (0): the straight pull throughout.
+    let mut ctl = rig.controller_with(CepConfig { follow_motion_m: 0.0, ..Default::default() });
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
+    let out = ctl.tick(&rig.inputs(0.1, &q, Wrench::zero(), None)).unwrap();
+    assert!((out.v_tan_w + Vector3::x()).norm() < 1e-9);
 }

@@ -46,14 +46,23 @@ fn main() -> anyhow::Result<()> {
             );
         }
     }
+    if let Some(p) = r.pull.as_ref() {
+        println!("  estimated kind {:?} radius {:.3}", p.estimated_kind, p.radius_estimated_m);
+    }
     if std::env::var_os("TRACE_PULL").is_some() {
-        for s in r.pull.iter().flat_map(|p| p.samples.iter()).take(40) {
+        for s in r
+            .pull
+            .iter()
+            .flat_map(|p| p.samples.iter())
+            .step_by(std::env::var("TRACE_STEP").ok().and_then(|v| v.parse().ok()).unwrap_or(1))
+        {
             let local = s
                 .world_from_grasp_true
                 .map_or(nalgebra::Vector3::zeros(), |g| g.inverse_transform_point(&s.hook_tip_m).coords);
             println!(
-                "  pull {:4.1} |F| {:5.1} contacts {} tip in grasp frame ({:+.3}, {:+.3}, {:+.3}) opening {:.3}",
-                s.t_s, s.force_n, s.hook_contact_points, local.x, local.y, local.z, s.opening_true
+                "  pull {:4.1} |F| {:5.1} contacts {} tip in grasp frame ({:+.3}, {:+.3}, {:+.3}) opening {:.3} radius est {:.3} tip ({:+.3}, {:+.3}) base ({:+.3}, {:+.3}, {:+.2}) cmd ({:+.2}, {:+.2}, {:+.2})",
+                s.t_s, s.force_n, s.hook_contact_points, local.x, local.y, local.z, s.opening_true, s.radius_estimated_m,
+                s.hook_tip_m.x, s.hook_tip_m.y, s.base_true[0], s.base_true[1], s.base_true[2], s.base_cmd[0], s.base_cmd[1], s.base_cmd[2]
             );
         }
     }
