@@ -4,6 +4,8 @@
 //! task frame, the force threshold and stop conditions ([`crate::stops`]), the next CEP (2)(5)(6)
 //! and the JEP by IK (3)(4).
 
+use std::collections::VecDeque;
+
 use base_controller_core::repulsion::{repulsion_resultant_per_m, x_close};
 use base_controller_core::BaseControllerConfig;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -74,7 +76,7 @@ struct Active {
     opened_ticks: u32,
     /// The hook tip's horizontal track in w, one point per tick (newest last), as far back as
     /// `follow_motion_m` of path needs.
-    track_w: std::collections::VecDeque<nalgebra::Point2<f64>>,
+    track_w: VecDeque<Point2<f64>>,
 }
 
 /// Measured quantities of one tick, in w.
@@ -234,7 +236,7 @@ impl CepController {
             torso_yaw_start_w: torso_yaw_w(&(w_from_odom * odom_from_torso)),
             jep: q0,
             prev_tan_w: -Vector3::x(),
-            track_w: std::collections::VecDeque::new(),
+            track_w: VecDeque::new(),
             stops: StopMonitor::default(),
             last_good_time_s: inputs.time_s,
             non_finite_ticks: 0,

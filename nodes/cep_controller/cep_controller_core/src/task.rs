@@ -99,21 +99,12 @@ pub fn task_frame(
         }
         Some(EstimateGeometryW::Prismatic { direction_w }) => {
             if let Some(d) = horizontal_unit(direction_w, 0.5) {
-                let v_tan = along(d, prev_tan_w);
-                return TaskFrame {
-                    v_tan_w: v_tan,
-                    v_rad_w: finger_radial(hook, finger_w, &v_tan),
-                    source: TaskFrameSource::Prismatic,
-                };
+                return task_frame_along(along(d, prev_tan_w), hook, finger_w, TaskFrameSource::Prismatic);
             }
         }
         None => {}
     }
-    TaskFrame {
-        v_tan_w: straight,
-        v_rad_w: finger_radial(hook, finger_w, &straight),
-        source: TaskFrameSource::Straight,
-    }
+    task_frame_along(straight, hook, finger_w, TaskFrameSource::Straight)
 }
 
 /// The task frame of a given tangent `v_tan` (unit, horizontal) without a rotary estimate: v_rad
