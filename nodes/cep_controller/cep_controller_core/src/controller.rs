@@ -25,6 +25,10 @@ use crate::types::{
     BoundaryReport, CepMode, ClosePoint, Inputs, MechanismEstimate, PullGoal, Stop, StopReason, TickOutput, ARM_DOF,
 };
 
+/// The motion following keeps at most this many hook-tip points (10 min at 10 Hz): a hook
+/// that stands still keeps adding points within `follow_motion_m` of each other.
+const MAX_FOLLOW_TRACK_POINTS: usize = 6000;
+
 /// Why an IK attempt gave no acceptable JEP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum IkMiss {
@@ -592,7 +596,7 @@ impl CepController {
             return frame;
         }
         a.track_w.push_back(p);
-        while a.track_w.len() > 2 && (p - a.track_w[1]).norm() >= reach {
+        while (a.track_w.len() > 2 && (p - a.track_w[1]).norm() >= reach) || a.track_w.len() > MAX_FOLLOW_TRACK_POINTS {
             a.track_w.pop_front();
         }
         if frame.source == TaskFrameSource::Rotary {
