@@ -10,13 +10,22 @@
 # EPC_BASE=fixed runs the fixed-base stack, hooked. EPC_RECORD=FILE.mcap also records every topic
 # of the run into an MCAP file (launch_scripts/record_mcap.py) that ros2 bag and Foxglove open.
 #   usage: [EPC_DEMO=click|hooked] [EPC_BASE=moving|fixed] launch_scripts/demo.sh [MECHANISM] [up|left]
-#   (default right_door_1; the hook orientation defaults to the one the mechanism's file names)
+#   MECHANISM: a name in urdf/mechanisms (default right_door_1), one under it such as
+#   recessed/recessed_right_door, or a mechanism URDF's path (e.g. one urdf/mechanisms/generate.py
+#   wrote); the hook orientation defaults to the one the mechanism's file names.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
-cd "$repo"
 mechanism="${1:-right_door_1}"
-file="$repo/urdf/mechanisms/$mechanism.urdf"
-[ -f "$file" ] || { echo "no mechanism $file (see urdf/mechanisms/)" >&2; exit 2; }
+if [ -f "$mechanism" ]; then
+  file="$(cd "$(dirname "$mechanism")" && pwd)/$(basename "$mechanism")"
+else
+  file="$repo/urdf/mechanisms/$mechanism.urdf"
+fi
+cd "$repo"
+[ -f "$file" ] || { echo "no mechanism $mechanism: neither a file nor $file (see urdf/mechanisms/)" >&2; exit 2; }
+# start_all.sh and mock_hardware take a repository name or a path: a name as it is (its logs
+# say right_door_1), anything else as the absolute path.
+[ "$file" = "$repo/urdf/mechanisms/$mechanism.urdf" ] && [[ "$mechanism" != */* ]] || mechanism="$file"
 hook="${2:-$(sed -n 's/.*<epc_mechanism[^>]* hook="\([a-z]*\)".*/\1/p' "$file" | head -n 1)}"
 bash launch_scripts/install_deps.sh
 bash launch_scripts/setup_python.sh "$repo/.venv"
