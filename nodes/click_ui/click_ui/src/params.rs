@@ -40,6 +40,7 @@ impl NodeParams for Params {
             ParamSpec::double("max_ray_distance_m", d.max_ray_distance_m, "m", "A cloud point farther than this from the ray (plus ray_distance_per_m x its range) is not a candidate.").range(0.0, 1.0),
             ParamSpec::double("ray_distance_per_m", d.ray_distance_per_m, "m/m", "The candidates' cone widens by this per metre of range (the cloud's spacing grows with range).").range(0.0, 0.5),
             ParamSpec::double("min_range_m", d.min_range_m, "m", "Cloud points nearer the camera than this are ignored (the robot's own body).").range(0.0, 10.0),
+            ParamSpec::double("max_range_m", d.max_range_m, "m", "Cloud points farther along the ray than this are ignored: the far floor and walls are not handles.").range(0.5, 100.0),
             ParamSpec::double("max_cloud_age_s", 10.0, "s", "A cloud older than this (the node's clock minus its stamp) is stale: a pick is refused.").range(0.0, 3600.0),
             ParamSpec::double("max_image_age_s", 2.0, "s", "The page reports an image older than this as stale.").range(0.0, 3600.0),
             ParamSpec::string("http_address", "127.0.0.1", "Address the web page is served on (loopback by default: the page commands the robot and has no authentication).").read_only(),
@@ -54,11 +55,19 @@ impl NodeParams for Params {
             "nearest" => PickMethod::Nearest,
             other => return Err(format!("pick_method `{other}`: expected ray_median or nearest")),
         };
+        if v.f64("max_range_m")? <= v.f64("min_range_m")? {
+            return Err(format!(
+                "max_range_m {} must exceed min_range_m {}",
+                v.f64("max_range_m")?,
+                v.f64("min_range_m")?
+            ));
+        }
         Ok(Self {
             pick: PickParams {
                 max_ray_distance_m: v.f64("max_ray_distance_m")?,
                 ray_distance_per_m: v.f64("ray_distance_per_m")?,
                 min_range_m: v.f64("min_range_m")?,
+                max_range_m: v.f64("max_range_m")?,
                 method,
                 k_nearest: v.i64("k_nearest")? as usize,
             },

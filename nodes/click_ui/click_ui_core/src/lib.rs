@@ -17,7 +17,8 @@
 //! # The pick ([`pick`])
 //! 1. The ray through (u, v): `d = normalize(((u - cx) / fx, (v - cy) / fy, 1))` in the optical
 //!    frame, rotated into the cloud's frame; its origin is the camera centre.
-//! 2. Candidates: points in front of the camera (along-ray distance > `min_range_m`) whose
+//! 2. Candidates: points in front of the camera (along-ray distance > `min_range_m`, and at
+//!    most `max_range_m`: a click on the far floor or a wall beyond is not a handle) whose
 //!    perpendicular distance to the ray is within `max_ray_distance_m` plus
 //!    `ray_distance_per_m` x their range (a cone: the cloud's spacing grows with range).
 //! 3. The answer, by [`PickMethod`]:
@@ -91,6 +92,10 @@ pub struct PickParams {
     pub ray_distance_per_m: f64,
     /// Points nearer the camera than this are ignored (m).
     pub min_range_m: f64,
+    /// Points farther along the ray than this are ignored (m): the handle to open lies within
+    /// a few metres; with the camera pitched 0.45 rad down even the image's top row sees the
+    /// floor, 20-30 m away, where the laser still returns points. Default 5.
+    pub max_range_m: f64,
     /// How the answer is formed from the candidates.
     pub method: PickMethod,
     /// [`PickMethod::RayMedian`]: how many of the candidates closest to the ray vote.
@@ -114,6 +119,7 @@ impl Default for PickParams {
             max_ray_distance_m: 0.01,
             ray_distance_per_m: 0.01,
             min_range_m: 0.2,
+            max_range_m: 5.0,
             method: PickMethod::RayMedian,
             k_nearest: 5,
         }
@@ -195,7 +201,7 @@ pub fn pick(
         let p = p.cast::<f64>();
         let op = p - origin;
         let along = op.dot(&dir);
-        if along <= params.min_range_m {
+        if along <= params.min_range_m || along > params.max_range_m {
             continue;
         }
         let perp = (op - dir.as_ref() * along).norm();
@@ -595,6 +601,20 @@ mod tests {
         let (u2, v2) = intrinsics().project(&(cam.inverse() * Point3::new(1.5, -0.2, 1.0))).unwrap();
         let w = pick(u2, v2, &intrinsics(), &cam, &cloud, &PickParams::default()).unwrap();
         assert!((w.point.x - 1.5).abs() < 0.01 && (w.point.y + 0.2).abs() < 0.02, "{:?}", w.point);
+    }
+
+    #[test]
+    fn the_far_floor_along_the_ray_is_not_a_handle() {
+        // A floor point 24 m out on the ray through the top of the image, 20 cm off it: inside
+        // the candidates' cone there (1 cm + 1 cm/m), beyond `max_range_m`.
+        let cam = camera();
+        let far = cam * Point3::from(intrinsics().ray(159.5, 2.0).into_inner() * 24.0) + Vector3::new(0.0, 0.2, 0.0);
+        let cloud = vec![far.cast::<f32>()];
+        let err = pick(159.5, 2.0, &intrinsics(), &cam, &cloud, &PickParams::default()).unwrap_err();
+        assert!(err.to_string().contains("no cloud point"), "{err}");
+        let p = PickParams { max_range_m: 30.0, ..PickParams::default() };
+        let hit = pick(159.5, 2.0, &intrinsics(), &cam, &cloud, &p).unwrap();
+        assert!((hit.point - far).norm() < 0.3, "with a 30 m range it is a candidate: {:?}", hit.point);
     }
 
     #[test]
