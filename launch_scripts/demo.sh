@@ -23,9 +23,11 @@ else
 fi
 cd "$repo"
 [ -f "$file" ] || { echo "no mechanism $mechanism: neither a file nor $file (see urdf/mechanisms/)" >&2; exit 2; }
-# start_all.sh and mock_hardware take a repository name or a path: a name as it is (its logs
-# say right_door_1), anything else as the absolute path.
-[ "$file" = "$repo/urdf/mechanisms/$mechanism.urdf" ] && [[ "$mechanism" != */* ]] || mechanism="$file"
+# start_all.sh and mock_hardware take a repository name or a path: a plain name as it is (the
+# logs then say right_door_1), anything else as the absolute path.
+if [[ "$mechanism" == */* || "$file" != "$repo/urdf/mechanisms/$mechanism.urdf" ]]; then
+  mechanism="$file"
+fi
 hook="${2:-$(sed -n 's/.*<epc_mechanism[^>]* hook="\([a-z]*\)".*/\1/p' "$file" | head -n 1)}"
 bash launch_scripts/install_deps.sh
 bash launch_scripts/setup_python.sh "$repo/.venv"

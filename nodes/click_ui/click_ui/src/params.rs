@@ -55,19 +55,16 @@ impl NodeParams for Params {
             "nearest" => PickMethod::Nearest,
             other => return Err(format!("pick_method `{other}`: expected ray_median or nearest")),
         };
-        if v.f64("max_range_m")? <= v.f64("min_range_m")? {
-            return Err(format!(
-                "max_range_m {} must exceed min_range_m {}",
-                v.f64("max_range_m")?,
-                v.f64("min_range_m")?
-            ));
+        let (min_range_m, max_range_m) = (v.f64("min_range_m")?, v.f64("max_range_m")?);
+        if max_range_m <= min_range_m {
+            return Err(format!("max_range_m {max_range_m} must exceed min_range_m {min_range_m}"));
         }
         Ok(Self {
             pick: PickParams {
                 max_ray_distance_m: v.f64("max_ray_distance_m")?,
                 ray_distance_per_m: v.f64("ray_distance_per_m")?,
-                min_range_m: v.f64("min_range_m")?,
-                max_range_m: v.f64("max_range_m")?,
+                min_range_m,
+                max_range_m,
                 method,
                 k_nearest: v.i64("k_nearest")? as usize,
             },
