@@ -367,21 +367,21 @@ impl BaseController {
             return BaseCommand::stop(BaseStatus::InputNonFinite { input: Input::Cep });
         };
         let repulsion = base_direction(boundary, &x, &self.cfg);
-        let (mut twist, detail) =
-            pull_command(repulsion.direction_l, &cep, &inputs.base_from_torso, yaw_error_rad, follow, &self.cfg);
         let standoff = standoff_velocity_m_per_s(start_tip_x_m, tip_x_base_m, cfg);
-        if standoff < twist.vx_m_per_s {
-            let v = Vector2::new(standoff, twist.vy_m_per_s);
-            set_translation_limited(&mut twist, v, cfg.max_speed_m_per_s);
-        }
         let door = inputs
             .door_l
             .filter(|d| (now_s - d.stamp_s).abs() <= cfg.mechanism_timeout_s)
             .and_then(|d| door_clearance(&d.value, &tip, &inputs.base_from_torso, cfg));
-        if let Some(c) = door.filter(|c| c.v_base_m_per_s != Vector2::zeros()) {
-            let v = Vector2::new(twist.vx_m_per_s, twist.vy_m_per_s) + c.v_base_m_per_s;
-            set_translation_limited(&mut twist, v, cfg.max_speed_m_per_s);
-        }
+        // The standoff and the door clearance join the eq. (12) translation before the speed
+        // limit and the turn (`pull_command`, steps 2-4).
+        let add = |mut v: Vector2<f64>| {
+            if standoff < v.x {
+                v.x = standoff;
+            }
+            door.map_or(v, |c| v + c.v_base_m_per_s)
+        };
+        let (twist, detail) =
+            pull_command(repulsion.direction_l, &cep, &inputs.base_from_torso, yaw_error_rad, follow, add, cfg);
         if !twist.is_finite() {
             return BaseCommand::stop(BaseStatus::InputNonFinite { input: Input::Odom });
         }
@@ -400,17 +400,6 @@ impl BaseController {
         };
         BaseCommand { twist, status: BaseStatus::Pull(repulsion.rule), pull: Some(report) }
     }
-}
-
-/// Set the twist's translation to `v` (m/s, `base_link`), scaled down to `max_speed` if faster
-/// (direction kept).
-fn set_translation_limited(twist: &mut PlanarTwist, mut v: Vector2<f64>, max_speed: f64) {
-    let speed = v.norm();
-    if speed > max_speed {
-        v *= max_speed / speed;
-    }
-    twist.vx_m_per_s = v.x;
-    twist.vy_m_per_s = v.y;
 }
 
 /// The base's backward speed that keeps the hook tip's distance ahead of it (our addition, see

@@ -62,7 +62,7 @@ fn yaw_hold_turns_the_base_back_at_0_05_per_s_and_translates_to_turn_about_the_c
 }
 
 #[test]
-fn following_the_hook_turns_the_base_at_4_per_s_of_its_yaw_limited_to_20_deg_per_s_about_the_cep() {
+fn following_the_hook_turns_the_base_at_4_per_s_of_its_yaw_limited_to_20_deg_per_s_and_10_cm_per_s_about_the_cep() {
     // The hook is yawed +1.5 deg in l: w_z = 4 x 1.5 deg, and the yaw hold (the base turned
     // -10 deg since the start) no longer acts; then +10 deg asks for more than 20 deg/s. (The
     // test workspace is an Up hook's: followed only with `follow_up_hooks`.)
@@ -78,7 +78,13 @@ fn following_the_hook_turns_the_base_at_4_per_s_of_its_yaw_limited_to_20_deg_per
     assert!(close(cmd.twist.vy_m_per_s, -wz * 0.5, 1e-15), "{:?}", cmd.twist);
     let big = BaseInputs { hook_yaw_l_rad: Some(10f64.to_radians()), ..inputs(1.1, [0.5, -0.2], [0.5, -0.2], yaw) };
     let cmd = c.tick(1.1, &big);
-    assert!(close(cmd.twist.wz_rad_per_s, 20f64.to_radians(), 1e-15), "{:?}", cmd.twist);
+    // 20 deg/s about the CEP 0.54 m out would take 19 cm/s of compensation: the whole twist is
+    // scaled to the 10 cm/s limit, turn and translation alike, so it still turns about the CEP.
+    let wz = 0.1 / 0.2f64.hypot(0.5);
+    assert!(close(cmd.twist.wz_rad_per_s, wz, 1e-12), "{:?}", cmd.twist);
+    assert!(close(cmd.twist.vx_m_per_s, wz * -0.2, 1e-12), "{:?}", cmd.twist);
+    assert!(close(cmd.twist.vy_m_per_s, -wz * 0.5, 1e-12), "{:?}", cmd.twist);
+    assert!(cmd.pull.unwrap().command.limited);
     // The hook's yaw lost: the yaw now held is the last one followed (no turn back to the start).
     let cmd = c.tick(1.2, &inputs(1.2, [0.5, -0.2], [0.5, -0.2], yaw));
     assert!(close(cmd.twist.wz_rad_per_s, 0.0, 1e-15), "{:?}", cmd.twist);
@@ -130,6 +136,39 @@ fn rotation_compensation_keeps_the_cep_where_it_is_in_the_torso_frame() {
             assert!(drift > 0.04, "drift {drift}");
         }
     }
+}
+
+#[test]
+fn a_turn_the_speed_limit_cannot_compensate_is_slowed_and_keeps_the_cep_in_place_beside_a_translation() {
+    // Following a hook yawed 10 deg (20 deg/s asked) with the CEP 3 cm inside the workspace's
+    // right side (eq. (12): 7.5 cm/s to the right): 1 s of the commanded twist, integrated, moves
+    // the world-fixed CEP in l only by the translation (away from the boundary, +y), not along
+    // the turn. Scaling only the translation, as before, left the turn whole and swung the CEP
+    // by ~6 cm in that second.
+    let follow_up = BaseControllerConfig { follow_up_hooks: true, ..Default::default() };
+    let mut c = BaseController::new(follow_up, vec![rectangle()]).unwrap();
+    c.enable_pull(Some(0.0));
+    let mut pose = Isometry2::new(Vector2::zeros(), 0.0);
+    let cep_l_start = Vector2::new(0.30, -0.375);
+    let cep_world = pose.transform_point(&cep_l_start.into());
+    let dt = 0.01;
+    let mut cep_l = cep_l_start;
+    let mut turned = 0.0;
+    for k in 0..100 {
+        let t = k as f64 * dt;
+        let mut inp = inputs(t, [cep_l.x, cep_l.y], [cep_l.x, -0.2], pose.rotation.angle());
+        inp.odom_from_base = Some(Stamped::new(pose, t));
+        inp.hook_yaw_l_rad = Some(10f64.to_radians());
+        let tw = c.tick(t, &inp).twist;
+        assert!(tw.speed_m_per_s() <= 0.1 + 1e-12, "{tw:?}");
+        turned += tw.wz_rad_per_s * dt;
+        let v_odom = pose.rotation * Vector2::new(tw.vx_m_per_s, tw.vy_m_per_s);
+        pose = Isometry2::new(pose.translation.vector + v_odom * dt, pose.rotation.angle() + tw.wz_rad_per_s * dt);
+        cep_l = pose.inverse_transform_point(&cep_world).coords;
+    }
+    assert!(turned > 5f64.to_radians(), "turned {} deg", turned.to_degrees());
+    assert!((cep_l.x - cep_l_start.x).abs() < 0.005, "{cep_l} from {cep_l_start}");
+    assert!(cep_l.y > cep_l_start.y + 0.01, "{cep_l} from {cep_l_start}");
 }
 
 #[test]

@@ -18,7 +18,7 @@ fn command_for(
     let x = x_close(b, &Point2::new(cep[0], cep[1]), &Point2::new(tip[0], tip[1])).unwrap();
     let rep = base_direction(b, &x, cfg);
     let (twist, _) =
-        pull_command(rep.direction_l, &Point3::new(cep[0], cep[1], -0.2), &base_from_torso(), 0.0, None, cfg);
+        pull_command(rep.direction_l, &Point3::new(cep[0], cep[1], -0.2), &base_from_torso(), 0.0, None, |v| v, cfg);
     (twist, rep.rule, x.which)
 }
 
@@ -116,7 +116,7 @@ fn far_outside_with_no_boundary_point_within_10cm_the_base_heads_for_the_mean_wi
     let rep = base_direction(&b, &x, &cfg);
     assert_eq!((rep.rule, rep.points_in_c), (RepulsionRule::TowardsMean, 0));
     let (twist, detail) =
-        pull_command(rep.direction_l, &Point3::new(0.5, -0.6, -0.2), &base_from_torso(), 0.0, None, &cfg);
+        pull_command(rep.direction_l, &Point3::new(0.5, -0.6, -0.2), &base_from_torso(), 0.0, None, |v| v, &cfg);
     assert!(detail.forward_clamped);
     assert_eq!(twist.vx_m_per_s, 0.0);
     assert!(close(twist.vy_m_per_s, -0.075 * 0.4 / 0.2f64.hypot(0.4), 1e-12), "{twist:?}");
