@@ -270,7 +270,8 @@ pub enum PlaneError {
 /// (RANSAC, 1.5 cm band, fixed seed), then least squares refitted up to six times on the points
 /// within 3 robust sigmas (MAD; at least 1 cm) of the last fit (the bar and its posts
 /// stand off the surface, a recess's pocket lies behind it),
-/// with the normal oriented towards `towards` (the robot).
+/// with the normal oriented towards `towards` (the robot); last, moved onto the front when a
+/// second layer as full as it lies in front ([`frontmost_layer`]: a pocket behind the front).
 pub fn fit_plane_around(
     cloud: &[Point3<f32>],
     handle: &Point3<f64>,
@@ -314,7 +315,42 @@ pub fn fit_plane_around(
         used = inliers;
         plane = least_squares_plane(&used, towards);
     }
-    Ok(plane)
+    Ok(frontmost_layer(&near, plane, towards))
+}
+
+/// Half-width of a layer in [`frontmost_layer`] (m): 1.2 x the mock laser's 10 mm range noise.
+const LAYER_HALF_WIDTH_M: f64 = 0.012;
+
+/// The surface is the front (ours): a recess's pocket, or what shows through a gap beside a
+/// drawer's front, can hold as many of the ring's points as the front itself, 3-5 cm behind it
+/// and parallel to it; the trimmed fit then takes both layers in and lies between them (1.5-2 cm
+/// behind the front of two generated recessed fronts, where `snap_to_handle` read the front's
+/// noise as a bar). So the points' distances from `plane` are counted in a sliding window
+/// (+-`LAYER_HALF_WIDTH_M`, 2.5 mm steps) and, when the frontmost local peak holding at least
+/// half as many points as the fullest lies more than 7.5 mm in front of `plane`, the plane is
+/// refitted to the points within `RANSAC_TOLERANCE_M` of that layer. Otherwise `plane` is kept.
+fn frontmost_layer(near: &[Point3<f64>], plane: Plane, towards: &Point3<f64>) -> Plane {
+    const STEP_M: f64 = 0.0025;
+    const SPAN_STEPS: i32 = 24; // +-6 cm
+    let h: Vec<f64> = near.iter().map(|p| (p - plane.centroid).dot(&plane.normal)).collect();
+    let count = |o: f64| h.iter().filter(|&&v| (v - o).abs() <= LAYER_HALF_WIDTH_M).count();
+    let counts: Vec<(f64, usize)> =
+        (-SPAN_STEPS..=SPAN_STEPS).map(|i| (i as f64 * STEP_M, count(i as f64 * STEP_M))).collect();
+    let fullest = counts.iter().map(|c| c.1).max().unwrap_or(0);
+    let front = counts
+        .windows(3)
+        .filter(|w| w[1].1 >= w[0].1 && w[1].1 > w[2].1 && 2 * w[1].1 >= fullest)
+        .map(|w| w[1].0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if front <= 3.0 * STEP_M {
+        return plane;
+    }
+    let layer: Vec<Point3<f64>> =
+        near.iter().zip(&h).filter(|(_, &v)| (v - front).abs() <= RANSAC_TOLERANCE_M).map(|(p, _)| *p).collect();
+    if layer.len() < 20 {
+        return plane;
+    }
+    least_squares_plane(&layer, towards)
 }
 
 /// RANSAC's inlier band (m): 1.5 x the mock laser's 10 mm range noise.
@@ -445,11 +481,22 @@ pub struct RecessParams {
     /// The grasp point lies this far beyond the lip's edge along the hook direction (m). Default
     /// 0.01: about the middle of an 18 mm lip (urdf/mechanisms/generate.py).
     pub lip_offset_m: f64,
+    /// Pocket points farther than this past the pick along the hook direction are not the
+    /// slot's, while others are there (m). Default 0.03: the click aims at the grasp point, 1 cm
+    /// past the slot's edge, and the pick lands within ~2 cm of it.
+    pub beyond_pick_m: f64,
 }
 
 impl Default for RecessParams {
     fn default() -> Self {
-        Self { radius_m: 0.08, min_depth_m: 0.015, max_depth_m: 0.08, min_points: 10, lip_offset_m: 0.01 }
+        Self {
+            radius_m: 0.08,
+            min_depth_m: 0.015,
+            max_depth_m: 0.08,
+            min_points: 10,
+            lip_offset_m: 0.01,
+            beyond_pick_m: 0.03,
+        }
     }
 }
 
@@ -485,12 +532,17 @@ pub fn snap_to_recess(
         })
         .filter(|[s, t, _]| (s * s + t * t).sqrt() <= params.radius_m + 0.05)
         .collect();
-    let pocket: Vec<&[f64; 3]> = near
-        .iter()
-        .filter(|[s, t, h]| {
-            (s * s + t * t).sqrt() <= params.radius_m && (-params.max_depth_m..=-params.min_depth_m).contains(h)
-        })
-        .collect();
+    let in_pocket = |[s, t, h]: &[f64; 3]| {
+        (s * s + t * t).sqrt() <= params.radius_m && (-params.max_depth_m..=-params.min_depth_m).contains(h)
+    };
+    // The user clicked the lip, at the slot's end along the finger: pocket points more than
+    // `beyond_pick_m` past the pick that way are something else (the gap past a drawer front's
+    // edge put the "slot" there, 9 cm off), unless they are all there is (a click short of the
+    // slot).
+    let mut pocket: Vec<&[f64; 3]> = near.iter().filter(|p| in_pocket(p) && p[0] <= params.beyond_pick_m).collect();
+    if pocket.len() < params.min_points.max(1) {
+        pocket = near.iter().filter(|p| in_pocket(p)).collect();
+    }
     if pocket.len() < params.min_points.max(1) {
         return None;
     }
