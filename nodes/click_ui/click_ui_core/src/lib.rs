@@ -279,7 +279,6 @@ pub fn fit_plane_around(
     outer_m: f64,
     towards: &Point3<f64>,
 ) -> Result<Plane, PlaneError> {
-    const NEEDED: usize = 20;
     let near: Vec<Point3<f64>> = cloud
         .iter()
         .map(|p| p.cast::<f64>())
@@ -288,15 +287,16 @@ pub fn fit_plane_around(
             d >= inner_m && d <= outer_m
         })
         .collect();
-    if near.len() < NEEDED {
-        return Err(PlaneError::TooFewPoints { found: near.len(), needed: NEEDED, inner_m, outer_m });
+    if near.len() < PLANE_MIN_POINTS {
+        return Err(PlaneError::TooFewPoints { found: near.len(), needed: PLANE_MIN_POINTS, inner_m, outer_m });
     }
     // The largest plane in the ring first (RANSAC, seeded: the same cloud gives the same plane):
     // around a small drawer front or a recess the front may be only half the ring's points, the
     // rest a pocket 4 cm behind, a carcass's edges, what shows past a panel; a least-squares
     // start then lay between them (14 deg off on a drawer with a recess).
-    let mut used =
-        largest_plane_inliers(&near, RANSAC_TOLERANCE_M).filter(|v| v.len() >= NEEDED).unwrap_or(near.clone());
+    let mut used = largest_plane_inliers(&near, RANSAC_TOLERANCE_M)
+        .filter(|v| v.len() >= PLANE_MIN_POINTS)
+        .unwrap_or(near.clone());
     // Then least squares and up to six refits on the ring's points within 3 robust sigmas (at
     // least 1 cm) of the last plane, sigma = 1.4826 x the median distance of the points it was
     // fitted to (MAD). The bar and its posts stand 3-5 cm off the surface, a recess's pocket
@@ -309,7 +309,7 @@ pub fn fit_plane_around(
         let keep = (3.0 * 1.4826 * dist[dist.len() / 2]).max(0.01);
         let inliers: Vec<Point3<f64>> =
             near.iter().copied().filter(|p| (p - plane.centroid).dot(&plane.normal).abs() <= keep).collect();
-        if inliers.len() < NEEDED || inliers.len() == used.len() {
+        if inliers.len() < PLANE_MIN_POINTS || inliers.len() == used.len() {
             break;
         }
         used = inliers;
@@ -347,12 +347,14 @@ fn frontmost_layer(near: &[Point3<f64>], plane: Plane, towards: &Point3<f64>) ->
     }
     let layer: Vec<Point3<f64>> =
         near.iter().zip(&h).filter(|(_, &v)| (v - front).abs() <= RANSAC_TOLERANCE_M).map(|(p, _)| *p).collect();
-    if layer.len() < 20 {
+    if layer.len() < PLANE_MIN_POINTS {
         return plane;
     }
     least_squares_plane(&layer, towards)
 }
 
+/// Fewest points a plane is fitted to: the ring, RANSAC's inliers, a refit, a layer.
+const PLANE_MIN_POINTS: usize = 20;
 /// RANSAC's inlier band (m): 1.5 x the mock laser's 10 mm range noise.
 const RANSAC_TOLERANCE_M: f64 = 0.015;
 /// RANSAC's tries: with half the points on the plane, 1 - (1 - 0.5^3)^256 of finding it.
