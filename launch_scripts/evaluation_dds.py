@@ -60,8 +60,8 @@ def trial(name, target, seed, out, sigma_px, timeout):
     truth = []
     node.create_subscription(JointState, "ground_truth/mechanism", truth.append, 10)
     client = ActionClient(node, OpenMechanism, "open_mechanism")
-    row = dict(name=name, paper=paper, hook=hook, target=target, success=False, stop="", message="", opening=0.0,
-               wall_s=0.0)
+    row = dict(name=name, paper=paper, hook=hook, target=target, success=False, reported=False, stop="", message="",
+               opening=0.0, wall_s=0.0)
     try:
         # This process's DDS participant still knows the previous trial's (stopped) nodes for a
         # while: wait for this stack's cep_controller and click_ui to say they are ready.
@@ -96,7 +96,8 @@ def trial(name, target, seed, out, sigma_px, timeout):
         rclpy.spin_once(node, timeout_sec=0.2)
         opened = truth[-1].position[0] if truth and truth[-1].position else 0.0
         kind_rotary = "door" in name or "Door" in paper
-        row.update(stop=STOPS.get(r.stop_reason, str(r.stop_reason)), message=r.message, opening=opened,
+        # success: the paper's criteria on the true opening; reported: the action's own verdict.
+        row.update(stop=STOPS.get(r.stop_reason, str(r.stop_reason)), message=r.message, opening=opened, reported=r.success,
                    success=opened > (math.radians(60.0) if kind_rotary else 0.30), rotary=kind_rotary)
         return row
     except RuntimeError as e:
@@ -154,14 +155,21 @@ def main():
     md.append("")
     md.append(f"**Over DDS, base moving: {ok}/{len(rows)}** past the paper's criteria (60 deg, 0.30 m); "
               f"{len(rows)} trials in {wall:.0f} s of wall time, seed {args.seed}, click sigma {args.click_sigma_px} px.")
+    for hook in ("left", "up"):
+        rs = [r for r in rows if r["hook"] == hook]
+        if rs:
+            missed = sum(r["success"] and not r["reported"] for r in rs)
+            claims = sum(r["reported"] and not r["success"] for r in rs)
+            md.append(f"- The action's own `success` against the truth, hook {hook}: {len(rs) - missed - claims}/{len(rs)} "
+                      f"agree ({missed} open but reported failed, {claims} reported open but not).")
     for r in rows:
         if not r["success"]:
             md.append(f"- failed: {r['name']} target {r['target']}: {r['stop']}: {r['message']}")
     (out / "table.md").write_text("\n".join(md) + "\n")
     with open(out / "trials.csv", "w") as f:
-        f.write("name,paper_name,hook,target,success,stop,opening,wall_s,message\n")
+        f.write("name,paper_name,hook,target,success,reported_success,stop,opening,wall_s,message\n")
         for r in rows:
-            f.write(f"{r['name']},{r['paper']},{r['hook']},{r['target']},{r['success']},{r['stop']},{r['opening']:.4f},"
+            f.write(f"{r['name']},{r['paper']},{r['hook']},{r['target']},{r['success']},{r['reported']},{r['stop']},{r['opening']:.4f},"
                     f"{r['wall_s']:.1f},\"{r['message'].replace(chr(34), chr(39))}\"\n")
     print("\n".join(md))
     print(f"wrote {out}/table.md and trials.csv")

@@ -195,6 +195,11 @@ pub struct TrialResult {
     /// The paper's success criterion met by the true opening (`CepConfig::success_angle_rad`,
     /// `success_distance_m`: 60 deg, 0.30 m).
     pub success: bool,
+    /// What the robot itself concluded, as the `open_mechanism` action's `success` says it
+    /// ([`CepController::opened_enough`]: the controller's last usable estimate past the goal or
+    /// `success_angle_rad` / `success_distance_m`). It needs a right estimate: an UNKNOWN, a
+    /// drawer read as a wide circle or a radius read long gives `false` with the mechanism open.
+    pub reported_success: bool,
     /// The hook was touching the handle when the pull stopped.
     pub hooked_at_stop: bool,
     /// Simulated pulling time (s).
@@ -744,6 +749,7 @@ pub(crate) fn finish(
         radius_estimated_m: final_est.radius_m,
         radius_true_m,
         success,
+        reported_success: trial.cep.opened_enough(),
         hooked_at_stop: truth.hook_contact_points > 0,
         duration_s: trial.arm_loop.time_s() - trial.t0,
         cep_tick_us: rec.cep_tick_us,

@@ -23,7 +23,7 @@ use composition::trial::{BaseSetup, OdometrySource};
 use mock_hardware_core::mechanism::MechanismSpec;
 use plots::trial::plot_trial;
 use plots::{load_mechanisms, paper_row};
-use robot_model::MechanismKind;
+use robot_model::{HookOrientation, MechanismKind};
 
 struct Args {
     out: PathBuf,
@@ -176,6 +176,32 @@ fn cell(rs: &[&AutonomyResult]) -> (String, String, String) {
     (pulled, radius, format!("{ok}/{}", rs.len()))
 }
 
+/// The robot's own verdict, the `open_mechanism` result's `success` (false when the trial ended
+/// before the pull).
+fn reported(r: &AutonomyResult) -> bool {
+    r.pull.as_ref().is_some_and(|p| p.reported_success)
+}
+
+/// "n of m": how often the robot's own verdict matches the truth, per hook orientation.
+fn verdicts(all: &[&AutonomyResult]) -> String {
+    let mut parts = Vec::new();
+    for hook in [HookOrientation::Left, HookOrientation::Up] {
+        let rs: Vec<_> = all.iter().filter(|r| r.hook == hook).collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let missed = rs.iter().filter(|r| r.success && !reported(r)).count();
+        let false_claims = rs.iter().filter(|r| !r.success && reported(r)).count();
+        let agree = rs.len() - missed - false_claims;
+        parts.push(format!(
+            "hook {}: {agree}/{} agree ({missed} open but reported failed, {false_claims} reported open but not)",
+            hook.as_str(),
+            rs.len()
+        ));
+    }
+    parts.join("; ")
+}
+
 fn failure(r: &AutonomyResult) -> String {
     match r.failed {
         Some(p) => format!("{}: {}", p.as_str(), r.message),
@@ -190,7 +216,7 @@ fn csv_row(r: &AutonomyResult, moving: bool, wall_s: f64) -> String {
         .filter(|p| p.kind == MechanismKind::Rotary && p.radius_estimated_m > 0.0)
         .map_or(String::new(), |p| format!("{:.4}", p.radius_estimated_m - p.radius_true_m));
     format!(
-        "{},{},{:?},{},{},{},{},{},{:.4},{},{:.4},{:.4},{:.2},{:.4},{:.2},{:.2},{:.4},{:.2},{:.4},{},{:.2},{:.2},\"{}\"\n",
+        "{},{},{:?},{},{},{},{},{},{},{:.4},{},{:.4},{:.4},{:.2},{:.4},{:.2},{:.2},{:.4},{:.2},{:.4},{},{:.2},{:.2},\"{}\"\n",
         r.name,
         r.paper_name,
         r.kind,
@@ -198,6 +224,7 @@ fn csv_row(r: &AutonomyResult, moving: bool, wall_s: f64) -> String {
         r.target_position,
         if moving { "moving" } else { "fixed" },
         r.success,
+        reported(r),
         r.failed.map_or("", |p| p.as_str()),
         opening(r),
         p.map_or(String::new(), |p| format!("{:.4}", p.radius_estimated_m)),
@@ -217,7 +244,7 @@ fn csv_row(r: &AutonomyResult, moving: bool, wall_s: f64) -> String {
     )
 }
 
-const CSV_HEADER: &str = "name,paper_name,kind,hook,target,base,success,failed_phase,opening,radius_estimated_m,radius_true_m,start_distance_m,handle_error_mm,normal_error_deg,approach_error_mm,approach_s,hook_slid_m,hook_peak_force_n,pull_peak_force_over_threshold_n,radius_error_m,sim_s,wall_s,failure\n";
+const CSV_HEADER: &str = "name,paper_name,kind,hook,target,base,success,reported_success,failed_phase,opening,radius_estimated_m,radius_true_m,start_distance_m,handle_error_mm,normal_error_deg,approach_error_mm,approach_s,hook_slid_m,hook_peak_force_n,pull_peak_force_over_threshold_n,radius_error_m,sim_s,wall_s,failure\n";
 
 fn median_max(mut v: Vec<f64>) -> (f64, f64) {
     v.retain(|x| x.is_finite());
@@ -334,6 +361,10 @@ fn main() -> anyhow::Result<()> {
         let list: Vec<String> = phases.iter().map(|(p, n)| format!("{n} in {p}")).collect();
         md.push_str(&format!("- Failures by phase: {}.\n", list.join(", ")));
     }
+    md.push_str(&format!(
+        "- The action's own `success` (its estimate's opening) against the truth: {}.\n",
+        verdicts(&all)
+    ));
     let (hm, hx) = median_max(all.iter().map(|r| r.handle_error_m * 1e3).collect());
     let (nm, nx) = median_max(all.iter().map(|r| r.normal_error_deg).collect());
     let (am, ax) = median_max(all.iter().map(|r| r.approach_error_m * 1e3).collect());
