@@ -104,8 +104,9 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
     # Success is the paper's criterion on the true opening. The action's own `success` is its
     # estimate's verdict. For a Left hook it must agree (it did in 263 of the generated sets' 268
     # Left-hook trials; the rest claimed short doors open). An Up hook slides along its horizontal
-    # bar and bends its track: once over DDS a fully open drawer was read as a circle short of
-    # 60 deg (the evaluation's reported_success column, README "Results: the paper's 40 trials").
+    # bar and bends its track: once over DDS a drawer, most likely open, was read as a circle
+    # short of 60 deg (the evaluation's reported_success column, README "Results: the paper's 40
+    # trials").
     assert opened > success_opening, f"opened {opened:.3f}: {result.stop_reason}: {result.message}\n{logs()}"
     if hook == OpenMechanism.Goal.HOOK_LEFT:
         assert result.success, f"{result.stop_reason}: {result.message}\n{logs()}"
