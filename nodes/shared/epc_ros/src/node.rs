@@ -274,6 +274,25 @@ where
     F: FnOnce() -> Fut,
     Fut: Future<Output = anyhow::Result<()>>,
 {
+    // The DDS layer (RustDDS, ros2-client) logs through the `log` crate: printed to stderr when
+    // RUST_LOG is set (`RUST_LOG=rustdds=debug`), silent otherwise, as before.
+    if std::env::var_os("RUST_LOG").is_some() {
+        let _ = env_logger::Builder::from_env("RUST_LOG")
+            .format(|out, record| {
+                use std::io::Write as _;
+                let wall = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+                // The node's own line format, wall time: `[LEVEL] [s.us] [module]: text`.
+                writeln!(
+                    out,
+                    "[{}] [{:.6}] [{}]: {}",
+                    record.level(),
+                    wall.as_secs_f64(),
+                    record.target(),
+                    record.args()
+                )
+            })
+            .try_init();
+    }
     let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
         Ok(r) => r,
         Err(e) => {
