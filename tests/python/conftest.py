@@ -79,21 +79,79 @@ class Process:
         return self.proc.returncode
 
 
+# How long rclpy may take to list a node it started before the node is started again, and how
+# many times. Normally under 1.5 s. See `spawn`.
+DISCOVERY_TIMEOUT_S = 15.0
+DISCOVERY_RESTARTS = 2
+# (binary, attempts) of every start that needed a restart: printed at the end of the session.
+RESTARTS = []
+LISTED_S = []  # how long each start took to be listed (s)
+
+
+def ros_identity(binary, args):
+    """(name, namespace) a binary's node takes from its command line (`-r __node:=`, `-r __ns:=`;
+    the default name is the binary's)."""
+    name, namespace = binary, "/"
+    args = list(args)
+    if "--ros-args" in args:
+        rest = args[args.index("--ros-args") + 1:]
+        for flag, value in zip(rest, rest[1:]):
+            if flag in ("-r", "--remap") and ":=" in value:
+                key, target = value.split(":=", 1)
+                if key in ("__node", "__name"):
+                    name = target
+                elif key == "__ns":
+                    namespace = target if target.startswith("/") else "/" + target
+    return name, namespace
+
+
 @pytest.fixture
-def spawn(tmp_path):
-    """spawn("epc_echo", "--ros-args", ...) starts a binary of this workspace."""
+def spawn(tmp_path, node):
+    """spawn("epc_echo", "--ros-args", ...) starts a binary of this workspace and waits until
+    rclpy lists its node (discover=False: don't wait, for a binary expected to exit).
+
+    A known interop defect (issue 11, "Discovery"): on a loaded machine, in roughly 1 start in 8
+    of several nodes together, Fast DDS (rclpy) never learns some of a RustDDS participant's
+    endpoints (the first ones it created, among them `ros_discovery_info`, so the node's name is
+    missing too) while the rest match and flow; it does not heal. A node rclpy does not list
+    within DISCOVERY_TIMEOUT_S is stopped (by its PID) and started again, and the session's
+    summary counts how often that happened."""
     started = []
 
-    def start(binary, *args, env=None):
+    def start(binary, *args, env=None, discover=True):
         path = BIN_DIR / binary
         assert path.exists(), f"{path} not built (cargo build)"
-        p = Process([str(path), *args], tmp_path / f"{binary}_{len(started)}.log", env=env)
+        name, namespace = ros_identity(binary, args)
+        t0 = time.monotonic()
+        for attempt in range(DISCOVERY_RESTARTS + 1):
+            suffix = f"_restart{attempt}" if attempt else ""
+            p = Process([str(path), *args], tmp_path / f"{binary}_{len(started)}{suffix}.log", env=env)
+            if not discover:
+                break
+            listed = spin_until(node, lambda: p.proc.poll() is not None
+                                or (name, namespace) in node.get_node_names_and_namespaces(), DISCOVERY_TIMEOUT_S)
+            if listed or p.proc.poll() is not None or attempt == DISCOVERY_RESTARTS:
+                break
+            p.stop()
+        if discover and p.proc.poll() is None:
+            LISTED_S.append(time.monotonic() - t0)
+        if attempt:
+            RESTARTS.append((f"{namespace.rstrip('/')}/{name}", attempt))
         started.append(p)
         return p
 
     yield start
     for p in started:
         p.stop()
+
+
+def pytest_terminal_summary(terminalreporter):
+    if LISTED_S:
+        t = sorted(LISTED_S)
+        terminalreporter.write_line(
+            f"discovery: {len(RESTARTS)} of {len(t)} node starts were not listed by rclpy within "
+            f"{DISCOVERY_TIMEOUT_S:.0f} s and were started again (issue 11): {RESTARTS}; listed after "
+            f"p50 {t[len(t) // 2]:.2f} s, max {t[-1]:.2f} s, {sum(t):.0f} s in all")
 
 
 def spin_until(node, predicate, timeout=10.0, period=0.02):
@@ -115,6 +173,30 @@ def repeat_until(node, action, predicate, timeout=10.0, period=0.05):
         action()
         spin_until(node, predicate, period)
     return predicate()
+
+
+def wait_matched(node, subscription, timeout=20.0):
+    """Spin until `subscription` has matched a publisher; returns whether it has. Before a
+    one-shot message (a click, a service's side effect): what a writer sends before our reader
+    has matched it is not delivered (volatile QoS), and discovery can take seconds on a loaded
+    machine (CI lost a click this way)."""
+    return spin_until(node, lambda: subscription.get_publisher_count() > 0, timeout)
+
+
+def graph_report(node, topic):
+    """What the ROS graph shows about `topic` and the nodes, for a discovery failure's message."""
+    return (f"{topic}: {node.count_publishers(topic)} publishers, {node.count_subscribers(topic)} subscribers in the graph;"
+            f" nodes {sorted(ns.rstrip('/') + '/' + n for n, ns in node.get_node_names_and_namespaces())}")
+
+
+def wait_for_messages(node, streams, timeout=30.0):
+    """Spin until every stream has a message. `streams` maps a name to (subscription, list the
+    callback appends to). Returns "" when all arrived, else which did not, with the publishers the
+    graph shows and the ones our reader matched: a reader that never matched is discovery, a
+    matched one that got nothing is the writer."""
+    spin_until(node, lambda: all(got for _, got in streams.values()), timeout)
+    return "; ".join(f"no message on {s.topic_name} ({node.count_publishers(s.topic_name)} publishers in the graph, "
+                     f"{s.get_publisher_count()} matched)" for s, got in streams.values() if not got)
 
 
 def wait_for_node(node, name, namespace, timeout=10.0):

@@ -16,7 +16,7 @@ from tf2_msgs.msg import TFMessage
 
 from epc_msgs.srv import PixelToPoint
 
-from conftest import spin_until
+from conftest import spin_until, graph_report, wait_for_messages, wait_matched
 
 
 def quat_matrix(q):
@@ -44,16 +44,17 @@ class Rig:
             self.imp = spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}")
         self.ui = spawn("click_ui", "--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true")
         self.clouds, self.infos, self.handle, self.odom, self.clicked, self.tf, self.tf_static = [], [], [], [], [], [], []
-        node.create_subscription(PointCloud2, f"{ns}/tilt_laser/points", self.clouds.append, 2)
-        node.create_subscription(CameraInfo, f"{ns}/front_camera/camera_info", self.infos.append, 10)
-        node.create_subscription(PointStamped, f"{ns}/ground_truth/handle", self.handle.append, 10)
-        node.create_subscription(Odometry, f"{ns}/ground_truth/odom", self.odom.append, 10)
-        node.create_subscription(PointStamped, f"{ns}/clicked_point", self.clicked.append, 10)
-        node.create_subscription(TFMessage, "/tf", self.tf.append, 100)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(TFMessage, "/tf_static", self.tf_static.append, latched)
+        self.streams = {name: (node.create_subscription(kind, topic, got.append, qos), got) for name, kind, topic, got, qos in [
+            ("clouds", PointCloud2, f"{ns}/tilt_laser/points", self.clouds, 2),
+            ("infos", CameraInfo, f"{ns}/front_camera/camera_info", self.infos, 10),
+            ("handle", PointStamped, f"{ns}/ground_truth/handle", self.handle, 10),
+            ("odom", Odometry, f"{ns}/ground_truth/odom", self.odom, 10),
+            ("tf", TFMessage, "/tf", self.tf, 100),
+            ("tf_static", TFMessage, "/tf_static", self.tf_static, latched)]}
+        self.clicked_sub = node.create_subscription(PointStamped, f"{ns}/clicked_point", self.clicked.append, 10)
         self.client = node.create_client(PixelToPoint, f"{ns}/click_ui/pixel_to_point")
-        assert self.client.wait_for_service(timeout_sec=20), self.ui.text()[-2000:]
+        assert self.client.wait_for_service(timeout_sec=20), graph_report(node, f"{ns}/click_ui/pixel_to_point") + self.ui.text()[-2000:]
         self.rviz = node.create_publisher(PointStamped, "/clicked_point", 10)
 
     def call(self, u, v, publish=False):
@@ -77,8 +78,11 @@ class Rig:
 
 def test_a_pixel_on_the_handle_gives_the_handle_within_2_cm(node, spawn, ns):
     r = Rig(node, spawn, ns)
-    assert spin_until(node, lambda: r.clouds and r.infos and r.handle and r.odom and r.tf_static and r.tf, 60), r.hw.text()[-3000:]
+    missing = wait_for_messages(node, r.streams, 60)
+    assert not missing, missing + "\n" + r.hw.text()[-3000:]
     spin_until(node, lambda: "first cloud" in r.ui.text(), 10)
+    # The pick is published once: our reader must have matched click_ui's writer before it.
+    assert wait_matched(node, r.clicked_sub), graph_report(node, r.clicked_sub.topic_name) + r.ui.text()[-2000:]
     handle = r.true_handle_in_base()
     k = np.array(r.infos[-1].k).reshape(3, 3)
     p = np.linalg.inv(r.base_from_optical()) @ np.append(handle, 1.0)

@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo
 from tf2_msgs.msg import TFMessage
 
-from conftest import spin_until
+from conftest import spin_until, graph_report, wait_for_messages, wait_matched
 from test_click_ui import homogeneous
 
 webdriver = pytest.importorskip("selenium.webdriver")
@@ -67,15 +67,19 @@ def test_a_click_on_the_page_gives_the_handle_and_a_goal_runs_from_it(node, spaw
                 "-p", "coordinate_with_base:=false", "-r", "odom:=ground_truth/odom")
     ui = spawn("click_ui", "--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true", "-p", f"http_port:={port}")
     infos, handle, odom, clicked, tf, tf_static = [], [], [], [], [], []
-    node.create_subscription(CameraInfo, f"{ns}/front_camera/camera_info", infos.append, 10)
-    node.create_subscription(PointStamped, f"{ns}/ground_truth/handle", handle.append, 10)
-    node.create_subscription(Odometry, f"{ns}/ground_truth/odom", odom.append, 10)
-    node.create_subscription(PointStamped, f"{ns}/clicked_point", clicked.append, 10)
-    node.create_subscription(TFMessage, "/tf", tf.append, 100)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(TFMessage, "/tf_static", tf_static.append, latched)
+    streams = {name: (node.create_subscription(kind, topic, got.append, qos), got) for name, kind, topic, got, qos in [
+        ("infos", CameraInfo, f"{ns}/front_camera/camera_info", infos, 10),
+        ("handle", PointStamped, f"{ns}/ground_truth/handle", handle, 10),
+        ("odom", Odometry, f"{ns}/ground_truth/odom", odom, 10),
+        ("tf", TFMessage, "/tf", tf, 100),
+        ("tf_static", TFMessage, "/tf_static", tf_static, latched)]}
+    clicked_sub = node.create_subscription(PointStamped, f"{ns}/clicked_point", clicked.append, 10)
     assert spin_until(node, lambda: "page http://" in ui.text() and "first cloud" in ui.text(), 60), ui.text()[-2000:]
-    assert spin_until(node, lambda: infos and handle and odom and tf and tf_static, 30), hw.text()[-2000:]
+    missing = wait_for_messages(node, streams, 30)
+    assert not missing, missing + "\n" + hw.text()[-2000:]
+    # The click is published once: our reader must have matched click_ui's writer before it.
+    assert wait_matched(node, clicked_sub), graph_report(node, clicked_sub.topic_name) + ui.text()[-2000:]
     # The true handle's pixel, from the truth and the camera's registration.
     edges = {(t.header.frame_id, t.child_frame_id): homogeneous(t.transform.rotation, t.transform.translation)
              for m in tf_static + tf[-20:] for t in m.transforms}
