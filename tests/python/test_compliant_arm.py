@@ -58,6 +58,16 @@ class Robot:
             self.jep_pub.publish(msg)
             spin_until(self.node, lambda: False, 0.02)
 
+    def jep_taken(self, q, timeout=20.0):
+        """Publish q as the JEP and wait until arm_impedance follows it (the arm halfway there;
+        q must lie > 1 deg from the pose). A reset to q before the JEP arrived would leave the
+        old equilibrium pulling the reset arm away (a full run saw 0.58 deg of drift that way)."""
+        gap = np.max(np.abs(np.array(self.truth[-1].position[:7]) - q))
+        assert gap > math.radians(1.0), "the arm is at q already: nothing shows the JEP arrived"
+        self.jep(q)
+        assert spin_until(self.node, lambda: np.max(np.abs(np.array(self.truth[-1].position[:7]) - q)) < 0.5 * gap,
+                          timeout), "the arm did not follow the JEP"
+
     def now(self):
         return stamp_s(self.truth[-1])
 
@@ -125,7 +135,7 @@ def test_static_stiffness_an_external_torque_deflects_j0_to_j4_by_tau_over_kp(ro
 
 def test_gravity_compensation_holds_the_arm_within_0_1_deg_for_10_s(robot):
     q = np.radians([30.0, 35.0, -10.0, 100.0, 15.0, 5.0, 0.0])
-    robot.jep(q)
+    robot.jep_taken(q)
     robot.reset(q)
     t0 = robot.now()
     robot.wait_sim(10.2)

@@ -334,8 +334,13 @@ def test_parameters_are_listed_described_and_set_and_a_set_takes_effect(node, sp
     f = client.set_parameters([Parameter("quality.min_mean_dn", Parameter.Type.DOUBLE, 200.0)])
     assert spin_until(node, f.done, 10)
     assert f.result().results[0].successful, f.result().results[0].reason
+    # The pose is held from the first image the new gate skips (one already in flight when the
+    # set was answered may still be tracked: a full run saw a 2 mm step that way).
+    assert repeat_until(node, lambda: cam.good(2), lambda: out.status[-1].skipped_too_dark >= 1, 10), vo.text()[-2000:]
     held = position(out.odom[-1])
-    assert repeat_until(node, lambda: cam.good(2), lambda: out.status[-1].skipped_too_dark >= 3, 10), vo.text()[-2000:]
+    skipped = out.status[-1].skipped_too_dark
+    assert repeat_until(node, lambda: cam.good(2), lambda: out.status[-1].skipped_too_dark >= skipped + 3, 10), \
+        vo.text()[-2000:]
     assert "odometry parameters changed" in vo.text()
     assert math.dist(position(out.odom[-1]), held) < 1e-9
 
