@@ -76,18 +76,35 @@ if [ "$base" = moving ]; then
     sleep 0.2
   done
 fi
+# Each node once the previous one is up: started together, a node was sometimes never listed by
+# rclpy / `ros2 node list` (Fast DDS missed some of its endpoints for good; docs/node_layer.md,
+# "Discovery between rclpy and our nodes").
+wait_ready() {  # NAME PID
+  for _ in $(seq 1 300); do
+    grep -q "ready:" "$logs/$1.log" 2>/dev/null && return 0
+    kill -0 "$2" 2>/dev/null || { echo "$1 exited: $logs/$1.log" >&2; exit 1; }
+    sleep 0.1
+  done
+  echo "$1 not ready after 30 s: $logs/$1.log" >&2
+  exit 1
+}
 back=()
 [ -n "${EPC_START_BACK_M:-}" ] && back=(-p "start_back_m:=$EPC_START_BACK_M")
 "$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${back[@]}" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
+wait_ready mock_hardware $!
 "$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
+wait_ready arm_impedance $!
 if [ "$base" = moving ]; then
   "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)
+  wait_ready visual_odometry $!
 fi
 "$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
+wait_ready kinematics_estimator $!
 target=()
 [ -n "${EPC_APPROACH_TARGET:-}" ] && target=(-p "approach_target:=$EPC_APPROACH_TARGET")
 "$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" "${target[@]}" \
   >"$logs/cep_controller.log" 2>&1 & pids+=($!)
+wait_ready cep_controller $!
 if [ "${EPC_PERCEPTION:-on}" = on ]; then
   "$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)
 fi
