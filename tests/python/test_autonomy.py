@@ -69,7 +69,9 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
         return "\n".join(p.text()[-2500:] for p in procs)
 
     assert spin_until(node, lambda: clouds and infos and handle and odom and tf and tf_static, 90), logs()
-    assert spin_until(node, lambda: "first cloud" in procs[-1].text(), 30), logs()
+    # click_ui has both the cloud and the intrinsics (a pick 53 ms before its first camera_info
+    # was refused in CI).
+    assert spin_until(node, lambda: "first cloud" in procs[-1].text() and "camera_info:" in procs[-1].text(), 30), logs()
     # The click: the true handle's pixel, through click_ui.
     edges = {}
     for m in tf_static + tf[-20:]:

@@ -80,7 +80,7 @@ def test_a_pixel_on_the_handle_gives_the_handle_within_2_cm(node, spawn, ns):
     r = Rig(node, spawn, ns)
     missing = wait_for_messages(node, r.streams, 60)
     assert not missing, missing + "\n" + r.hw.text()[-3000:]
-    spin_until(node, lambda: "first cloud" in r.ui.text(), 10)
+    assert spin_until(node, lambda: "first cloud" in r.ui.text() and "camera_info:" in r.ui.text(), 30), r.ui.text()[-2000:]
     # The pick is published once: our reader must have matched click_ui's writer before it.
     assert wait_matched(node, r.clicked_sub), graph_report(node, r.clicked_sub.topic_name) + r.ui.text()[-2000:]
     handle = r.true_handle_in_base()

@@ -75,7 +75,7 @@ def test_a_click_on_the_page_gives_the_handle_and_a_goal_runs_from_it(node, spaw
         ("tf", TFMessage, "/tf", tf, 100),
         ("tf_static", TFMessage, "/tf_static", tf_static, latched)]}
     clicked_sub = node.create_subscription(PointStamped, f"{ns}/clicked_point", clicked.append, 10)
-    assert spin_until(node, lambda: "page http://" in ui.text() and "first cloud" in ui.text(), 60), ui.text()[-2000:]
+    assert spin_until(node, lambda: "page http://" in ui.text() and "first cloud" in ui.text() and "camera_info:" in ui.text(), 60), ui.text()[-2000:]
     missing = wait_for_messages(node, streams, 30)
     assert not missing, missing + "\n" + hw.text()[-2000:]
     # The click is published once: our reader must have matched click_ui's writer before it.
