@@ -66,28 +66,24 @@ if [ -n "${EPC_NAMESPACE:-}" ]; then
 fi
 sim=(--ros-args -p use_sim_time:=true "${ns_args[@]}" "$@")
 ws=(-p "workspace_cache_dir:=$cache")
-if [ "$base" = moving ]; then
-  # First, so that the workspace map is computed once (about 15 s cold) and cep_controller loads
-  # it from the cache.
-  "$bin/base_controller" "${sim[@]}" "${ws[@]}" -r "odom:=$odom" >"$logs/base_controller.log" 2>&1 & pids+=($!)
-  for _ in $(seq 1 600); do
-    grep -q "ready:" "$logs/base_controller.log" 2>/dev/null && break
-    kill -0 "${pids[0]}" 2>/dev/null || { echo "base_controller exited: $logs/base_controller.log" >&2; exit 1; }
-    sleep 0.2
-  done
-fi
 # Each node once the previous one is up: started together, a node was sometimes never listed by
 # rclpy / `ros2 node list` (Fast DDS missed some of its endpoints for good; docs/node_layer.md,
 # "Discovery between rclpy and our nodes").
-wait_ready() {  # NAME PID
-  for _ in $(seq 1 300); do
+wait_ready() {  # NAME PID [TIMEOUT_S]
+  for _ in $(seq 1 $(( ${3:-30} * 10 ))); do
     grep -q "ready:" "$logs/$1.log" 2>/dev/null && return 0
     kill -0 "$2" 2>/dev/null || { echo "$1 exited: $logs/$1.log" >&2; exit 1; }
     sleep 0.1
   done
-  echo "$1 not ready after 30 s: $logs/$1.log" >&2
+  echo "$1 not ready after ${3:-30} s: $logs/$1.log" >&2
   exit 1
 }
+if [ "$base" = moving ]; then
+  # First, so that the workspace map is computed once (about 15 s cold) and cep_controller loads
+  # it from the cache.
+  "$bin/base_controller" "${sim[@]}" "${ws[@]}" -r "odom:=$odom" >"$logs/base_controller.log" 2>&1 & pids+=($!)
+  wait_ready base_controller $! 120
+fi
 back=()
 [ -n "${EPC_START_BACK_M:-}" ] && back=(-p "start_back_m:=$EPC_START_BACK_M")
 "$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${back[@]}" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
