@@ -2,7 +2,8 @@
 //! pulling a door must not be handed a second door mid-pull): a goal is validated and rejected
 //! with a logged reason if malformed; a goal arriving while another executes is rejected; the
 //! executing goal runs as its own task, sends feedback through a channel, and sees cancel
-//! requests through a watch flag; its outcome becomes the action result.
+//! requests through a watch flag; its outcome becomes the action result. A goal is answered
+//! only once the client's reply readers are discovered ([`crate::reply`]).
 
 use std::future::Future;
 
@@ -12,6 +13,7 @@ use tokio::sync::{mpsc, watch};
 
 use crate::log::Logger;
 use crate::node::Shutdown;
+use crate::reply::ReplyGate;
 
 /// What the executing goal sees.
 pub struct GoalContext<F> {
@@ -44,6 +46,12 @@ pub enum GoalOutcome<R> {
 
 type Server<A> = AsyncActionServer<<A as RosAction>::Goal, <A as RosAction>::Result, <A as RosAction>::Feedback>;
 
+/// An action server of ours: the ros2-client server and the gate its answers pass.
+pub struct ActionServer<A: RosAction> {
+    pub server: Server<A>,
+    pub replies: ReplyGate,
+}
+
 /// An action whose goal, result and feedback can cross tasks (what serving it needs).
 pub trait Servable: RosAction<Goal: Clone + Send + Sync, Result: Clone + Send + Sync, Feedback: Send + Sync> {}
 
@@ -58,20 +66,21 @@ where
 
 /// Serve `server` until shutdown. `check` validates a goal (Err = reject with that reason);
 /// `execute` runs an accepted goal.
-pub async fn serve<A, C, E, Fut>(server: Server<A>, logger: Logger, shutdown: Shutdown, check: C, execute: E)
+pub async fn serve<A, C, E, Fut>(server: ActionServer<A>, logger: Logger, shutdown: Shutdown, check: C, execute: E)
 where
     A: Servable,
     C: Fn(&A::Goal) -> Result<(), String>,
     E: Fn(A::Goal, GoalContext<A::Feedback>) -> Fut,
     Fut: Future<Output = GoalOutcome<A::Result>> + Send + 'static,
 {
+    let ActionServer { server, replies } = server;
     let server = std::sync::Arc::new(server);
     loop {
-        let Some((goal, executing)) = next_goal::<A, _>(&server, &logger, &shutdown, &check).await else {
+        let Some((goal, executing)) = next_goal::<A, _>(&server, &replies, &logger, &shutdown, &check).await else {
             return;
         };
         let (status, result) =
-            run_goal::<A, _, _>(&server, &logger, &shutdown, &execute, goal, executing.clone()).await;
+            run_goal::<A, _, _>(&server, &replies, &logger, &shutdown, &execute, goal, executing.clone()).await;
         logger.info(&format!("{}: goal ended: {status:?}", A::NAME));
         // The result goes out when the client asks for it (rclpy does so right after accept);
         // waiting for that must not hold up the next goal or cancel requests.
@@ -88,6 +97,7 @@ where
 /// of which there is nothing to cancel, meanwhile); `None` at shutdown.
 async fn next_goal<A, C>(
     server: &Server<A>,
+    replies: &ReplyGate,
     logger: &Logger,
     shutdown: &Shutdown,
     check: &C,
@@ -106,11 +116,14 @@ where
             },
             c = server.receive_cancel_request() => {
                 if let Ok(cancel) = c {
+                    replies.action_replies().await.report(logger, name);
                     let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await;
                 }
                 continue;
             }
         };
+        // Answered before the client's reply readers are known, the answer would be lost.
+        replies.action_replies().await.report(logger, name);
         let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
         if let Err(reason) = check(&goal) {
             logger.warn(&format!("{name}: goal rejected: {reason}"));
@@ -139,6 +152,7 @@ where
 /// turned into a cancel. Returns how it ended.
 async fn run_goal<A, E, Fut>(
     server: &Server<A>,
+    replies: &ReplyGate,
     logger: &Logger,
     shutdown: &Shutdown,
     execute: &E,
@@ -167,14 +181,19 @@ where
             c = server.receive_cancel_request() => match c {
                 Ok(cancel) if cancel.contains_goal(&my_id) => {
                     logger.info(&format!("{name}: cancel requested"));
+                    replies.action_replies().await.report(logger, name);
                     let _ = server.respond_to_cancel_requests(&cancel, std::iter::once(my_id)).await;
                     cancel_tx.send_replace(true);
                 }
-                Ok(cancel) => { let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await; }
+                Ok(cancel) => {
+                    replies.action_replies().await.report(logger, name);
+                    let _ = server.respond_to_cancel_requests(&cancel, std::iter::empty()).await;
+                }
                 Err(e) => logger.warn_throttled("action_cancel", &format!("{name}: bad cancel request: {e:?}")),
             },
             h = server.receive_new_goal() => if let Ok(h) = h {
                 logger.warn(&format!("{name}: goal rejected: another goal is executing"));
+                replies.action_replies().await.report(logger, name);
                 let _ = server.reject_goal(h).await;
             },
             _ = shutdown.wait(), if !stopping => { stopping = true; cancel_tx.send_replace(true); }

@@ -8,6 +8,7 @@
 //! - [`param_server`]: the six ROS 2 parameter services (list, get, set, set atomically,
 //!   describe, get types) and `/parameter_events`, so rclpy and the ros2 CLI work as usual.
 //! - [`qos`]: the QoS presets of the project (sensor, reliable, latched, services, actions).
+//! - [`reply`]: service and action replies held until the requester's reply reader is known.
 //! - [`clock`]: ROS time: wall time, or `/clock` (rosgraph_msgs/Clock) when `use_sim_time`;
 //!   rate loops on that clock.
 //! - [`guard`]: input guards (non-finite fields found by walking any message; ranges) and
@@ -32,6 +33,7 @@ pub mod node;
 pub mod param_server;
 pub mod params;
 pub mod qos;
+pub mod reply;
 pub mod service;
 pub mod workspace;
 

@@ -11,17 +11,19 @@ use anyhow::Context as _;
 use epc_msgs::{RosAction, RosMessage, RosService};
 use futures::StreamExt;
 use ros2_client::action::AsyncActionServer;
-use ros2_client::{
-    Client, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Server, ServiceMapping, Subscription,
-};
+use ros2_client::dds::rustdds::DomainParticipant;
+use ros2_client::{Client, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping, Subscription};
 use tokio::sync::watch;
 
+use crate::action::ActionServer;
 use crate::args::{LogLevel, RosArgs};
 use crate::clock::{time_to_ns, RosClock};
 use crate::log::Logger;
 use crate::names::NodeIdentity;
 use crate::params::{NodeParams, ParamStore};
 use crate::qos;
+use crate::reply::ReplyGate;
+use crate::service::ServiceServer;
 
 /// The action client of action type `A`.
 pub type ActionClient<A> =
@@ -88,6 +90,8 @@ pub fn domain_id_from_env() -> anyhow::Result<u16> {
 /// A node of the project. `P` is its parameter struct.
 pub struct EpcNode<P: NodeParams> {
     node: Node,
+    /// The node's DDS participant (what it has discovered gates service and action replies).
+    participant: DomainParticipant,
     identity: NodeIdentity,
     args: RosArgs,
     rest_args: Vec<String>,
@@ -119,6 +123,7 @@ impl<P: NodeParams> EpcNode<P> {
         let context =
             ros2_client::Context::with_options(ros2_client::context::ContextOptions::new().domain_id(domain_id))
                 .context("creating the DDS participant")?;
+        let participant = context.domain_participant();
         let mut node = context
             .new_node(
                 NodeName::new(&namespace, &name).map_err(|e| anyhow::anyhow!("node name {fqn}: {e:?}"))?,
@@ -154,7 +159,7 @@ impl<P: NodeParams> EpcNode<P> {
                 }
             });
         }
-        crate::param_server::start(&mut node, &fqn, Arc::clone(&params), logger.clone(), clock.clone())?;
+        crate::param_server::start(&mut node, &participant, &fqn, Arc::clone(&params), logger.clone(), clock.clone())?;
         let spinner = node.spinner().context("starting the node spinner")?;
         {
             let logger = logger.clone();
@@ -168,7 +173,7 @@ impl<P: NodeParams> EpcNode<P> {
         if params.snapshot_use_sim_time() {
             logger.info("use_sim_time: following /clock");
         }
-        Ok(Self { node, identity, args, rest_args, params, clock, logger, shutdown })
+        Ok(Self { node, participant, identity, args, rest_args, params, clock, logger, shutdown })
     }
 
     pub fn identity(&self) -> &NodeIdentity {
@@ -233,11 +238,18 @@ impl<P: NodeParams> EpcNode<P> {
         self.node.create_subscription(&t, Some(qos)).with_context(|| format!("subscription {name}"))
     }
 
-    pub fn service_server<S: RosService>(&mut self, service: &str) -> anyhow::Result<Server<S::Request, S::Response>> {
+    pub fn service_server<S: RosService>(&mut self, service: &str) -> anyhow::Result<ServiceServer<S>> {
         let name = self.resolve(service)?;
-        self.node
+        let server = self
+            .node
             .create_server(ServiceMapping::Enhanced, &name, &S::service_type_name(), qos::services(), qos::services())
-            .with_context(|| format!("service server {name}"))
+            .with_context(|| format!("service server {name}"))?;
+        let replies = ReplyGate::service(
+            self.participant.clone(),
+            format!("rq{}Request", dds_base_name(&name)),
+            format!("rr{}Reply", dds_base_name(&name)),
+        );
+        Ok(ServiceServer { server, replies })
     }
 
     pub fn service_client<S: RosService>(&mut self, service: &str) -> anyhow::Result<Client<S::Request, S::Response>> {
@@ -247,16 +259,14 @@ impl<P: NodeParams> EpcNode<P> {
             .with_context(|| format!("service client {name}"))
     }
 
-    pub fn action_server<A: RosAction>(
-        &mut self,
-        action: &str,
-    ) -> anyhow::Result<AsyncActionServer<A::Goal, A::Result, A::Feedback>> {
+    pub fn action_server<A: RosAction>(&mut self, action: &str) -> anyhow::Result<ActionServer<A>> {
         let name = self.resolve(action)?;
         let server = self
             .node
             .create_action_server(ServiceMapping::Enhanced, &name, &A::action_type_name(), qos::action_server())
             .with_context(|| format!("action server {name}"))?;
-        Ok(AsyncActionServer::new(server))
+        let replies = ReplyGate::action(self.participant.clone(), &dds_base_name(&name));
+        Ok(ActionServer { server: AsyncActionServer::new(server), replies })
     }
 
     pub fn action_client<A: RosAction>(&mut self, action: &str) -> anyhow::Result<ActionClient<A>> {
@@ -265,6 +275,12 @@ impl<P: NodeParams> EpcNode<P> {
             .create_action_client(ServiceMapping::Enhanced, &name, &A::action_type_name(), qos::action_client())
             .with_context(|| format!("action client {name}"))
     }
+}
+
+/// The DDS name of the resolved (absolute) ROS name `name` without its kind prefix and suffix:
+/// `/ns/open_mechanism` (DDS topics are `rq/ns/open_mechanism...Request` and so on).
+fn dds_base_name(name: &Name) -> String {
+    name.to_string()
 }
 
 /// Run a node's async main on a tokio runtime sized for this project's 2-core machines, print

@@ -9,11 +9,13 @@ use std::sync::Arc;
 
 use epc_msgs::rcl_interfaces::{msg as rcl, srv};
 use epc_msgs::RosService;
+use ros2_client::dds::rustdds::DomainParticipant;
 use ros2_client::{Name, Node, Publisher, Server, ServiceMapping};
 
 use crate::log::Logger;
 use crate::params::{param_type, NodeParams, ParamStore, ParamValue, Range};
 use crate::qos;
+use crate::reply::ReplyGate;
 
 pub fn to_msg(v: &ParamValue) -> rcl::ParameterValue {
     let mut m = rcl::ParameterValue { r#type: v.type_id(), ..Default::default() };
@@ -102,23 +104,31 @@ fn list<P: NodeParams>(store: &ParamStore<P>, prefixes: &[String], depth: u64) -
 
 type Srv<S> = Server<<S as RosService>::Request, <S as RosService>::Response>;
 
-fn server<S: RosService>(node: &mut Node, fqn: &str, suffix: &str) -> anyhow::Result<Srv<S>>
+fn server<S: RosService>(
+    node: &mut Node,
+    participant: &DomainParticipant,
+    fqn: &str,
+    suffix: &str,
+) -> anyhow::Result<(Srv<S>, ReplyGate)>
 where
     S::Request: Clone,
 {
     let name = Name::parse(&format!("{fqn}/{suffix}")).map_err(|e| anyhow::anyhow!("{fqn}/{suffix}: {e:?}"))?;
-    Ok(node.create_server::<S::Request, S::Response>(
+    let server = node.create_server::<S::Request, S::Response>(
         ServiceMapping::Enhanced,
         &name,
         &S::service_type_name(),
         qos::services(),
         qos::services(),
-    )?)
+    )?;
+    let replies = ReplyGate::service(participant.clone(), format!("rq{name}Request"), format!("rr{name}Reply"));
+    Ok((server, replies))
 }
 
 /// Create the six services and spawn their handlers on the current tokio runtime.
 pub fn start<P: NodeParams>(
     node: &mut Node,
+    participant: &DomainParticipant,
     fully_qualified_name: &str,
     store: Arc<ParamStore<P>>,
     logger: Logger,
@@ -135,7 +145,7 @@ pub fn start<P: NodeParams>(
 
     macro_rules! serve {
         ($srv:ty, $suffix:expr, |$req:ident, $store:ident, $ctx:ident| $body:expr) => {{
-            let s = server::<$srv>(node, fqn, $suffix)?;
+            let (s, replies) = server::<$srv>(node, participant, fqn, $suffix)?;
             #[allow(unused_variables)]
             let $store = Arc::clone(&store);
             let ctx_store = Arc::clone(&store);
@@ -154,6 +164,7 @@ pub fn start<P: NodeParams>(
                                 node_name: &node_name,
                             };
                             let response = $body;
+                            replies.service_reply(&id).await.report(&logger, $suffix);
                             if let Err(e) = s.async_send_response(id, response).await {
                                 logger.warn_throttled(
                                     concat!("param_srv_", $suffix),
