@@ -183,6 +183,19 @@ def wait_matched(node, subscription, timeout=20.0):
     return spin_until(node, lambda: subscription.get_publisher_count() > 0, timeout)
 
 
+def wait_subscriber_discovered(node, proc, topic, timeout=20.0):
+    """Spin until `proc` (click_ui) logs that its DDS participant has discovered a subscriber of
+    `topic` (`clicked_point: N subscriber(s) discovered`, N > 0). The other side of `wait_matched`:
+    our reader can list the writer while the writer's participant has not discovered our reader
+    yet, and then a one-shot message is not delivered (CI lost a pick this way)."""
+    pattern = re.compile(rf"{re.escape(topic)}: (\d+) subscriber\(s\) discovered")
+
+    def discovered():
+        counts = pattern.findall(proc.text())
+        return bool(counts) and int(counts[-1]) > 0
+    return spin_until(node, discovered, timeout)
+
+
 def graph_report(node, topic):
     """What the ROS graph shows about `topic` and the nodes, for a discovery failure's message."""
     return (f"{topic}: {node.count_publishers(topic)} publishers, {node.count_subscribers(topic)} subscribers in the graph;"

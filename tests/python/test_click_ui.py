@@ -16,7 +16,7 @@ from tf2_msgs.msg import TFMessage
 
 from epc_msgs.srv import PixelToPoint
 
-from conftest import spin_until, graph_report, wait_for_messages, wait_matched
+from conftest import spin_until, graph_report, wait_for_messages, wait_matched, wait_subscriber_discovered
 
 
 def quat_matrix(q):
@@ -81,8 +81,10 @@ def test_a_pixel_on_the_handle_gives_the_handle_within_2_cm(node, spawn, ns):
     missing = wait_for_messages(node, r.streams, 60)
     assert not missing, missing + "\n" + r.hw.text()[-3000:]
     assert spin_until(node, lambda: "first cloud" in r.ui.text() and "camera_info:" in r.ui.text(), 30), r.ui.text()[-2000:]
-    # The pick is published once: our reader must have matched click_ui's writer before it.
+    # The pick is published once: our reader must have matched click_ui's writer before it, and
+    # click_ui's participant must have discovered our reader.
     assert wait_matched(node, r.clicked_sub), graph_report(node, r.clicked_sub.topic_name) + r.ui.text()[-2000:]
+    assert wait_subscriber_discovered(node, r.ui, "clicked_point"), r.ui.text()[-2000:]
     handle = r.true_handle_in_base()
     k = np.array(r.infos[-1].k).reshape(3, 3)
     p = np.linalg.inv(r.base_from_optical()) @ np.append(handle, 1.0)

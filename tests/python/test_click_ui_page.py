@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo
 from tf2_msgs.msg import TFMessage
 
-from conftest import spin_until, graph_report, wait_for_messages, wait_matched
+from conftest import spin_until, graph_report, wait_for_messages, wait_matched, wait_subscriber_discovered
 from test_click_ui import homogeneous
 
 webdriver = pytest.importorskip("selenium.webdriver")
@@ -78,8 +78,10 @@ def test_a_click_on_the_page_gives_the_handle_and_a_goal_runs_from_it(node, spaw
     assert spin_until(node, lambda: "page http://" in ui.text() and "first cloud" in ui.text() and "camera_info:" in ui.text(), 60), ui.text()[-2000:]
     missing = wait_for_messages(node, streams, 30)
     assert not missing, missing + "\n" + hw.text()[-2000:]
-    # The click is published once: our reader must have matched click_ui's writer before it.
+    # The click is published once: our reader must have matched click_ui's writer before it, and
+    # click_ui's participant must have discovered our reader.
     assert wait_matched(node, clicked_sub), graph_report(node, clicked_sub.topic_name) + ui.text()[-2000:]
+    assert wait_subscriber_discovered(node, ui, "clicked_point"), ui.text()[-2000:]
     # The true handle's pixel, from the truth and the camera's registration.
     edges = {(t.header.frame_id, t.child_frame_id): homogeneous(t.transform.rotation, t.transform.translation)
              for m in tf_static + tf[-20:] for t in m.transforms}

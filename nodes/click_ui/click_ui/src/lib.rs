@@ -318,12 +318,31 @@ fn spawn_service(
     Ok(())
 }
 
+/// Logs how many subscribers of `clicked_point` the node's DDS participant has discovered, at
+/// start and whenever it changes (checked every 0.5 s). A pick is published once: a subscriber
+/// not discovered yet does not get it, even when its side already lists our publisher.
+fn spawn_subscriber_report(readers: epc_ros::reply::TopicReaders, logger: Logger) {
+    tokio::spawn(async move {
+        let mut last = None;
+        let mut tick = tokio::time::interval(std::time::Duration::from_millis(500));
+        loop {
+            tick.tick().await;
+            let n = readers.count();
+            if last != Some(n) {
+                logger.info(&format!("clicked_point: {n} subscriber(s) discovered"));
+                last = Some(n);
+            }
+        }
+    });
+}
+
 /// Runs the node until SIGINT or SIGTERM.
 pub async fn run() -> anyhow::Result<()> {
     let mut node = EpcNode::<Params>::from_env("click_ui")?;
     let logger = node.logger();
     let state = Arc::new(Mutex::new(State::default()));
     let out = Arc::new(node.publisher::<PointStamped>("clicked_point", qos::reliable())?);
+    spawn_subscriber_report(node.topic_readers("clicked_point")?, logger.clone());
     spawn_camera_info(&mut node, Arc::clone(&state))?;
     spawn_cloud(&mut node, Arc::clone(&state))?;
     spawn_tf(&mut node, Arc::clone(&state), "/tf", false)?;

@@ -22,7 +22,7 @@ use crate::log::Logger;
 use crate::names::NodeIdentity;
 use crate::params::{NodeParams, ParamStore};
 use crate::qos;
-use crate::reply::ReplyGate;
+use crate::reply::{ReplyGate, TopicReaders};
 use crate::service::ServiceServer;
 
 /// The action client of action type `A`.
@@ -224,6 +224,13 @@ impl<P: NodeParams> EpcNode<P> {
     pub fn resolve(&self, name: &str) -> anyhow::Result<Name> {
         let full = self.identity.resolve(name, &self.args.remaps)?;
         Name::parse(&full).map_err(|e| anyhow::anyhow!("name {full}: {e:?}"))
+    }
+
+    /// The remote readers this node's participant has discovered on `topic` (resolved and
+    /// remapped as for [`Self::publisher`]).
+    pub fn topic_readers(&self, topic: &str) -> anyhow::Result<TopicReaders> {
+        let name = self.resolve(topic)?;
+        Ok(TopicReaders::new(self.participant.clone(), format!("rt{}", dds_base_name(&name))))
     }
 
     pub fn publisher<M: RosMessage>(&mut self, topic: &str, qos: QosProfile) -> anyhow::Result<Publisher<M>> {

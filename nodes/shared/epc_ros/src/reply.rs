@@ -193,6 +193,30 @@ impl ReplyGate {
     }
 }
 
+/// The remote readers our participant has discovered on one topic: what a one-shot message (a
+/// pick) reaches when it is written. A reader the participant has not discovered yet does not get
+/// a volatile sample written now, even when the reader's side already lists our writer.
+#[derive(Clone)]
+pub struct TopicReaders {
+    participant: DomainParticipant,
+    dds_topic: String,
+}
+
+impl TopicReaders {
+    /// `dds_topic`: the DDS name (`rt/ns/clicked_point`).
+    pub fn new(participant: DomainParticipant, dds_topic: String) -> Self {
+        Self { participant, dds_topic }
+    }
+
+    pub fn count(&self) -> usize {
+        self.participant
+            .discovered_readers()
+            .iter()
+            .filter(|r| *r.subscription_topic_data.topic_name() == self.dds_topic)
+            .count()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
