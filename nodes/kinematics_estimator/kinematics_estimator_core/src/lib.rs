@@ -139,7 +139,8 @@ pub struct EstimatorConfig {
     /// oldest to be left out (> 0): an early cut on a short arc is noise. Default 0.436 (25 deg).
     pub min_refit_arc_rad: f64,
     /// [m] ... and their circle's radius may differ from the centre's distance to the first point
-    /// (the slide along the bar) by at most this (> 0). Default 0.06 (the bars' half-lengths).
+    /// (the slide along the bar) by at most this (> 0). Default 0.10 (0.06, the bars'
+    /// half-lengths, refused Right Door 2's 8.6 cm after a 19 cm slide to the post).
     pub max_refit_slide_m: f64,
 }
 
@@ -172,7 +173,7 @@ impl Default for EstimatorConfig {
             max_discarded_fraction: 0.5,
             min_refit_improvement: 2.0,
             min_refit_arc_rad: 25f64.to_radians(),
-            max_refit_slide_m: 0.06,
+            max_refit_slide_m: 0.10,
         }
     }
 }
@@ -548,16 +549,27 @@ pub fn estimate(points_xy_m: &[Vector2<f64>], cfg: &EstimatorConfig) -> Estimate
             return out;
         }
         if c.radius_m <= cfg.max_radius_m {
+            let from_recent = |out: Estimate, recent: CircleFit, discarded: usize| {
+                let mut e = rotary(out, &pts, recent, n - discarded);
+                e.radius_m = (p0 - recent.center_m).norm();
+                e.discarded_points = discarded;
+                e
+            };
             if !noise_ok(c.rss_m2) {
+                // Too rough as a whole: an Up hook's early slide along the bar can do that (Right
+                // Door 2: 25 mm RMS over all points, 3.5 mm over the newest half, 19 cm slid
+                // until the hook met the post); the newest points alone may be a clean circle,
+                // which must pass the same noise test on its own points.
+                if let Some((recent, discarded)) = refit_recent(&pts, &c, cfg) {
+                    let r = rms(recent.rss_m2, n - discarded);
+                    if r <= cfg.max_rms_residual_m && travel >= cfg.min_travel_to_rms * r {
+                        return from_recent(out, recent, discarded);
+                    }
+                }
                 return out;
             }
             return match refit_recent(&pts, &c, cfg) {
-                Some((recent, discarded)) => {
-                    let mut e = rotary(out, &pts, recent, n - discarded);
-                    e.radius_m = (p0 - recent.center_m).norm();
-                    e.discarded_points = discarded;
-                    e
-                }
+                Some((recent, discarded)) => from_recent(out, recent, discarded),
                 None => rotary(out, &pts, c, n),
             };
         }
@@ -591,7 +603,8 @@ pub fn estimate(points_xy_m: &[Vector2<f64>], cfg: &EstimatorConfig) -> Estimate
 /// points span `min_refit_arc_rad` about its centre (a cut on a short early arc is noise: Left
 /// Door 2 slipped on one) and when its radius differs from the centre's distance to the first
 /// point by at most `max_refit_slide_m` (a slide no bar is long enough for: Right Door 2's
-/// cut fits of 0.14-0.17 m, 0.31 m from the first point). Returns the
+/// cut fits of 0.14-0.17 m, 0.31 m from the first point). [`estimate`] also tries it when the
+/// full fit fails the noise test, and then asks the same of the newest points. Returns the
 /// circle and how many of the oldest points it leaves out; `None` keeps the full fit.
 pub fn refit_recent(pts: &[Vector2<f64>], full: &CircleFit, cfg: &EstimatorConfig) -> Option<(CircleFit, usize)> {
     let n = pts.len();

@@ -283,6 +283,38 @@ fn a_slide_along_the_bar_at_the_start_is_left_out_of_the_fit() {
     }
 }
 
+/// Right Door 2 with the Up hook (autonomy_probe, seed 3): the hook slid 19 cm along the bar
+/// while the straight pull of the first 40 deg cut across the door's arc, until it met the post;
+/// the fit of every point was too rough for the noise test (25 mm RMS), the newest half a clean
+/// circle (3.5 mm) whose radius is 8.6 cm more than the first point's distance to its centre.
+/// Modelled: a straight track from the start (0.46 m from the hinge) to where the post meets the
+/// 0.55 m circle at 40 deg, then that circle to 110 deg.
+#[test]
+fn a_track_too_rough_as_a_whole_is_fitted_on_its_newest_points() {
+    for door in doors(0.55) {
+        let mut rng = Rng::new(7);
+        let start = door.center() + 0.46 / 0.55 * (door.handle(0.0) - door.center());
+        let post = door.handle(deg(40.0));
+        let pts: Vec<Vector2<f64>> = (0..400)
+            .map(|i| {
+                let theta = deg(110.0) * i as f64 / 399.0;
+                let p =
+                    if theta < deg(40.0) { start + (post - start) * (theta / deg(40.0)) } else { door.handle(theta) };
+                p + rng.noise(SIGMA_M)
+            })
+            .collect();
+        let full = estimate(&pts, &EstimatorConfig { max_discarded_fraction: 0.0, ..cfg() });
+        assert!(full.rms_residual_m > cfg().max_rms_residual_m, "the slide makes every point too rough: {full:?}");
+        let e = estimate(&pts, &refit());
+        assert_eq!(e.kind, Some(MechanismKind::Rotary), "{e:?}");
+        assert!(e.discarded_points >= 100, "{e:?}");
+        assert!((e.center_m - door.center()).norm() < 0.01, "centre {:?} vs {:?}", e.center_m, door.center());
+        assert_eq!(e.axis.z, door.axis_z());
+        // Without the cut the track stays unknown (too noisy), as it did before.
+        assert_eq!((full.kind, full.reason), (None, Reason::TooNoisy), "{full:?}");
+    }
+}
+
 /// A clean arc is never cut, however long: its full fit is at the noise.
 #[test]
 fn a_clean_arc_keeps_every_point() {
@@ -316,12 +348,13 @@ fn a_cut_on_a_short_arc_or_past_any_bar_is_refused() {
     // 30 deg in all: the newest three quarters span 22.5 deg, under the 25 deg minimum.
     let short = estimate(&track(0.02, 30.0), &refit());
     assert_eq!(short.discarded_points, 0, "{short:?}");
-    // An 8 cm slide (over the 6 cm limit) on a 90 deg arc.
-    let long = estimate(&track(0.08, 90.0), &refit());
+    // An 8 cm slide on a 90 deg arc, over a 6 cm limit (the default is 10 cm).
+    let strict = EstimatorConfig { max_refit_slide_m: 0.06, ..refit() };
+    let long = estimate(&track(0.08, 90.0), &strict);
     assert_eq!(long.kind, Some(MechanismKind::Rotary), "{long:?}");
     assert_eq!(long.discarded_points, 0, "{long:?}");
-    // The same slide passes with the limit raised.
-    let raised = estimate(&track(0.08, 90.0), &EstimatorConfig { max_refit_slide_m: 0.1, ..refit() });
+    // The same slide passes with the default limit.
+    let raised = estimate(&track(0.08, 90.0), &refit());
     assert!(raised.discarded_points > 0, "{raised:?}");
     for (field, bad) in [
         ("min_refit_arc_rad", EstimatorConfig { min_refit_arc_rad: 0.0, ..cfg() }),
