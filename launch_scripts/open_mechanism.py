@@ -74,15 +74,27 @@ def click(node, timeout, sigma_px=0.0, rng=None):
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(TFMessage, "/tf_static", tf_static.append, latched)
     service = node.create_client(PixelToPoint, "click_ui/pixel_to_point")
-    deadline = time.monotonic() + timeout
-    while not (infos and handle and odom and tf and tf_static) and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.1)
-    if not (infos and handle and odom and tf and tf_static):
-        raise RuntimeError("no camera_info, ground_truth/handle, ground_truth/odom or /tf yet: is mock_hardware running with its sensors?")
+    # The camera's chain: base_link -> torso_link is on /tf (the torso moves), the rest on /tf_static.
+    chain = [("base_link", "torso_link"), ("torso_link", "front_camera_link"), ("front_camera_link", "front_camera_optical_frame")]
     edges = {}
-    for m in tf_static + tf[-20:]:
-        for t in m.transforms:
-            edges[(t.header.frame_id, t.child_frame_id)] = matrix(t.transform.rotation, t.transform.translation)
+
+    def take_edges():
+        for m in tf_static + tf:
+            for t in m.transforms:
+                edges[(t.header.frame_id, t.child_frame_id)] = matrix(t.transform.rotation, t.transform.translation)
+        tf.clear()
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+        take_edges()
+        if infos and handle and odom and all(e in edges for e in chain):
+            break
+    if not (infos and handle and odom):
+        raise RuntimeError("no camera_info, ground_truth/handle or ground_truth/odom yet: is mock_hardware running with its sensors?")
+    missing = [f"{a} -> {b}" for a, b in chain if (a, b) not in edges]
+    if missing:
+        raise RuntimeError(f"no transform {', '.join(missing)} on /tf or /tf_static within {timeout:.0f} s")
     base_from_optical = mul(mul(edges[("base_link", "torso_link")], edges[("torso_link", "front_camera_link")]),
                             edges[("front_camera_link", "front_camera_optical_frame")])
     o, h = odom[-1].pose.pose, handle[-1].point
