@@ -251,11 +251,7 @@ impl<P: NodeParams> EpcNode<P> {
             .node
             .create_server(ServiceMapping::Enhanced, &name, &S::service_type_name(), qos::services(), qos::services())
             .with_context(|| format!("service server {name}"))?;
-        let replies = ReplyGate::service(
-            self.participant.clone(),
-            format!("rq{}Request", dds_base_name(&name)),
-            format!("rr{}Reply", dds_base_name(&name)),
-        );
+        let replies = ReplyGate::service(self.participant.clone(), &dds_base_name(&name));
         Ok(ServiceServer { server, replies })
     }
 

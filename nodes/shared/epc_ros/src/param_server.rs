@@ -121,7 +121,7 @@ where
         qos::services(),
         qos::services(),
     )?;
-    let replies = ReplyGate::service(participant.clone(), format!("rq{name}Request"), format!("rr{name}Reply"));
+    let replies = ReplyGate::service(participant.clone(), &name.to_string());
     Ok((server, replies))
 }
 

@@ -117,12 +117,12 @@ pub struct ReplyGate {
 }
 
 impl ReplyGate {
-    /// A service whose DDS topics are `request_topic` (`rq/...Request`) and `reply_topic`.
-    pub fn service(participant: DomainParticipant, request_topic: String, reply_topic: String) -> Self {
+    /// A service whose DDS name is `dds_service` (`/ns/node/reset`, without `rq`/`rr`).
+    pub fn service(participant: DomainParticipant, dds_service: &str) -> Self {
         Self {
             participant,
-            request_topics: vec![request_topic],
-            reply_topics: vec![reply_topic],
+            request_topics: vec![format!("rq{dds_service}Request")],
+            reply_topics: vec![format!("rr{dds_service}Reply")],
             wait: REPLY_READER_WAIT,
         }
     }
@@ -139,19 +139,8 @@ impl ReplyGate {
         self
     }
 
-    pub fn reply_topics(&self) -> &[String] {
-        &self.reply_topics
-    }
-
     fn readers(&self) -> Vec<Endpoint> {
-        self.participant
-            .discovered_readers()
-            .into_iter()
-            .map(|r| Endpoint {
-                guid: r.reader_proxy.remote_reader_guid,
-                topic: r.subscription_topic_data.topic_name().clone(),
-            })
-            .collect()
+        discovered_readers(&self.participant)
     }
 
     fn writers(&self) -> Vec<Endpoint> {
@@ -168,8 +157,7 @@ impl ReplyGate {
     /// Wait until the reader of the reply to service request `id` is known.
     pub async fn service_reply(&self, id: &RmwRequestId) -> ReplyWait {
         let requester = GUID::from(id.writer_gid);
-        let reply_topic = self.reply_topics[0].clone();
-        self.wait(|| service_reader_known(requester, &reply_topic, &self.readers())).await
+        self.wait(|| service_reader_known(requester, &self.reply_topics[0], &self.readers())).await
     }
 
     /// Wait until every requester of the action has its three reply readers known.
@@ -193,6 +181,18 @@ impl ReplyGate {
     }
 }
 
+/// The remote readers `participant` has discovered, with their topics.
+fn discovered_readers(participant: &DomainParticipant) -> Vec<Endpoint> {
+    participant
+        .discovered_readers()
+        .into_iter()
+        .map(|r| Endpoint {
+            guid: r.reader_proxy.remote_reader_guid,
+            topic: r.subscription_topic_data.topic_name().clone(),
+        })
+        .collect()
+}
+
 /// The remote readers our participant has discovered on one topic: what a one-shot message (a
 /// pick) reaches when it is written. A reader the participant has not discovered yet does not get
 /// a volatile sample written now, even when the reader's side already lists our writer.
@@ -209,11 +209,7 @@ impl TopicReaders {
     }
 
     pub fn count(&self) -> usize {
-        self.participant
-            .discovered_readers()
-            .iter()
-            .filter(|r| *r.subscription_topic_data.topic_name() == self.dds_topic)
-            .count()
+        discovered_readers(&self.participant).iter().filter(|r| r.topic == self.dds_topic).count()
     }
 }
 

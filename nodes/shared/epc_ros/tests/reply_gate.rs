@@ -29,8 +29,7 @@ fn reply_reader(client: &DomainParticipant, reply_topic: &str) -> DataReaderCdr<
 async fn a_reply_waits_until_its_readers_participant_discovered_it() {
     let (server, client) = (participant(), participant());
     let name = format!("/epc_reply_gate_{}", std::process::id());
-    let gate = ReplyGate::service(server.clone(), format!("rq{name}Request"), format!("rr{name}Reply"))
-        .with_wait(Duration::from_secs(20));
+    let gate = ReplyGate::service(server.clone(), &name).with_wait(Duration::from_secs(20));
     // A client whose reply reader appears now: the server learns of it over discovery, which
     // takes a while; the gate lets the reply go once it has.
     let reader = reply_reader(&client, &format!("rr{name}Reply"));
@@ -49,8 +48,7 @@ async fn a_reply_waits_until_its_readers_participant_discovered_it() {
 async fn a_reply_to_an_unknown_reader_goes_out_after_the_limit() {
     let server = participant();
     let name = format!("/epc_reply_gate_gone_{}", std::process::id());
-    let gate = ReplyGate::service(server, format!("rq{name}Request"), format!("rr{name}Reply"))
-        .with_wait(Duration::from_millis(300));
+    let gate = ReplyGate::service(server, &name).with_wait(Duration::from_millis(300));
     // A reader GUID no participant has (entity kind 0x04: a reader).
     let mut gone = [7u8; 16];
     gone[12..].copy_from_slice(&[0, 0, 0x15, 0x04]);
