@@ -75,6 +75,8 @@ class Harness:
                      node.create_publisher(MechanismKinematics, f"{ns}/mechanism/kinematics", 10)]
         self.reset_srv = node.create_service(Trigger, f"{ns}/kinematics_estimator/reset", self._reset)
         self.force_w = np.array([20.0, 0.0, 0.0])
+        self.force_cycle = None  # forces (w) published in turn, one per message, instead of force_w
+        self.sent = 0
         self.rotary = True
         node.create_timer(0.05, self._publish)
         self.client = ActionClient(node, OpenMechanism, f"{ns}/open_mechanism")
@@ -93,7 +95,9 @@ class Harness:
         js.name = ["torso_lift_joint"] + ARM_JOINTS[::-1]
         js.position = [TORSO_M] + list(Q[::-1])
         wr.header.stamp, wr.header.frame_id = now, "ft_sensor_link"
-        f_ft = self.f["r_ft"].T @ (self.f["r_w"] @ self.force_w)
+        force_w = self.force_w if self.force_cycle is None else self.force_cycle[self.sent % len(self.force_cycle)]
+        self.sent += 1
+        f_ft = self.f["r_ft"].T @ (self.f["r_w"] @ np.asarray(force_w, float))
         wr.wrench.force.x, wr.wrench.force.y, wr.wrench.force.z = (float(v) for v in f_ft)
         od.header.stamp, od.header.frame_id, od.child_frame_id = now, "odom", "base_link"
         od.pose.pose.orientation.w = 1.0
@@ -246,6 +250,50 @@ def test_force_below_1n_for_more_than_1s_is_a_slipped_hook(harness):
     # Straight pull (no usable estimate): 1 cm per tick along -x_w, mode STRAIGHT_PULL.
     assert any(c.mode == CartesianEquilibriumPoint.MODE_STRAIGHT_PULL for c in harness.ceps)
     assert res.result.final_kinematics.kind == MechanismKinematics.KIND_UNKNOWN
+
+
+def set_double(h, name, value):
+    """Sets a double parameter of the node; returns its SetParametersResult."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    client = AsyncParameterClient(h.node, f"{h.ns}/cep_controller")
+    assert client.wait_for_services(timeout_sec=15)
+    f = client.set_parameters([Parameter(name, Parameter.Type.DOUBLE, value)])
+    assert spin_until(h.node, f.done, 10)
+    return f.result().results[0]
+
+
+def test_the_slip_and_force_stops_judge_the_mean_wrench_of_the_window(harness):
+    """Each tick reads the mean of ft/wrench over wrench_window_s, not the newest message: a
+    contact that chatters (every other message) is contact if its mean is above 1 N, and a slip
+    if its mean is below, though half its messages are above."""
+    h = harness
+    h.rotary = False  # straight pull: stays in the workspace for 3 s
+    # ros2 param set /ns/cep_controller wrench_window_s 0.5   (10 messages of the 20 Hz stream)
+    assert set_double(h, "wrench_window_s", 0.5).successful
+    h.force_cycle = [[0.2, 0.0, 0.0], [3.0, 0.0, 0.0]]  # mean 1.6 N
+    spin_until(h.node, lambda: False, 0.6)
+    handle = h.send()
+    assert handle.accepted
+    ended = handle.get_result_async()
+    assert not spin_until(h.node, ended.done, 2.0), f"stopped on a contact of mean 1.6 N: {ended.result()}"
+    pulling = [fb.force_magnitude for fb in h.feedback if fb.phase == OpenMechanism.Feedback.PHASE_PULL]
+    # The feedback's force is the newest message's (as the threshold's), 0.2 or 3.0 N.
+    assert len(pulling) >= 10 and all(min(abs(f - 0.2), abs(f - 3.0)) < 0.05 for f in pulling), pulling
+    cancel = handle.cancel_goal_async()
+    assert spin_until(h.node, cancel.done, 10)
+    assert spin_until(h.node, ended.done, 30) and ended.result().status == STATUS_CANCELED, ended.result()
+    h.force_cycle = [[0.2, 0.0, 0.0], [1.4, 0.0, 0.0]]  # mean 0.8 N: every other message above 1 N
+    spin_until(h.node, lambda: False, 0.6)
+    t0 = time.monotonic()
+    handle = h.send()
+    assert handle.accepted
+    res = h.result(handle)
+    assert res.result.stop_reason == R.STOP_HOOK_SLIPPED, res.result.message
+    assert time.monotonic() - t0 > 1.0
+    # ros2 param set /ns/cep_controller wrench_window_s 3.0   -> refused (0 .. 2)
+    r = set_double(h, "wrench_window_s", 3.0)
+    assert not r.successful and "wrench_window_s" in r.reason, r.reason
 
 
 def test_cancel_holds_the_last_jep_and_reports_canceled(harness):

@@ -283,7 +283,7 @@ async fn hook(
     let failed = OpenMechanismResult::STOP_HOOK_FAILED;
     let now = ctx.clock.now_ns();
     let inputs = lock(&ctx.latest)
-        .inputs(now, params.sensor_timeout_s)
+        .inputs(now, params.sensor_timeout_s, params.cep.wrench_window_s)
         .map_err(|e| (OpenMechanismResult::STOP_SENSOR_TIMEOUT, e))?;
     let mut arm = HookArm::new(&ctx.model, hook, handle, surface_point, normal, HookArmParams::default(), &inputs)
         .map_err(|e| (failed, e.to_string()))?;
@@ -302,7 +302,7 @@ async fn hook(
             ),
         };
         let inputs = lock(&ctx.latest)
-            .inputs(now_ns, params.sensor_timeout_s)
+            .inputs(now_ns, params.sensor_timeout_s, params.cep.wrench_window_s)
             .map_err(|e| (OpenMechanismResult::STOP_SENSOR_TIMEOUT, format!("hooking: {e}")))?;
         let tick = arm.tick(&inputs);
         if let Err(e) = ctx.jep_pub.async_publish(jep_msg(now_ns, &tick.jep)).await {
@@ -323,6 +323,8 @@ async fn hook(
         feedback(gctx, OpenMechanismFeedback::PHASE_HOOK, tick.force_odom_n.norm());
         if tick.phase != HookArmPhase::Reach && !tared {
             tare(ctx, io, params.reset_timeout_s).await?;
+            // The tick mean starts again on the tared samples.
+            lock(&ctx.latest).wrench_window.clear();
             tared = true;
         }
         match tick.phase.outcome() {

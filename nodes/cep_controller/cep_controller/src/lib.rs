@@ -44,7 +44,7 @@ use msg_conversions::{
 };
 use nalgebra::Isometry3;
 use robot_model::workspace::{WorkspaceBoundary, WorkspaceParams, WorkspaceReport};
-use robot_model::{frames, HookOrientation, MechanismEstimate, RobotModel, Wrench};
+use robot_model::{frames, HookOrientation, MechanismEstimate, RobotModel, Wrench, WrenchWindow};
 
 pub use params::Params;
 
@@ -64,6 +64,8 @@ pub(crate) struct Received<T> {
 pub(crate) struct Latest {
     pub(crate) joints: Option<Received<ArmJoints>>,
     wrench: Option<Received<Wrench>>,
+    /// The recent `ft/wrench` samples (node-clock receive times) for the tick mean.
+    wrench_window: WrenchWindow,
     pub(crate) odom: Option<Received<Isometry3<f64>>>,
     estimate: Option<MechanismEstimate>,
     /// The newest `tilt_laser/points` cloud (the approach's surface).
@@ -71,8 +73,10 @@ pub(crate) struct Latest {
 }
 
 impl Latest {
-    /// Inputs at `now_ns`, or what is missing or older than `timeout_s`.
-    pub(crate) fn inputs(&self, now_ns: i64, timeout_s: f64) -> Result<Inputs, String> {
+    /// Inputs at `now_ns`, or what is missing or older than `timeout_s`; `wrench_mean_ft` is the
+    /// mean of the samples received in the last `wrench_window_s` (`CepConfig::wrench_window_s`),
+    /// or the newest one if none was.
+    pub(crate) fn inputs(&self, now_ns: i64, timeout_s: f64, wrench_window_s: f64) -> Result<Inputs, String> {
         fn fresh<T: Copy>(name: &str, rx: Option<Received<T>>, now_ns: i64, timeout_s: f64) -> Result<T, String> {
             let r = rx.ok_or_else(|| format!("no {name} received"))?;
             let age = (now_ns - r.rx_ns) as f64 * 1e-9;
@@ -90,6 +94,7 @@ impl Latest {
             torso_m: j.torso_m,
             odom_from_base: o,
             wrench_ft: w,
+            wrench_mean_ft: self.wrench_window.mean(now_ns, (wrench_window_s * 1e9) as i64).unwrap_or(w),
             estimate: self.estimate,
         })
     }
@@ -159,7 +164,8 @@ fn spawn_inputs(node: &mut EpcNode<Params>, latest: &Arc<Mutex<Latest>>) -> anyh
         l.joints = Some(Received { value, rx_ns })
     })?;
     spawn_input(node, "ft/wrench", latest.clone(), wrench_from_msg, |l, value, rx_ns: i64| {
-        l.wrench = Some(Received { value, rx_ns })
+        l.wrench = Some(Received { value, rx_ns });
+        l.wrench_window.push(rx_ns, value);
     })?;
     spawn_input(
         node,
@@ -240,7 +246,7 @@ async fn call_reset(ctx: &Ctx, timeout_s: f64) -> Result<(), String> {
 async fn start_inputs(ctx: &Ctx, params: &Params) -> Result<Inputs, String> {
     let wait_until = tokio::time::Instant::now() + Duration::from_secs_f64(params.sensor_timeout_s);
     loop {
-        let ready = lock(&ctx.latest).inputs(ctx.clock.now_ns(), params.sensor_timeout_s);
+        let ready = lock(&ctx.latest).inputs(ctx.clock.now_ns(), params.sensor_timeout_s, params.cep.wrench_window_s);
         match ready {
             Ok(i) => return Ok(i),
             Err(e) if tokio::time::Instant::now() >= wait_until => return Err(e),
@@ -354,7 +360,7 @@ async fn execute(
         if gctx.is_cancel_requested() {
             ctl.cancel();
         }
-        let ready = lock(&ctx.latest).inputs(now_ns, params.sensor_timeout_s);
+        let ready = lock(&ctx.latest).inputs(now_ns, params.sensor_timeout_s, params.cep.wrench_window_s);
         match ready {
             Ok(inputs) => last_inputs = inputs,
             Err(e) => {

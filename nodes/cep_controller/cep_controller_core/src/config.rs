@@ -67,6 +67,16 @@ pub struct CepConfig {
     /// Nominal tick period (s), used only to age non-finite inputs when `time_s` itself is not
     /// finite. Default 0.1 (10 Hz).
     pub tick_period_s: f64,
+    /// The slip stop's window (ours; the paper is silent): it judges
+    /// [`crate::Inputs::wrench_mean_ft`], the mean of the `ft/wrench` samples of the last
+    /// `wrench_window_s`, which the node and the composition form (0 = the newest sample). The
+    /// slip stop asks whether the hook touched the handle during the tick; the newest 10 ms
+    /// sample of a 100 Hz stream answers for one tenth of it. A hook tapping a light door open
+    /// (impacts on one step in three, means of 0.5-2 N per 0.1 s, the 10 ms samples between them
+    /// at 0 N) then read as slipped at 11-20 deg (`generate.py --random 100 --seed 2`, doors 13
+    /// and 14). The force threshold and eq. (6) keep the newest sample, as in the paper: a
+    /// safety stop is not delayed by a mean (s). Default 0.1 (the tick period).
+    pub wrench_window_s: f64,
     /// A rotary or prismatic estimate is used (task frame, PULL mode) once it is fitted to at
     /// least this many points. Default 10 (the estimator's own minimum).
     pub min_estimate_points: u32,
@@ -176,6 +186,7 @@ impl Default for CepConfig {
             ik_fail_limit: 3,
             sensor_timeout_s: 0.5,
             tick_period_s: 0.1,
+            wrench_window_s: 0.1,
             min_estimate_points: 10,
             max_hook_yaw_rad: 20f64.to_radians(),
             max_hook_yaw_step_rad: 5f64.to_radians(),
@@ -266,6 +277,9 @@ impl CepConfig {
         }
         if self.freeze_outward_angle_rad > std::f64::consts::PI {
             return bad("freeze_outward_angle_rad", self.freeze_outward_angle_rad, "must be <= pi");
+        }
+        if !(self.wrench_window_s.is_finite() && (0.0..=2.0).contains(&self.wrench_window_s)) {
+            return bad("wrench_window_s", self.wrench_window_s, "must be within 0 .. 2 s");
         }
         if self.frozen_tick_limit == 0 {
             return bad("frozen_tick_limit", 0.0, "must be >= 1");

@@ -425,9 +425,15 @@ impl CepController {
         if a.stop.is_some() {
             return Self::hold(a, out);
         }
-        if let Some((reason, message)) =
-            a.stops.check(t, forces.magnitude_n, f_th, a.estimate.as_ref(), &a.goal, &self.cfg)
-        {
+        if let Some((reason, message)) = a.stops.check(
+            t,
+            forces.magnitude_n,
+            inputs.wrench_mean_ft.force_n.norm(),
+            f_th,
+            a.estimate.as_ref(),
+            &a.goal,
+            &self.cfg,
+        ) {
             Self::stop_with(a, reason, message, t);
             return Self::hold(a, out);
         }

@@ -298,6 +298,7 @@ mod tests {
             torso_m: 0.2,
             odom_from_base: Isometry3::identity(),
             wrench_ft: Wrench::zero(),
+            wrench_mean_ft: Wrench::zero(),
             estimate: None,
         }
     }

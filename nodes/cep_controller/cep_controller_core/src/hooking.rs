@@ -11,7 +11,9 @@
 //! at our 10 Hz tick 0.035 m/s, since 7 mm per tick drove the hook 2 cm into a drawer front at
 //! once and tripped the 30 N limit in `composition/tests/hooking.rs`), 0.2 cm along the hook direction per tick, in by
 //! 0.3 cm below 1 N (the paper: 0.2 cm), never more than 5 cm into the surface, "hooked" when the
-//! force against the slide exceeds 5 N (ours: a stop within the first 5 cm of slide, short of
+//! force against the slide exceeds 5 N (ours: and exceeds the push into the surface, which the
+//! surface's friction alone could explain, see [`HookingParams::max_friction_ratio`]; a stop
+//! within the first 5 cm of slide, short of
 //! where the handle should be, is an obstacle, a panel's edge or a bar's underside, and the CEP
 //! hops 3 cm out and slides on, at most 3 times), give up above 30 N or after 20 cm of slide (the released
 //! code's limit: from a start 8 cm before the handle, the paper's 10 cm would leave 2 cm past it,
@@ -58,6 +60,11 @@ pub struct HookingParams {
     pub max_depth_m: f64,
     /// Force against the slide that means the handle is in the hook (N).
     pub hooked_force_n: f64,
+    /// ... and it must exceed this times the push into the surface (ours): the surface's friction
+    /// (rubber on paint or metal, mu < 1) resists the slide too, by up to mu x F . n, and a finger
+    /// pressed 12-17 N into the panel below a bar read as "hooked" 5 cm short of it (the
+    /// handle then slipped out at the pull's start). Default 1.0.
+    pub max_friction_ratio: f64,
     /// |F| above which the hooking gives up (N).
     pub give_up_force_n: f64,
     /// Slide distance after which the hooking gives up (m).
@@ -93,6 +100,7 @@ impl Default for HookingParams {
             in_step_m: 0.003,
             max_depth_m: 0.05,
             hooked_force_n: 5.0,
+            max_friction_ratio: 1.0,
             give_up_force_n: 30.0,
             max_slide_m: 0.20,
             max_approach_m: 0.20,
@@ -235,7 +243,8 @@ impl Hooking {
                 }
             }
             HookPhase::Slide => {
-                let stopped = -force.dot(&self.d) > self.p.hooked_force_n;
+                let against = -force.dot(&self.d);
+                let stopped = against > self.p.hooked_force_n && against > self.p.max_friction_ratio * push;
                 if stopped && self.hop_left == 0 && self.slid_m < self.p.min_slide_m {
                     if self.hops >= self.p.max_hops {
                         self.phase = HookPhase::Failed(format!(
@@ -389,6 +398,61 @@ mod tests {
             h.tick(&f, 0.1);
         }
         assert!(matches!(h.phase(), HookPhase::Failed(r) if r.contains("obstacles")), "{:?}", h.phase());
+    }
+
+    #[test]
+    fn friction_against_a_hard_push_is_not_the_handle() {
+        // 5 cm below the bar the panel bulges 1 cm out (1000 N/m): the finger is pressed 10-20 N
+        // into it and friction (mu 0.75) holds the slide back by more than 5 N. That is no handle:
+        // the slide goes on over the bulge and hooks the bar.
+        let (mut h, w) = start(Some(0.0));
+        let mut ticks = 0;
+        let mut max_friction: f64 = 0.0;
+        while !matches!(h.phase(), HookPhase::Hooked | HookPhase::Failed(_)) && ticks < 1000 {
+            let c = h.cep();
+            let mut f = w.force(&c);
+            if c.x > 1.0 - 0.01 && c.y > -0.05 && c.y < -0.03 {
+                f.x -= 1000.0 * (c.x - (1.0 - 0.01)); // the bulge pushes the hook out
+            }
+            let push = -f.x;
+            if push > 0.0 && h.phase() == &HookPhase::Slide {
+                f.y -= 0.75 * push; // friction against the slide (+y)
+                max_friction = max_friction.max(0.75 * push);
+            }
+            h.tick(&f, 0.1);
+            ticks += 1;
+        }
+        assert!(max_friction > 5.0, "the test pushes hard enough: friction up to {max_friction} N");
+        assert_eq!(*h.phase(), HookPhase::Hooked, "after {ticks} ticks, slid {} m: {:?}", h.slid_m(), h.phase());
+        assert!(h.slid_m() > 0.08, "hooked at the bar, not on the bulge's friction: slid {}", h.slid_m());
+        // Without the friction bound (ratio 0) the same bulge reads as the handle's stop.
+        let p = HookingParams { max_friction_ratio: 0.0, min_slide_m: 0.0, ..HookingParams::default() };
+        let (_, w) = start(Some(0.0));
+        let mut h = Hooking::new(
+            &Point3::new(1.0 - 0.053, 0.0, 0.9),
+            &Point3::new(1.0, 0.2, 0.9),
+            &-Vector3::x_axis(),
+            &Vector3::new(0.0, 1.0, 0.05),
+            p,
+        )
+        .unwrap();
+        for _ in 0..1000 {
+            let c = h.cep();
+            let mut f = w.force(&c);
+            if c.x > 1.0 - 0.01 && c.y > -0.05 && c.y < -0.03 {
+                f.x -= 1000.0 * (c.x - (1.0 - 0.01));
+            }
+            let push = -f.x;
+            if push > 0.0 && h.phase() == &HookPhase::Slide {
+                f.y -= 0.75 * push;
+            }
+            h.tick(&f, 0.1);
+            if matches!(h.phase(), HookPhase::Hooked | HookPhase::Failed(_)) {
+                break;
+            }
+        }
+        assert_eq!(*h.phase(), HookPhase::Hooked);
+        assert!(h.slid_m() < 0.06, "the bulge stopped it: slid {}", h.slid_m());
     }
 
     #[test]

@@ -5,7 +5,9 @@
 //!   tip is `moved_distance_m` (10 cm) from its start, and min(|F(t_mv)| + `force_margin_n`,
 //!   `max_force_n`) after it -> [`StopReason::ForceThreshold`];
 //! - |F| < `slip_force_n` (1 N) continuously for more than `slip_duration_s` (1 s) -> the hook
-//!   slipped off, [`StopReason::HookSlipped`];
+//!   slipped off, [`StopReason::HookSlipped`]; judged on the mean wrench of the tick's samples
+//!   (`Inputs::wrench_mean_ft`, `CepConfig::wrench_window_s`), the question being whether the
+//!   hook touched the handle at all during the tick;
 //! - the estimate's opening >= the goal angle (rotary) or distance (prismatic), a goal of 0
 //!   meaning none -> [`StopReason::GoalReached`].
 //!
@@ -35,12 +37,15 @@ impl StopMonitor {
     }
 
     /// The first force or goal stop that holds at time `time_s` (s) for |F| =
-    /// `force_magnitude_n` against `threshold_n` and the estimate in use, with its message; the
+    /// `force_magnitude_n` (the newest sample) against `threshold_n`, the tick's mean |F|
+    /// `contact_force_n` against the slip floor, and the estimate in use, with its message; the
     /// slip timer advances.
+    #[allow(clippy::too_many_arguments)]
     pub fn check(
         &mut self,
         time_s: f64,
         force_magnitude_n: f64,
+        contact_force_n: f64,
         threshold_n: f64,
         estimate: Option<&MechanismEstimate>,
         goal: &PullGoal,
@@ -56,7 +61,7 @@ impl StopMonitor {
                 format!("|F| = {force_magnitude_n:.1} N > F_th = {threshold_n:.1} N ({after})"),
             ));
         }
-        if force_magnitude_n < cfg.slip_force_n {
+        if contact_force_n < cfg.slip_force_n {
             let since = *self.low_force_since_s.get_or_insert(time_s);
             if time_s - since > cfg.slip_duration_s {
                 return Some((
@@ -111,7 +116,7 @@ mod tests {
     fn a_force_above_the_threshold_stops_first_and_says_when_it_was_latched() {
         let cfg = CepConfig::default();
         let mut m = StopMonitor { force_at_t_mv_n: Some(12.0), ..Default::default() };
-        let (reason, text) = m.check(1.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).unwrap();
+        let (reason, text) = m.check(1.0, 50.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).unwrap();
         assert_eq!(reason, StopReason::ForceThreshold);
         assert!(text.contains("after t_mv (|F(t_mv)| = 12.0 N)"), "{text}");
     }
@@ -120,26 +125,44 @@ mod tests {
     fn the_hook_slipped_after_more_than_a_second_below_one_newton_and_contact_resets_the_timer() {
         let cfg = CepConfig::default();
         let mut m = StopMonitor::default();
-        assert!(m.check(0.0, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none());
-        assert!(m.check(0.9, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none());
-        assert!(m.check(1.0, 3.0, 80.0, None, &goal(0.0, 0.0), &cfg).is_none(), "contact again");
-        assert!(m.check(1.1, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none());
-        assert!(m.check(2.1, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none(), "exactly 1 s: not more");
-        let (reason, _) = m.check(2.2, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).unwrap();
+        assert!(m.check(0.0, 0.5, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none());
+        assert!(m.check(0.9, 0.5, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none());
+        assert!(m.check(1.0, 3.0, 3.0, 80.0, None, &goal(0.0, 0.0), &cfg).is_none(), "contact again");
+        assert!(m.check(1.1, 0.5, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none());
+        assert!(m.check(2.1, 0.5, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).is_none(), "exactly 1 s: not more");
+        let (reason, _) = m.check(2.2, 0.5, 0.5, 80.0, None, &goal(0.0, 0.0), &cfg).unwrap();
         assert_eq!(reason, StopReason::HookSlipped);
+    }
+
+    #[test]
+    fn the_slip_floor_judges_the_ticks_mean_and_the_threshold_the_newest_sample() {
+        let cfg = CepConfig::default();
+        let g = goal(0.0, 0.0);
+        let mut m = StopMonitor::default();
+        // Newest sample 0 N, the tick's mean 1.5 N (a contact that chatters): still in contact.
+        for k in 0..30 {
+            assert!(m.check(0.1 * k as f64, 0.0, 1.5, 80.0, None, &g, &cfg).is_none(), "tick {k}");
+        }
+        // Newest sample 3 N, the mean 0.5 N: no contact during the tick, the timer runs.
+        assert!(m.check(3.0, 3.0, 0.5, 80.0, None, &g, &cfg).is_none());
+        let (reason, _) = m.check(4.1, 3.0, 0.5, 80.0, None, &g, &cfg).unwrap();
+        assert_eq!(reason, StopReason::HookSlipped);
+        // The threshold is the newest sample's: a 90 N sample stops though the mean is 40 N.
+        let (reason, _) = StopMonitor::default().check(0.0, 90.0, 40.0, 80.0, None, &g, &cfg).unwrap();
+        assert_eq!(reason, StopReason::ForceThreshold);
     }
 
     #[test]
     fn the_goal_counts_for_its_own_kind_only_and_zero_means_none() {
         let cfg = CepConfig::default();
         let mut m = StopMonitor::default();
-        assert!(m.check(0.0, 5.0, 80.0, Some(&rotary(1.2)), &goal(0.0, 0.3), &cfg).is_none());
-        let (reason, text) = m.check(0.0, 5.0, 80.0, Some(&rotary(1.2)), &goal(1.0, 0.0), &cfg).unwrap();
+        assert!(m.check(0.0, 5.0, 5.0, 80.0, Some(&rotary(1.2)), &goal(0.0, 0.3), &cfg).is_none());
+        let (reason, text) = m.check(0.0, 5.0, 5.0, 80.0, Some(&rotary(1.2)), &goal(1.0, 0.0), &cfg).unwrap();
         assert_eq!((reason, text.as_str()), (StopReason::GoalReached, "opened 1.200 rad >= goal 1.000 rad"));
         let drawer = MechanismEstimate { kind: Some(MechanismKind::Prismatic), ..rotary(0.31) };
-        assert!(m.check(0.0, 5.0, 80.0, Some(&drawer), &goal(1.0, 0.0), &cfg).is_none());
-        assert!(m.check(0.0, 5.0, 80.0, Some(&drawer), &goal(0.0, 0.3), &cfg).is_some());
+        assert!(m.check(0.0, 5.0, 5.0, 80.0, Some(&drawer), &goal(1.0, 0.0), &cfg).is_none());
+        assert!(m.check(0.0, 5.0, 5.0, 80.0, Some(&drawer), &goal(0.0, 0.3), &cfg).is_some());
         let unknown = MechanismEstimate { kind: None, ..rotary(5.0) };
-        assert!(m.check(0.0, 5.0, 80.0, Some(&unknown), &goal(1.0, 0.3), &cfg).is_none());
+        assert!(m.check(0.0, 5.0, 5.0, 80.0, Some(&unknown), &goal(1.0, 0.3), &cfg).is_none());
     }
 }

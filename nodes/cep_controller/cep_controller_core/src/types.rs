@@ -38,8 +38,11 @@ pub struct Inputs {
     pub torso_m: f64,
     /// Base pose o: `base_link` in `odom` (`odom` topic).
     pub odom_from_base: Isometry3<f64>,
-    /// Wrench on the hook in `ft_sensor_link` (`ft/wrench`).
+    /// Wrench on the hook in `ft_sensor_link`: the newest `ft/wrench` sample.
     pub wrench_ft: Wrench,
+    /// The mean of the `ft/wrench` samples of the last `CepConfig::wrench_window_s` (the tick),
+    /// `ft_sensor_link`; the slip stop judges it (`wrench_ft` where the caller keeps no window).
+    pub wrench_mean_ft: Wrench,
     /// Latest mechanism estimate, if any (`mechanism/kinematics`, in odom).
     pub estimate: Option<MechanismEstimate>,
 }
@@ -63,6 +66,9 @@ impl Inputs {
         }
         if !self.wrench_ft.is_finite() {
             return Some("wrench_ft");
+        }
+        if !self.wrench_mean_ft.is_finite() {
+            return Some("wrench_mean_ft");
         }
         None
     }

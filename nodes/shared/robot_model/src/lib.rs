@@ -9,7 +9,8 @@
 //!   the hook tip in `odom` (paper sec. V-B).
 //! - [`hook`]: the two hook orientations (Up, Left) as target rotations in the torso frame.
 //! - [`mechanism`]: [`MechanismKind`], rotary or prismatic (sec. V-B).
-//! - [`wrench`]: [`Wrench`], the F/T sensor's force and torque on the hook.
+//! - [`wrench`]: [`Wrench`], the F/T sensor's force and torque on the hook; [`WrenchWindow`],
+//!   its mean over a controller tick.
 //! - [`ik`]: TRAC-IK-style damped least squares with random restarts (eq. 4).
 //! - [`workspace`]: the planar workspace on a 1 cm grid per height and hook orientation, its
 //!   boundary (used by the base controller, eqs. 9-12) and the area-maximising torso height
@@ -44,7 +45,7 @@ pub use ik::{IkBudget, IkConfig, IkError, IkMode, IkSolution, IkSolver, IkTolera
 pub use mechanism::{MechanismEstimate, MechanismKind};
 pub use model::{frames, JointKind, RobotModel, EPC_ROBOT_URDF};
 pub use robot::{RobotKinematics, ARM_DOF, TORQUE_DOF};
-pub use wrench::Wrench;
+pub use wrench::{Wrench, WrenchWindow};
 
 /// Gravity in a z-up frame (m/s^2).
 pub const GRAVITY_Z_UP_M_PER_S2: nalgebra::Vector3<f64> = nalgebra::Vector3::new(0.0, 0.0, -9.81);

@@ -1,4 +1,7 @@
 //! One autonomous trial, printed: `cargo run -p composition --example autonomy_probe -- MECH [TARGET] [SEED] [moving|fixed]`.
+//! Environment: TRACE=1 (the hooking, per tick), TRACE_PULL=1 (the pull; TRACE_STEP=N every Nth),
+//! WRENCH_WINDOW_S and FRICTION_RATIO override `CepConfig::wrench_window_s` and
+//! `HookingParams::max_friction_ratio` (to compare with and without them).
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig};
 use composition::trial::{BaseSetup, OdometrySource};
 use mock_hardware_core::load_mechanism;
@@ -8,6 +11,12 @@ fn main() -> anyhow::Result<()> {
     let name = args.first().map_or("right_door_1", String::as_str);
     let mut cfg = AutonomyConfig { target_position: args.get(1).map_or(Ok(2), |s| s.parse())?, ..Default::default() };
     cfg.trial.sim.seed = args.get(2).map_or(Ok(1), |s| s.parse())?;
+    if let Some(w) = std::env::var("WRENCH_WINDOW_S").ok().and_then(|v| v.parse().ok()) {
+        cfg.trial.cep.wrench_window_s = w;
+    }
+    if let Some(r) = std::env::var("FRICTION_RATIO").ok().and_then(|v| v.parse().ok()) {
+        cfg.hook_arm.hooking.max_friction_ratio = r;
+    }
     if args.get(3).is_none_or(|s| s == "moving") {
         cfg.trial.base = BaseSetup::moving(OdometrySource::Visual);
     }

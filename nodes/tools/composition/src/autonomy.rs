@@ -443,6 +443,7 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
         if tick.phase != HookArmPhase::Reach && !tared {
             // The reach is over: tare again with the hook free in its hooking orientation.
             st.trial.arm_loop.sim_mut().tare_ft();
+            st.trial.wrench_window.clear(); // as cep_controller after mock_hardware/tare_ft
             tared = true;
         }
         out.hook_peak_force_n = out.hook_peak_force_n.max(tick.force_odom_n.norm());

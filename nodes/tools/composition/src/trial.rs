@@ -10,6 +10,7 @@
 //! | [`ArmLoop`]: simulation + arm impedance | 1 kHz | `mock_hardware` + `arm_impedance` (lock step) |
 //! | [`Tracker::push_joints`]: the hook tip into the track | 100 Hz | `kinematics_estimator` on `/joint_states` |
 //! | [`FtAverager`]: the mean of the last 10 ms of F/T samples | 100 Hz | `mock_hardware` `ft/wrench` |
+//! | [`WrenchWindow`]: the slip stop's wrench, the mean of those of the last 0.1 s | 10 Hz | `cep_controller` on `ft/wrench` |
 //! | [`track_estimate`] | 5 Hz | `kinematics_estimator` `mechanism/kinematics` |
 //! | [`CepController::tick`] -> JEP | 10 Hz | `cep_controller` `arm/jep` |
 //!
@@ -39,7 +40,9 @@ use mock_hardware_core::{
 };
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use robot_model::workspace::{compute_slice, WorkspaceBoundary, WorkspaceParams};
-use robot_model::{HookOrientation, IkSolver, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench};
+use robot_model::{
+    HookOrientation, IkSolver, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench, WrenchWindow,
+};
 use visual_odometry_core::{CameraIntrinsics, Frame, VisualOdometry, VoConfig};
 
 use crate::{ArmLoop, CompositionError, Result};
@@ -293,6 +296,8 @@ pub(crate) struct Trial {
     pub(crate) cep: CepController,
     pub(crate) estimator: EstimatorConfig,
     pub(crate) wrench: Wrench,
+    /// The 100 Hz F/T means, for the tick mean the controller reads (`CepConfig::wrench_window_s`).
+    pub(crate) wrench_window: WrenchWindow,
     pub(crate) estimate: Option<MechanismEstimate>,
     /// Pull start (s, simulated).
     pub(crate) t0: f64,
@@ -443,6 +448,7 @@ impl Trial {
             cep,
             estimator: cfg.estimator.clone(),
             wrench: Wrench::zero(),
+            wrench_window: WrenchWindow::new(),
             estimate: None,
             t0: 0.0,
             world_from_tip0: truth0.world_from_hook_tip,
@@ -541,7 +547,8 @@ impl Trial {
     }
 
     /// The controller's inputs now: the measured joints, the true base pose (the fixed base's
-    /// `ground_truth/odom`), the last F/T mean and estimate.
+    /// `ground_truth/odom`), the last F/T mean and the mean of those of the last
+    /// `wrench_window_s` (the node's input policy), the last estimate.
     pub(crate) fn inputs(&self, time_s: f64) -> Inputs {
         let s = self.arm_loop.state();
         Inputs {
@@ -550,6 +557,10 @@ impl Trial {
             torso_m: s.torso_position_m,
             odom_from_base: self.odom_from_base(),
             wrench_ft: self.wrench,
+            wrench_mean_ft: self
+                .wrench_window
+                .mean(to_ns(time_s), (self.cep.config().wrench_window_s * 1e9) as i64)
+                .unwrap_or(self.wrench),
             estimate: self.estimate,
         }
     }
@@ -558,6 +569,7 @@ impl Trial {
     pub(crate) fn sample(&mut self, now_s: f64) {
         if let Some(w) = self.ft.take_mean() {
             self.wrench = w;
+            self.wrench_window.push(to_ns(now_s), w);
         }
         let s = self.arm_loop.state();
         let base = self.odom_from_base();

@@ -3,7 +3,9 @@
 //! robot perceives the handle in the laser cloud, drives up on visual odometry, hooks the handle
 //! and pulls it open with the base moving; one door per hook orientation and a drawer. A too
 //! short approach budget fails in the approach phase with the reason, and nothing after it runs.
+//! On a light door the panel's friction under the finger is not taken for the bar.
 
+use cep_controller_core::HookArmParams;
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig, Phase};
 use composition::trial::{BaseSetup, OdometrySource};
 use mock_hardware_core::load_mechanism;
@@ -80,4 +82,39 @@ fn a_recessed_handle_is_found_from_its_pocket_and_hooked_by_its_lip() {
         assert_eq!(r.failed, None, "{name}: {}", r.message);
         assert!(r.success && r.opening_true > 60f64.to_radians(), "{name}: {} ({})", r.opening_true, r.message);
     }
+}
+
+#[test]
+fn on_a_light_bar_door_the_panels_friction_is_not_taken_for_the_bar() {
+    // tests/data/light_bar_door.urdf: 0.2 N at the handle. The finger, sliding up the panel
+    // towards the bar, is pressed 12-17 N into it and friction holds the slide back by more than
+    // 5 N. Taken for the bar (`max_friction_ratio` 0: the force against the slide alone), the
+    // hooking ended 5 cm short, with the finger's end at the bar's height, and the bar slipped off
+    // at the pull's start.
+    let path = format!("{}/tests/data/light_bar_door.urdf", env!("CARGO_MANIFEST_DIR"));
+    let run = |ratio: f64| {
+        let mut cfg = config(3, 1773);
+        cfg.hook_arm.hooking.max_friction_ratio = ratio;
+        run_autonomous_trial(load_mechanism(&path).unwrap(), &cfg).unwrap()
+    };
+    let r = run(HookArmParams::default().hooking.max_friction_ratio);
+    println!(
+        "light bar door: {} ({}), slid {:.1} cm, opened {:.3}",
+        r.success,
+        r.message,
+        r.hook_slid_m * 100.0,
+        r.opening_true
+    );
+    assert_eq!(r.failed, None, "{}", r.message);
+    assert!(r.hook_slid_m > 0.10, "hooked at the bar, 8 cm ahead plus the arm's lag: slid {}", r.hook_slid_m);
+    assert!(r.success && r.opening_true > 60f64.to_radians(), "{} ({})", r.opening_true, r.message);
+    let without = run(0.0);
+    println!(
+        "without the friction bound: {} ({}), slid {:.1} cm",
+        without.success,
+        without.message,
+        without.hook_slid_m * 100.0
+    );
+    assert!(without.hook_slid_m < 0.08, "the friction read as the bar: slid {}", without.hook_slid_m);
+    assert!(!without.success, "{}", without.message);
 }

@@ -105,6 +105,7 @@ impl Rig {
             torso_m: self.torso_m,
             odom_from_base: self.odom_from_base,
             wrench_ft: wrench,
+            wrench_mean_ft: wrench,
             estimate,
         }
     }
