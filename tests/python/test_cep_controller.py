@@ -238,15 +238,21 @@ def test_force_above_80n_stops_with_force_threshold(harness):
     assert [c.mode for c in harness.ceps] == [CartesianEquilibriumPoint.MODE_HOLD], "stopped without moving"
 
 
+def pull_until_slipped(h):
+    """Sends a goal; it must end with STOP_HOOK_SLIPPED after more than 1 s. Returns the result."""
+    t0 = time.monotonic()
+    handle = h.send()
+    assert handle.accepted
+    res = h.result(handle)
+    assert res.result.stop_reason == R.STOP_HOOK_SLIPPED, res.result.message
+    assert time.monotonic() - t0 > 1.0
+    return res
+
+
 def test_force_below_1n_for_more_than_1s_is_a_slipped_hook(harness):
     harness.set_force([0.5, 0.0, 0.0])
     harness.rotary = False  # straight pull: stays in the workspace for 3 s
-    t0 = time.monotonic()
-    handle = harness.send()
-    assert handle.accepted
-    res = harness.result(handle)
-    assert res.result.stop_reason == R.STOP_HOOK_SLIPPED, res.result.message
-    assert time.monotonic() - t0 > 1.0
+    res = pull_until_slipped(harness)
     # Straight pull (no usable estimate): 1 cm per tick along -x_w, mode STRAIGHT_PULL.
     assert any(c.mode == CartesianEquilibriumPoint.MODE_STRAIGHT_PULL for c in harness.ceps)
     assert res.result.final_kinematics.kind == MechanismKinematics.KIND_UNKNOWN
@@ -285,12 +291,7 @@ def test_the_slip_and_force_stops_judge_the_mean_wrench_of_the_window(harness):
     assert spin_until(h.node, ended.done, 30) and ended.result().status == STATUS_CANCELED, ended.result()
     h.force_cycle = [[0.2, 0.0, 0.0], [1.4, 0.0, 0.0]]  # mean 0.8 N: every other message above 1 N
     spin_until(h.node, lambda: False, 0.6)
-    t0 = time.monotonic()
-    handle = h.send()
-    assert handle.accepted
-    res = h.result(handle)
-    assert res.result.stop_reason == R.STOP_HOOK_SLIPPED, res.result.message
-    assert time.monotonic() - t0 > 1.0
+    pull_until_slipped(h)
     # ros2 param set /ns/cep_controller wrench_window_s 3.0   -> refused (0 .. 2)
     r = set_double(h, "wrench_window_s", 3.0)
     assert not r.successful and "wrench_window_s" in r.reason, r.reason
