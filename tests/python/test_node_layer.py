@@ -83,6 +83,13 @@ def test_rclpy_sees_the_node_its_topics_services_and_action_with_their_types(nod
         return all(typ in t.get(n, []) for n, typ in topics.items()) and all(typ in s.get(n, []) for n, typ in services.items())
 
     assert spin_until(node, seen, 15), (node.get_topic_names_and_types(), node.get_service_names_and_types())
+    # The per-node lists come from the node's ros_discovery_info message, which can reach rclpy
+    # after the endpoints themselves (CI once saw the topic listed but not yet under the node).
+    def by_node_seen():
+        return f"{ns}/chatter_echo" in dict(node.get_publisher_names_and_types_by_node("epc_echo", ns)) and (
+            f"{ns}/chatter" in dict(node.get_subscriber_names_and_types_by_node("epc_echo", ns)))
+
+    spin_until(node, by_node_seen, 15)
     by_node = dict(node.get_publisher_names_and_types_by_node("epc_echo", ns))
     assert by_node[f"{ns}/chatter_echo"] == ["std_msgs/msg/String"]
     assert f"{ns}/chatter" in dict(node.get_subscriber_names_and_types_by_node("epc_echo", ns))
