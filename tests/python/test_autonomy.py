@@ -14,13 +14,14 @@ import math
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, JointState, PointCloud2
 from tf2_msgs.msg import TFMessage
 
 from epc_msgs.action import OpenMechanism
+from epc_msgs.msg import JointEquilibriumPoint
 from epc_msgs.srv import PixelToPoint
 from conftest import REPO, spin_until
 from test_click_ui import homogeneous
@@ -41,13 +42,16 @@ R = OpenMechanism.Result
 ])
 def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns, spawn, mechanism, hook,
                                                                        success_opening):
-    truth, clouds, infos, handle, odom, tf, tf_static = [], [], [], [], [], [], []
+    truth, clouds, infos, handle, odom, tf, tf_static, events = [], [], [], [], [], [], [], []
     node.create_subscription(JointState, f"{ns}/ground_truth/mechanism", truth.append, 10)
     node.create_subscription(PointCloud2, f"{ns}/tilt_laser/points", clouds.append, 2)
     node.create_subscription(CameraInfo, f"{ns}/front_camera/camera_info", infos.append, 10)
     node.create_subscription(PointStamped, f"{ns}/ground_truth/handle", handle.append, 10)
     node.create_subscription(Odometry, f"{ns}/ground_truth/odom", odom.append, 10)
     node.create_subscription(TFMessage, "/tf", tf.append, 100)
+    # arm/jep and cmd_vel in one list, in arrival order: the arm moves before the base drives.
+    node.create_subscription(JointEquilibriumPoint, f"{ns}/arm/jep", lambda m: events.append(("jep", m)), 100)
+    node.create_subscription(Twist, f"{ns}/cmd_vel", lambda m: events.append(("cmd_vel", m)), 100)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(TFMessage, "/tf_static", tf_static.append, latched)
     client = ActionClient(node, OpenMechanism, f"{ns}/open_mechanism")
@@ -112,8 +116,14 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
     assert opened > success_opening, f"opened {opened:.3f}: {result.stop_reason}: {result.message}\n{logs()}"
     if hook == OpenMechanism.Goal.HOOK_LEFT:
         assert result.success, f"{result.stop_reason}: {result.message}\n{logs()}"
+    # The arm took its approach posture (the hook clear of the surface at the goal) before the
+    # base drove: a low bar had caught the hook of an arm driven up in its start posture.
+    moving = [i for i, (kind, m) in enumerate(events) if kind == "cmd_vel" and math.hypot(m.linear.x, m.linear.y) > 1e-3]
+    assert moving, "no base command"
+    ramp = [m for kind, m in events[:moving[0]] if kind == "jep"]
+    assert len(ramp) >= 5 and list(ramp[-1].position) != list(ramp[0].position), (len(ramp), logs())
     cep_log = procs[5].text()
-    for line in ("approach: at the goal", "F/T sensor tared", "hooking: hooked after", "open_mechanism: pulling"):
+    for line in ("approach: the arm to its approach posture first", "approach: at the goal", "F/T sensor tared", "hooking: hooked after", "open_mechanism: pulling"):
         assert line in cep_log, f"{line!r} not in the cep_controller log\n{cep_log[-3000:]}"
     if recessed:
         assert "snapped onto a recess's lip" in cep_log, f"no lip snap in the cep_controller log\n{cep_log[-3000:]}"

@@ -11,7 +11,9 @@
 //!    handle gives the surface and its normal; [`click_ui_core::snap_to_handle`] moves a handle
 //!    point that missed the bar onto it, or with no bar there [`click_ui_core::snap_to_recess`]
 //!    onto the lip of a recessed handle (both with `snap_to_handle`).
-//! 3. **Approach**: [`cep_controller_core::approach_goal`] for `approach_target`: the torso lift
+//! 3. **Approach**: [`cep_controller_core::approach_goal`] for `approach_target`; first the arm
+//!    to [`cep_controller_core::ready_posture`] on `arm/jep` (a joint-space ramp at 0.5 rad/s:
+//!    the hook 25 cm out from the surface once the base stands at the goal), then the torso lift
 //!    on `torso/command` (std_msgs/Float64, m), the base by `base_controller/move_to`
 //!    (epc_msgs/action/MoveBase, tolerances `approach_tolerance_xy_m`, `approach_tolerance_yaw_rad`);
 //!    done when the goal succeeded and the measured lift is within 5 mm of its target.
@@ -27,7 +29,9 @@
 
 use std::time::Duration;
 
-use cep_controller_core::{approach_goal, HookArm, HookArmParams, HookArmPhase, Inputs};
+use cep_controller_core::{
+    approach_goal, ready_posture, ApproachGoal, HookArm, HookArmParams, HookArmPhase, Inputs, JointRamp,
+};
 use click_ui_core::{fit_plane_around, snap, RecessParams, SnapParams, Snapped};
 use epc_msgs::epc_msgs::action::{
     MoveBase, MoveBaseGoal, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult,
@@ -344,6 +348,62 @@ async fn hook(
     }
 }
 
+/// Step 3's first part: the JEP ramps on `arm/jep` to [`ready_posture`] (the hook clear of the
+/// surface once the base stands at `target`) before the base drives. Without a posture (no IK
+/// solution) the approach drives with the arm as it is, and says so.
+#[allow(clippy::too_many_arguments)]
+async fn ready(
+    ctx: &Ctx,
+    params: &Params,
+    gctx: &mut GoalContext<OpenMechanismFeedback>,
+    hook: HookOrientation,
+    target: &ApproachGoal,
+    handle: &Point3<f64>,
+    surface_point: &Point3<f64>,
+    normal: &Unit<nalgebra::Vector3<f64>>,
+) -> Result<(), Failure> {
+    let now = ctx.clock.now_ns();
+    let q_now = lock(&ctx.latest)
+        .inputs(now, params.sensor_timeout_s, params.cep.wrench_window_s)
+        .map_err(|e| (OpenMechanismResult::STOP_SENSOR_TIMEOUT, e))?
+        .q_arm;
+    let arm = HookArmParams::default();
+    let q = match ready_posture(&ctx.model, hook, target, handle, surface_point, normal, &arm, &q_now) {
+        Ok(Some(q)) => q,
+        Ok(None) => return Ok(()),
+        Err(e) => {
+            ctx.logger.warn(&format!("approach: driving with the arm as it is ({e})"));
+            return Ok(());
+        }
+    };
+    let ramp = JointRamp::new(vec![q_now, q], arm.reach_joint_speed_rad_per_s, now as f64 * 1e-9);
+    ctx.logger.info(&format!(
+        "approach: the arm to its approach posture first ({:.1} s; the hook {:.2} m further out than the hooking's start at the goal)",
+        ramp.duration_s(),
+        arm.reach_clearance_m
+    ));
+    let mut rate = Rate::hz(ctx.clock.clone(), params.rate_hz);
+    let clock_timeout = Duration::from_secs_f64(params.clock_timeout_s);
+    loop {
+        let now_ns = tokio::select! {
+            t = rate.tick() => t.now_ns,
+            _ = gctx.cancelled() => return fail(OpenMechanismResult::STOP_CANCELED, "cancelled during the approach: the arm holds"),
+            _ = tokio::time::sleep(clock_timeout) => return fail(
+                OpenMechanismResult::STOP_SENSOR_TIMEOUT,
+                format!("the ROS clock did not reach the next tick within {:.1} s of wall time (/clock stopped?)", params.clock_timeout_s),
+            ),
+        };
+        let t = now_ns as f64 * 1e-9;
+        if let Err(e) = ctx.jep_pub.async_publish(jep_msg(now_ns, &ramp.jep(t))).await {
+            ctx.logger.warn_throttled("jep_pub", &format!("cannot publish arm/jep: {e:?}"));
+        }
+        feedback(gctx, OpenMechanismFeedback::PHASE_APPROACH, 0.0);
+        if t >= ramp.end_s() {
+            return Ok(());
+        }
+    }
+}
+
 /// Steps 1-4 for `goal` (module docs); `Ok` when the handle is in the hook.
 pub(crate) async fn approach_and_hook(
     ctx: &Ctx,
@@ -372,6 +432,7 @@ pub(crate) async fn approach_and_hook(
         target.odom_from_base.rotation.euler_angles().2.to_degrees(),
         target.torso_m
     ));
+    ready(ctx, params, gctx, hook_orientation, &target, &handle, &surface_point, &normal).await?;
     drive(ctx, io, params, gctx, &target.odom_from_base, target.torso_m).await?;
     hook(ctx, io, params, gctx, hook_orientation, &handle, &surface_point, &normal).await
 }

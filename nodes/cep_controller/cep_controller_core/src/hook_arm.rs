@@ -5,10 +5,18 @@
 //! (STOP_HOOK_FAILED).
 //!
 //! - Reach: the JEP moves linearly in joint space from the measured posture to the IK solution
-//!   of the start pose (the hook tip at [`Hooking::cep`]'s start, 10 cm out from the surface,
-//!   with the hook orientation in the torso frame), at most `reach_joint_speed_rad_per_s` on any
-//!   joint, then waits until the measured hook tip has been within `reach_tolerance_m` of the
-//!   start for `reach_dwell_s` (or `reach_settle_s` has passed): the arm at rest, so that the F/T
+//!   of a waypoint `reach_clearance_m` further out from the surface than the start, then to the
+//!   IK solution of the start pose (the hook tip at [`Hooking::cep`]'s start, 10 cm out from the
+//!   surface, with the hook orientation in the torso frame), at most
+//!   `reach_joint_speed_rad_per_s` on any joint. The waypoint is ours: the straight joint path
+//!   from the approach's posture to a start below a low bar (handles at 0.58-0.66 m) came down
+//!   onto the bar, and the compliant hook stayed lying on it, 2 cm from the bar's centre
+//!   (generated doors of both evaluation sets, target 4). Without an IK solution for the waypoint
+//!   the reach goes straight to the start. It then waits until the measured hook tip has been
+//!   within `reach_tolerance_m` of the start for `reach_dwell_s`, or `reach_settle_s` has passed
+//!   with the tip within `reach_blocked_m`; further away than that the hook is held off its
+//!   start by something and the hooking fails (a tare there would zero the contact force and
+//!   the pull would read the lost contact as a steady pull). At rest, so that the F/T
 //!   sensor can be tared for the hooking (a tare while the arm still swings left a 2 N offset
 //!   that read as contact 10 cm in front of a drawer, measured in `composition`'s autonomous
 //!   trials). The released code moves the arm to its hooking
@@ -29,6 +37,7 @@ use robot_model::{
     epc_arm_chain, HookOrientation, IkBudget, IkConfig, IkError, IkMode, IkSolver, RobotKinematics, RobotModel,
 };
 
+use crate::approach::ApproachGoal;
 use crate::error::CepError;
 use crate::hooking::{HookPhase, Hooking, HookingParams};
 use crate::types::{Inputs, ARM_DOF};
@@ -48,6 +57,12 @@ pub struct HookArmParams {
     pub reach_dwell_s: f64,
     /// ... or this long after the JEP arrived in any case (s). Default 3.
     pub reach_settle_s: f64,
+    /// The reach's waypoint lies this much further out from the surface than the start (m; 0:
+    /// no waypoint). Default 0.15.
+    pub reach_clearance_m: f64,
+    /// A reach that ended by `reach_settle_s` with the hook tip further than this from the start
+    /// fails the hooking: the hook is held off by an obstacle (m). Default 0.05.
+    pub reach_blocked_m: f64,
     /// Largest change of any joint of the JEP in one hooking tick (rad); a solution further
     /// away is approached at this rate. Default 0.15.
     pub max_jep_step_rad: f64,
@@ -65,6 +80,8 @@ impl Default for HookArmParams {
             reach_tolerance_m: 0.02,
             reach_dwell_s: 1.0,
             reach_settle_s: 3.0,
+            reach_clearance_m: 0.15,
+            reach_blocked_m: 0.05,
             max_jep_step_rad: 0.15,
             ik_accept_position_m: 0.003,
             ik_accept_rotation_rad: 0.02,
@@ -126,19 +143,59 @@ pub struct HookArm {
     ik: IkSolver,
     hooking: Hooking,
     /// The reach: from the posture at its start to the start JEP, over `[t0, t0 + duration]`.
-    reach: Option<Reach>,
+    reach: Option<JointRamp>,
     jep: [f64; ARM_DOF],
     last_time_s: Option<f64>,
     /// Since when the hook tip has been at the start with the reach's JEP arrived (s).
     arrived_since: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Reach {
-    from: [f64; ARM_DOF],
-    to: [f64; ARM_DOF],
+/// A JEP path of straight joint-space legs through `points` from `t0_s`, each taking
+/// `max |dq| / joint_speed` (at least 0.5 s): the reach, and the move to [`ready_posture`].
+#[derive(Debug, Clone)]
+pub struct JointRamp {
+    /// The posture at the start, then each leg's end (rad).
+    points: Vec<[f64; ARM_DOF]>,
+    /// Each leg's duration (s).
+    legs_s: Vec<f64>,
     t0_s: f64,
-    duration_s: f64,
+}
+
+impl JointRamp {
+    /// The ramp through `points` (the first is the posture at `t0_s`) at `joint_speed` (rad/s).
+    pub fn new(points: Vec<[f64; ARM_DOF]>, joint_speed: f64, t0_s: f64) -> Self {
+        let legs_s = points
+            .windows(2)
+            .map(|w| {
+                let largest = w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                (largest / joint_speed).max(0.5)
+            })
+            .collect();
+        Self { points, legs_s, t0_s }
+    }
+
+    /// Its duration (s).
+    pub fn duration_s(&self) -> f64 {
+        self.legs_s.iter().sum()
+    }
+
+    /// When it ends (s).
+    pub fn end_s(&self) -> f64 {
+        self.t0_s + self.duration_s()
+    }
+
+    /// The JEP at `time_s` (the first posture before `t0_s`, the last after the end).
+    pub fn jep(&self, time_s: f64) -> [f64; ARM_DOF] {
+        let mut t = time_s - self.t0_s;
+        for (w, &d) in self.points.windows(2).zip(&self.legs_s) {
+            if t < d {
+                let s = (t / d).clamp(0.0, 1.0);
+                return std::array::from_fn(|i| w[0][i] + s * (w[1][i] - w[0][i]));
+            }
+            t -= d;
+        }
+        self.points[self.points.len() - 1]
+    }
 }
 
 impl HookArm {
@@ -174,12 +231,19 @@ impl HookArm {
             last_time_s: None,
             arrived_since: None,
         };
+        let start = arm.hooking.cep();
+        let via = (p.reach_clearance_m > 0.0)
+            .then(|| arm.solve(inputs, &(start + normal_odom.as_ref() * p.reach_clearance_m), 200, false).ok())
+            .flatten();
+        if let Some(q) = via {
+            arm.jep = q; // seeds the start's IK on the waypoint's branch
+        }
         let to = arm
-            .solve(inputs, &arm.hooking.cep(), 200, false)
+            .solve(inputs, &start, 200, false)
             .map_err(|reason| CepError::InvalidGoal { reason: format!("hooking start out of reach: {reason}") })?;
-        let largest = inputs.q_arm.iter().zip(&to).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        let duration_s = (largest / p.reach_joint_speed_rad_per_s).max(0.5);
-        arm.reach = Some(Reach { from: inputs.q_arm, to, t0_s: inputs.time_s, duration_s });
+        arm.jep = inputs.q_arm;
+        let points = [Some(inputs.q_arm), via, Some(to)].into_iter().flatten().collect();
+        arm.reach = Some(JointRamp::new(points, p.reach_joint_speed_rad_per_s, inputs.time_s));
         Ok(arm)
     }
 
@@ -210,19 +274,28 @@ impl HookArm {
         let Some((force, tip)) = measured else {
             return self.output(Vector3::zeros(), Point3::origin());
         };
-        if let Some(r) = self.reach {
-            let s = ((inputs.time_s - r.t0_s) / r.duration_s).clamp(0.0, 1.0);
-            self.jep = std::array::from_fn(|i| r.from[i] + s * (r.to[i] - r.from[i]));
-            let since_s = inputs.time_s - r.t0_s - r.duration_s;
-            let arrived = (tip - self.hooking.cep()).norm() <= self.p.reach_tolerance_m;
+        if let Some(r) = &self.reach {
+            self.jep = r.jep(inputs.time_s);
+            let since_s = inputs.time_s - r.t0_s - r.duration_s();
+            let off_m = (tip - self.hooking.cep()).norm();
+            let arrived = off_m <= self.p.reach_tolerance_m;
             self.arrived_since = match (arrived && since_s >= 0.0, self.arrived_since) {
                 (true, None) => Some(inputs.time_s),
                 (true, kept) => kept,
                 (false, _) => None,
             };
             let dwelt = self.arrived_since.is_some_and(|t| inputs.time_s - t >= self.p.reach_dwell_s);
-            if dwelt || since_s >= self.p.reach_settle_s {
+            if dwelt {
                 self.reach = None;
+            } else if since_s >= self.p.reach_settle_s {
+                self.reach = None;
+                if off_m > self.p.reach_blocked_m {
+                    self.hooking.fail(format!(
+                        "the hook tip stayed {:.1} cm from the hooking's start ({:.1} s after its JEP arrived): held off by an obstacle",
+                        off_m * 100.0,
+                        since_s
+                    ));
+                }
             }
             return self.output(force, tip);
         }
@@ -250,10 +323,8 @@ impl HookArm {
         Ok((force, tip))
     }
 
-    /// IK for the hook tip at `cep_odom` with the hook orientation, seeded with the current JEP.
-    /// An iterate that did not reach the solver's 0.1 mm but is within `ik_accept_position_m` and
-    /// `ik_accept_rotation_rad` is taken (the compliant arm settles centimetres from its JEP
-    /// under contact anyway). With `limit_step`, a solution further than `max_jep_step_rad` from
+    /// IK for the hook tip at `cep_odom` with the hook orientation, seeded with the current JEP
+    /// ([`solve_hook_pose`]). With `limit_step`, a solution further than `max_jep_step_rad` from
     /// the current JEP is approached at that rate over the next ticks (the JEP moves towards it).
     fn solve(
         &self,
@@ -264,25 +335,76 @@ impl HookArm {
     ) -> Result<[f64; ARM_DOF], String> {
         let odom_from_torso =
             self.robot.odom_from_torso(&inputs.odom_from_base, inputs.torso_m).map_err(|e| e.to_string())?;
-        let p = odom_from_torso.inverse() * cep_odom;
-        let target = Isometry3::from_parts(Translation3::from(p.coords), self.hook.target_rotation_in_torso());
-        let q = match self.ik.solve(&target, &self.jep, IkMode::Pose, IkBudget::deterministic(restarts)) {
-            Ok(sol) => sol.q,
-            Err(IkError::NotConverged { best_position_error_m, best_rotation_error_rad, best_q, .. })
-                if best_position_error_m <= self.p.ik_accept_position_m
-                    && best_rotation_error_rad <= self.p.ik_accept_rotation_rad =>
-            {
-                best_q
-            }
-            Err(e) => return Err(e.to_string()),
-        };
-        let q: [f64; ARM_DOF] = std::array::from_fn(|i| q[i]);
+        let q = solve_hook_pose(&self.ik, self.hook, &self.p, &odom_from_torso, cep_odom, &self.jep, restarts)?;
         if !limit_step {
             return Ok(q);
         }
         let m = self.p.max_jep_step_rad;
         Ok(std::array::from_fn(|i| self.jep[i] + (q[i] - self.jep[i]).clamp(-m, m)))
     }
+}
+
+/// IK for the hook tip at `cep_odom` with `hook`'s orientation, the torso at `odom_from_torso`,
+/// seeded with `seed`. An iterate that did not reach the solver's 0.1 mm but is within
+/// `ik_accept_position_m` and `ik_accept_rotation_rad` is taken (the compliant arm settles
+/// centimetres from its JEP under contact anyway).
+fn solve_hook_pose(
+    ik: &IkSolver,
+    hook: HookOrientation,
+    p: &HookArmParams,
+    odom_from_torso: &Isometry3<f64>,
+    cep_odom: &Point3<f64>,
+    seed: &[f64; ARM_DOF],
+    restarts: u32,
+) -> Result<[f64; ARM_DOF], String> {
+    let target_p = odom_from_torso.inverse() * cep_odom;
+    let target = Isometry3::from_parts(Translation3::from(target_p.coords), hook.target_rotation_in_torso());
+    let q = match ik.solve(&target, seed, IkMode::Pose, IkBudget::deterministic(restarts)) {
+        Ok(sol) => sol.q,
+        Err(IkError::NotConverged { best_position_error_m, best_rotation_error_rad, best_q, .. })
+            if best_position_error_m <= p.ik_accept_position_m
+                && best_rotation_error_rad <= p.ik_accept_rotation_rad =>
+        {
+            best_q
+        }
+        Err(e) => return Err(e.to_string()),
+    };
+    Ok(std::array::from_fn(|i| q[i]))
+}
+
+/// The arm posture to take before the approach drives: the hook at the reach's waypoint
+/// (`reach_clearance_m` further out than the hooking's start) as it will be once the base
+/// stands at `goal` (ours). The posture the arm starts in put the hook tip 8-10 cm from the bar
+/// of a low handle (0.58-0.66 m) once the base stood at target 4, 10 cm closer than the
+/// others: the base drove the hook onto the bar (generated doors of both evaluation sets). Taken
+/// before the drive, the hook arrives 25 cm out from the surface. `None` with no waypoint
+/// (`reach_clearance_m` 0); an error when an input is not finite or the IK finds no posture.
+#[allow(clippy::too_many_arguments)]
+pub fn ready_posture(
+    model: &RobotModel,
+    hook: HookOrientation,
+    goal: &ApproachGoal,
+    handle_odom: &Point3<f64>,
+    surface_odom: &Point3<f64>,
+    normal_odom: &Unit<Vector3<f64>>,
+    p: &HookArmParams,
+    q_now: &[f64; ARM_DOF],
+) -> Result<Option<[f64; ARM_DOF]>, CepError> {
+    if p.reach_clearance_m <= 0.0 {
+        return Ok(None);
+    }
+    if !q_now.iter().all(|v| v.is_finite()) {
+        return Err(CepError::NonFiniteInput { what: "q_arm".into() });
+    }
+    let robot = RobotKinematics::new(model)?;
+    let ik = IkSolver::new(epc_arm_chain(model)?, IkConfig::default())?;
+    let odom_from_torso = robot.odom_from_torso(&goal.odom_from_base, goal.torso_m)?;
+    let finger = odom_from_torso.rotation * hook.finger_direction_in_torso();
+    let start = Hooking::new(handle_odom, surface_odom, normal_odom, &finger, p.hooking)?.cep();
+    let via = start + normal_odom.as_ref() * p.reach_clearance_m;
+    solve_hook_pose(&ik, hook, p, &odom_from_torso, &via, q_now, 200)
+        .map(Some)
+        .map_err(|reason| CepError::InvalidGoal { reason: format!("the approach's arm posture: {reason}") })
 }
 
 #[cfg(test)]
@@ -336,6 +458,88 @@ mod tests {
         let moved = arm.hooking().depth_m() - before;
         assert!((moved - 0.0035).abs() < 1e-9, "moved {moved}");
         assert!(out.jep != q, "a new JEP");
+    }
+
+    /// A handle 0.56 m ahead of the torso at lift 0.2, the surface facing the robot (normal -x).
+    fn scene(robot: &RobotKinematics) -> (Point3<f64>, Point3<f64>, Unit<Vector3<f64>>) {
+        let odom_from_torso = robot.odom_from_torso(&Isometry3::identity(), 0.2).unwrap();
+        let handle = odom_from_torso * Point3::new(0.56, -0.27, -0.16);
+        (handle, handle + Vector3::x() * 0.045, -Vector3::x_axis())
+    }
+
+    #[test]
+    fn the_reach_passes_a_waypoint_further_out_and_a_start_never_reached_fails_the_hooking() {
+        let model = RobotModel::epc_robot().unwrap();
+        let robot = RobotKinematics::new(&model).unwrap();
+        let (handle, surface, n) = scene(&robot);
+        let q0 = [0.0; ARM_DOF];
+        let tip = |q: &[f64; ARM_DOF]| robot.hook_tip_in_odom(&Isometry3::identity(), 0.2, q).unwrap();
+        for clearance in [0.15, 0.0] {
+            let p = HookArmParams { reach_clearance_m: clearance, ..HookArmParams::default() };
+            let mut arm =
+                HookArm::new(&model, HookOrientation::Up, &handle, &surface, &n, p, &inputs(&model, q0, 0.0)).unwrap();
+            let start = arm.hooking().cep();
+            let via = start + n.as_ref() * 0.15;
+            // The measured posture follows the JEP: its path passes the waypoint (0.25 m out)
+            // with the clearance, and not without it.
+            let (mut t, mut q, mut nearest) = (0.0, q0, f64::MAX);
+            while arm.phase() == HookArmPhase::Reach {
+                t += 0.1;
+                q = arm.tick(&inputs(&model, q, t)).jep;
+                nearest = nearest.min((tip(&q) - via).norm());
+                assert!(t < 30.0, "the reach did not end");
+            }
+            assert_eq!(nearest < 0.005, clearance > 0.0, "clearance {clearance}: {nearest:.3} m from the waypoint");
+            assert!((tip(&q) - start).norm() < 0.003, "ended {:.3} m from the start", (tip(&q) - start).norm());
+            assert_eq!(arm.phase(), HookArmPhase::Hooking(HookPhase::ToSurface));
+        }
+        // The measured posture never leaves q0 (the hook held off by something): the hooking
+        // fails when reach_settle_s has passed, instead of taring there.
+        let mut arm = HookArm::new(
+            &model,
+            HookOrientation::Up,
+            &handle,
+            &surface,
+            &n,
+            HookArmParams::default(),
+            &inputs(&model, q0, 0.0),
+        )
+        .unwrap();
+        let mut t = 0.0;
+        while arm.phase() == HookArmPhase::Reach {
+            t += 0.1;
+            arm.tick(&inputs(&model, q0, t));
+            assert!(t < 30.0, "the reach did not end");
+        }
+        let Some(Err(reason)) = arm.phase().outcome() else { panic!("{:?}", arm.phase()) };
+        assert!(reason.contains("held off by an obstacle"), "{reason}");
+    }
+
+    #[test]
+    fn the_approach_posture_holds_the_hook_at_the_waypoint_as_seen_from_the_goal() {
+        let model = RobotModel::epc_robot().unwrap();
+        let robot = RobotKinematics::new(&model).unwrap();
+        let (handle, surface, n) = scene(&robot);
+        let odom_from_torso = robot.odom_from_torso(&Isometry3::identity(), 0.2).unwrap();
+        let goal = ApproachGoal {
+            odom_from_base: Isometry3::identity(),
+            torso_m: 0.2,
+            handle_in_torso_m: (odom_from_torso.inverse() * handle).coords,
+        };
+        let p = HookArmParams::default();
+        let q0 = [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0];
+        let q = ready_posture(&model, HookOrientation::Left, &goal, &handle, &surface, &n, &p, &q0).unwrap().unwrap();
+        let tip = robot.hook_tip_in_odom(&goal.odom_from_base, goal.torso_m, &q).unwrap();
+        // 25 cm out from the surface; a Left hook's start lies 8 cm to the right of the handle.
+        assert!(((tip - surface).dot(&n) - 0.25).abs() < 0.003, "{tip}");
+        assert!(((tip - handle).y + 0.08).abs() < 0.003 && (tip - handle).z.abs() < 0.003, "{tip} vs {handle}");
+        let none = HookArmParams { reach_clearance_m: 0.0, ..p };
+        assert_eq!(
+            ready_posture(&model, HookOrientation::Left, &goal, &handle, &surface, &n, &none, &q0).unwrap(),
+            None
+        );
+        let e = ready_posture(&model, HookOrientation::Left, &goal, &handle, &surface, &n, &p, &[f64::NAN; ARM_DOF]);
+        assert!(e.is_err());
     }
 
     #[test]

@@ -132,7 +132,7 @@ pub use approach::{approach_goal, ApproachGoal, TARGET_2_HANDLE_IN_TORSO_M, TARG
 pub use config::CepConfig;
 pub use controller::CepController;
 pub use error::CepError;
-pub use hook_arm::{HookArm, HookArmParams, HookArmPhase, HookArmTick};
+pub use hook_arm::{ready_posture, HookArm, HookArmParams, HookArmPhase, HookArmTick, JointRamp};
 pub use hooking::{HookPhase, Hooking, HookingParams};
 pub use robot_model::HookOrientation;
 pub use seed_table::{SeedGrid, SeedTable};

@@ -11,11 +11,12 @@
 //!    with no bar there, [`click_ui_core::snap_to_recess`] onto a recess's lip (ours), all into
 //!    `odom` through the visual-odometry pose.
 //! 2. **Approach** (sec. III, `cep_controller` + `base_controller` `~/move_to`):
-//!    [`cep_controller_core::approach_goal`] for the target position, the torso lift set, the base
-//!    driven by [`base_controller_core::BaseController`]'s move-to on visual odometry (the floor
+//!    [`cep_controller_core::approach_goal`] for the target position, the arm first to
+//!    [`cep_controller_core::ready_posture`] (the hook clear of the surface at the goal), the
+//!    torso lift set, the base driven by [`base_controller_core::BaseController`]'s move-to on visual odometry (the floor
 //!    camera and the VO core running from the first step).
-//! 3. **Hook** (sec. VIII-C, `cep_controller`): [`cep_controller_core::HookArm`]: the reach to
-//!    the hooking's start, the F/T sensor tared there with the arm at rest (as `cep_controller`
+//! 3. **Hook** (sec. VIII-C, `cep_controller`): [`cep_controller_core::HookArm`]: the reach
+//!    through its waypoint to the hooking's start, the F/T sensor tared there with the arm at rest (as `cep_controller`
 //!    calls `mock_hardware`'s `~/tare_ft`), the move to the surface, the bang-bang slide until
 //!    the handle is felt.
 //! 4. **Pull**: the pull of [`crate::trial`] from there, the base fixed (not commanded) or moving
@@ -31,7 +32,7 @@
 
 use arm_impedance_core::{ImpedanceController, ImpedanceGains};
 use base_controller_core::{planar_pose, BaseController, BaseInputs, BaseStatus, MoveToState, Stamped};
-use cep_controller_core::{approach_goal, HookArm, HookArmParams, HookArmPhase, Inputs};
+use cep_controller_core::{approach_goal, ready_posture, HookArm, HookArmParams, HookArmPhase, Inputs, JointRamp};
 use click_ui_core::{fit_plane_around, pick, snap, Intrinsics, PickParams, RecessParams, SnapParams, Snapped};
 use mock_hardware_core::mechanism::MechanismSpec;
 use mock_hardware_core::perception::{FloorPattern, FrontCameraConfig, TiltLaser, TiltLaserConfig};
@@ -367,6 +368,22 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
         Err(e) => return fail(out, &st, Phase::Approach, e.to_string()),
     };
     st.trial.arm_loop.sim_mut().set_torso_target(goal.torso_m)?;
+    // The arm to its approach posture first (the hook clear of the surface at the goal), as
+    // cep_controller does before base_controller/move_to.
+    let q_now = st.trial.arm_loop.state().position_rad;
+    // Without a posture (no IK solution) the approach drives with the arm as it is.
+    if let Ok(Some(q)) =
+        ready_posture(&st.model, hook, &goal, &handle_odom, &surface_odom, &normal_odom, &cfg.hook_arm, &q_now)
+    {
+        let ramp = JointRamp::new(vec![q_now, q], cfg.hook_arm.reach_joint_speed_rad_per_s, st.trial.arm_loop.time_s());
+        loop {
+            let now = st.run_to_tick()?;
+            st.trial.arm_loop.set_jep_position(ramp.jep(now))?;
+            if now >= ramp.end_s() {
+                break;
+            }
+        }
+    }
     let boundary = workspace_boundary(&st.trial.robot, hook, goal.handle_in_torso_m.z)?;
     let mut base_cfg = match &cfg.trial.base {
         BaseSetup::Moving { controller, .. } => (**controller).clone(),

@@ -3,7 +3,8 @@
 //! robot perceives the handle in the laser cloud, drives up on visual odometry, hooks the handle
 //! and pulls it open with the base moving; one door per hook orientation and a drawer. A too
 //! short approach budget fails in the approach phase with the reason, and nothing after it runs.
-//! On a light door the panel's friction under the finger is not taken for the bar.
+//! On a light door the panel's friction under the finger is not taken for the bar; on a low bar
+//! the arm takes its approach posture before the base drives up, so the hook does not land on it.
 
 use cep_controller_core::HookArmParams;
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig, Phase};
@@ -117,4 +118,33 @@ fn on_a_light_bar_door_the_panels_friction_is_not_taken_for_the_bar() {
     );
     assert!(without.hook_slid_m < 0.08, "the friction read as the bar: slid {}", without.hook_slid_m);
     assert!(!without.success, "{}", without.message);
+}
+
+#[test]
+fn on_a_low_bar_the_arm_takes_its_approach_posture_before_the_base_drives_up() {
+    // tests/data/low_bar_door.urdf: the bar at 0.568 m. At target 4 the lift cannot bring the
+    // handle down to its height in the torso frame, and the arm's start posture holds the hook
+    // tip about 9 cm from the bar there: driven up in it, the hook lay on the bar, stayed 9 cm off
+    // the hooking's start, and a tare there would have read the lost contact as a steady pull.
+    let path = format!("{}/tests/data/low_bar_door.urdf", env!("CARGO_MANIFEST_DIR"));
+    let run = |clearance: f64| {
+        let mut cfg = config(4, 7);
+        cfg.hook_arm.reach_clearance_m = clearance;
+        run_autonomous_trial(load_mechanism(&path).unwrap(), &cfg).unwrap()
+    };
+    let r = run(HookArmParams::default().reach_clearance_m);
+    println!(
+        "low bar door: {} ({}), hook peak {:.1} N, slid {:.1} cm, opened {:.3}",
+        r.success,
+        r.message,
+        r.hook_peak_force_n,
+        r.hook_slid_m * 100.0,
+        r.opening_true
+    );
+    assert_eq!(r.failed, None, "{}", r.message);
+    assert!(r.success && r.opening_true > 60f64.to_radians(), "{} ({})", r.opening_true, r.message);
+    let without = run(0.0);
+    println!("without the approach posture: {:?} ({})", without.failed, without.message);
+    assert_eq!(without.failed, Some(Phase::Hook), "{}", without.message);
+    assert!(without.message.contains("held off by an obstacle"), "{}", without.message);
 }
