@@ -35,8 +35,10 @@ impl NodeParams for Params {
         let d = PickParams::default();
         vec![
             ParamSpec::string("camera_frame", "front_camera_optical_frame", "The front camera's optical frame: camera_info's header.frame_id; registered with the cloud through /tf and /tf_static.").read_only(),
-            ParamSpec::string("pick_method", method_name(d.method), "ray_median (ours, measured better: the point on the ray at the median range of the k_nearest cloud points closest to it) or nearest (the paper: the cloud point closest to the ray)."),
+            ParamSpec::string("pick_method", method_name(d.method), "ray_median (ours, measured better: the point on the ray at the median range of the k_nearest cloud points closest to it on the first surface the ray meets) or nearest (the paper: the cloud point closest to the ray)."),
             ParamSpec::integer("k_nearest", d.k_nearest as i64, "", "ray_median: how many of the cloud points closest to the ray vote.").range(1.0, 1000.0),
+            ParamSpec::double("surface_depth_m", d.surface_depth_m, "m", "ray_median: only the first surface along the ray votes: the candidates within this distance along the ray of the middle of the nearest run of min_surface_points candidates spanning at most this depth (the laser also sees the panel behind a bar along the camera's ray).").range(0.001, 0.5),
+            ParamSpec::integer("min_surface_points", d.min_surface_points as i64, "", "ray_median: the first surface has at least this many candidates within surface_depth_m (none such: all candidates vote).").range(1.0, 1000.0),
             ParamSpec::double("max_ray_distance_m", d.max_ray_distance_m, "m", "A cloud point farther than this from the ray (plus ray_distance_per_m x its range) is not a candidate.").range(0.0, 1.0),
             ParamSpec::double("ray_distance_per_m", d.ray_distance_per_m, "m/m", "The candidates' cone widens by this per metre of range (the cloud's spacing grows with range).").range(0.0, 0.5),
             ParamSpec::double("min_range_m", d.min_range_m, "m", "Cloud points nearer the camera than this are ignored (the robot's own body).").range(0.0, 10.0),
@@ -67,6 +69,8 @@ impl NodeParams for Params {
                 max_range_m,
                 method,
                 k_nearest: v.i64("k_nearest")? as usize,
+                surface_depth_m: v.f64("surface_depth_m")?,
+                min_surface_points: v.i64("min_surface_points")? as usize,
             },
             camera_frame: v.string("camera_frame")?,
             max_cloud_age_s: v.f64("max_cloud_age_s")?,

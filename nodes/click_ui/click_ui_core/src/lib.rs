@@ -26,10 +26,16 @@
 //!      10 mm range noise this point is off the surface by that noise, and at a handle's edge
 //!      it may be a wall point behind it.
 //!    - [`PickMethod::RayMedian`] (ours, the default): the `k_nearest` candidates closest to the
-//!      ray (the points the pixel sees), and the point *on the ray* at the median of their
-//!      along-ray distances: the noise is averaged, an occasional point of the surface behind is
-//!      outvoted, and the answer lies on the ray the user clicked. `tests/click_to_3d.rs` of
-//!      `composition` measures both on the ten mechanisms.
+//!      ray among those on the first surface the ray meets (the points the pixel sees), and the
+//!      point *on the ray* at the median of their along-ray distances: the noise is averaged, an
+//!      occasional point of the surface behind is outvoted, and the answer lies on the ray the
+//!      user clicked. The first surface (ours): the nearest run of `min_surface_points`
+//!      candidates spanning at most `surface_depth_m` along the ray, and the candidates within
+//!      `surface_depth_m` of that run's middle point. The laser sees from elsewhere than the camera: it also sees the panel behind a
+//!      bar along the camera's ray, and with all candidates voting, a click near a bar's edge
+//!      went to the panel 4.5 cm behind it, 6 cm below the bar on a ray from above (generated
+//!      doors, 9-10 cm of handle error). `tests/click_to_3d.rs` of `composition` measures both
+//!      methods on the ten mechanisms.
 
 // Product code: no bare unwrap() (an error carries its context); tests may unwrap.
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
@@ -100,6 +106,13 @@ pub struct PickParams {
     pub method: PickMethod,
     /// [`PickMethod::RayMedian`]: how many of the candidates closest to the ray vote.
     pub k_nearest: usize,
+    /// [`PickMethod::RayMedian`]: the first surface along the ray: a run of candidates spanning
+    /// at most this much, and the candidates within this much of its middle (m). Default 0.03:
+    /// 3 sigma of the mock laser's range noise, less than a bar's 4.5 cm standoff.
+    pub surface_depth_m: f64,
+    /// [`PickMethod::RayMedian`]: ... and has at least this many candidates (fewer anywhere:
+    /// all candidates vote). Default 3: a lone noisy point in front is not a surface.
+    pub min_surface_points: usize,
 }
 
 /// How [`pick`] forms its answer (module docs).
@@ -122,6 +135,8 @@ impl Default for PickParams {
             max_range_m: 5.0,
             method: PickMethod::RayMedian,
             k_nearest: 5,
+            surface_depth_m: 0.03,
+            min_surface_points: 3,
         }
     }
 }
@@ -220,6 +235,17 @@ pub fn pick(
     let (point, perp, support) = match params.method {
         PickMethod::Nearest => (candidates[0].2, candidates[0].1, 1),
         PickMethod::RayMedian => {
+            // The first surface along the ray (module docs): what the camera's pixel sees.
+            let mut along: Vec<f64> = candidates.iter().map(|c| c.0).collect();
+            along.sort_by(f64::total_cmp);
+            let depth = params.surface_depth_m;
+            if let Some(at) = along
+                .windows(params.min_surface_points.max(1))
+                .find(|w| w[w.len() - 1] - w[0] <= depth)
+                .map(|w| w[w.len() / 2])
+            {
+                candidates.retain(|c| (c.0 - at).abs() <= depth);
+            }
             let voters = &candidates[..params.k_nearest.max(1).min(candidates.len())];
             let mut along: Vec<f64> = voters.iter().map(|c| c.0).collect();
             along.sort_by(f64::total_cmp);
@@ -655,6 +681,22 @@ mod tests {
         let (u2, v2) = intrinsics().project(&(cam.inverse() * Point3::new(1.5, -0.2, 1.0))).unwrap();
         let w = pick(u2, v2, &intrinsics(), &cam, &cloud, &PickParams::default()).unwrap();
         assert!((w.point.x - 1.5).abs() < 0.01 && (w.point.y + 0.2).abs() < 0.02, "{:?}", w.point);
+    }
+
+    #[test]
+    fn a_click_at_the_bars_edge_picks_the_first_surface_not_the_wall_the_laser_sees_behind() {
+        // The ray passes 4 mm beside the bar's edge: the wall behind, 4.5 cm further along it,
+        // has the candidates nearest the ray, the bar the nearest surface within the cone.
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let (cloud, bar) = scene(&mut rng);
+        let cam = camera();
+        let (u, v) = intrinsics().project(&(cam.inverse() * (bar + Vector3::new(0.0, 0.012, 0.0)))).unwrap();
+        let first = pick(u, v, &intrinsics(), &cam, &cloud, &PickParams::default()).unwrap();
+        assert!(first.point.x < 1.47 && (first.point - bar).norm() < 0.02, "{:?} vs {bar}", first.point);
+        // All candidates voting (no run of that many): the wall.
+        let all = PickParams { min_surface_points: usize::MAX, ..PickParams::default() };
+        let wall = pick(u, v, &intrinsics(), &cam, &cloud, &all).unwrap();
+        assert!(wall.point.x > 1.48, "{:?}", wall.point);
     }
 
     #[test]
