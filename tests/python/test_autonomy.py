@@ -1,11 +1,12 @@
 """The full OpenMechanism action over DDS, from a click to an opened door (paper sec. II-A, III,
 VIII-C, IX): mock_hardware stands ~1 m in front of a mechanism (`start_back_m`; Right Door 3 and
-Left Door 2 with the hook left, Drawer 1 with the hook up), all seven nodes
+Left Door 2 with the hook left, Drawer 1 with the hook up and at target 4), all seven nodes
 run on simulated time; a pixel on the handle goes through click_ui's `~/pixel_to_point` to a
 point in `base_link`; `open_mechanism` with `start_hooked = false` drives the base up on visual
 odometry (`base_controller/move_to`), lifts the torso, hooks the handle and pulls the door open.
 The feedback runs through the phases approach, hook, pull in order, and the simulation's truth
-shows it open past the paper's criteria (60 deg, 0.30 m). A recessed handle (a vertical slot hooked
+shows it open past the paper's criteria (60 deg, 0.30 m). At target 4 the arm takes its approach
+posture on `arm/jep` before the base drives; at target 2 it keeps its posture. A recessed handle (a vertical slot hooked
 left, urdf/mechanisms/recessed/) is found from its pocket and hooked by its lip. Refusals: a handle in an unknown frame
 (STOP_INVALID_GOAL), no laser cloud for the surface (STOP_APPROACH_FAILED), each with its reason.
 """
@@ -34,14 +35,16 @@ R = OpenMechanism.Result
 # Right Door 1 is not among them: over DDS its hook lost the bar 3.5 s into the pull in 1 of ~13
 # runs from a click (19 deg true, 77 deg estimated; the demo, the DDS evaluation's 4 trials and
 # this test's earlier runs opened it), the failure test_end_to_end.py documents for its pull.
-@pytest.mark.parametrize("mechanism,hook,success_opening", [
-    ("right_door_3", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0)),
-    ("drawer_1", OpenMechanism.Goal.HOOK_UP, 0.30),
-    ("left_door_2", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0)),
-    ("recessed_right_door", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0)),
+# Drawer 1 at target 4 (10 cm closer): there the arm's start posture would press the hook into
+# the front, and the arm first takes its approach posture; at target 2 it keeps its posture.
+@pytest.mark.parametrize("mechanism,hook,success_opening,target", [
+    ("right_door_3", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0), 2),
+    ("drawer_1", OpenMechanism.Goal.HOOK_UP, 0.30, 4),
+    ("left_door_2", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0), 2),
+    ("recessed_right_door", OpenMechanism.Goal.HOOK_LEFT, math.radians(60.0), 2),
 ])
 def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns, spawn, mechanism, hook,
-                                                                       success_opening):
+                                                                       success_opening, target):
     truth, clouds, infos, handle, odom, tf, tf_static, events = [], [], [], [], [], [], [], []
     node.create_subscription(JointState, f"{ns}/ground_truth/mechanism", truth.append, 10)
     node.create_subscription(PointCloud2, f"{ns}/tilt_laser/points", clouds.append, 2)
@@ -65,7 +68,8 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
     for c in [("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"mechanism:={mechanism_param}",
                "-p", "base_mode:=omni", "-p", "start_back_m:=0.45"),
               ("arm_impedance", *common), ("visual_odometry", *common), ("kinematics_estimator", *common),
-              ("cep_controller", *common, *ws, "-p", "coordinate_with_base:=true"), ("click_ui", *common)]:
+              ("cep_controller", *common, *ws, "-p", "coordinate_with_base:=true", "-p", f"approach_target:={target}"),
+              ("click_ui", *common)]:
         procs.append(spawn(*c))
         spin_until(node, lambda: False, 0.3)
 
@@ -116,14 +120,20 @@ def test_from_a_click_the_robot_drives_up_hooks_and_opens_the_mechanism(node, ns
     assert opened > success_opening, f"opened {opened:.3f}: {result.stop_reason}: {result.message}\n{logs()}"
     if hook == OpenMechanism.Goal.HOOK_LEFT:
         assert result.success, f"{result.stop_reason}: {result.message}\n{logs()}"
-    # The arm took its approach posture (the hook clear of the surface at the goal) before the
-    # base drove: a low bar had caught the hook of an arm driven up in its start posture.
+    # At target 4 the arm took its approach posture (the hook clear of the surface at the goal)
+    # before the base drove (a low bar had caught the hook of an arm driven up in its start
+    # posture); at target 2 it kept its posture: no arm/jep before the base moved.
     moving = [i for i, (kind, m) in enumerate(events) if kind == "cmd_vel" and math.hypot(m.linear.x, m.linear.y) > 1e-3]
     assert moving, "no base command"
     ramp = [m for kind, m in events[:moving[0]] if kind == "jep"]
-    assert len(ramp) >= 5 and list(ramp[-1].position) != list(ramp[0].position), (len(ramp), logs())
     cep_log = procs[5].text()
-    for line in ("approach: the arm to its approach posture first", "approach: at the goal", "F/T sensor tared", "hooking: hooked after", "open_mechanism: pulling"):
+    posture_line = "approach: the arm to its approach posture first"
+    if target == 4:
+        assert len(ramp) >= 5 and list(ramp[-1].position) != list(ramp[0].position), (len(ramp), logs())
+        assert posture_line in cep_log, cep_log[-3000:]
+    else:
+        assert not ramp and posture_line not in cep_log, (len(ramp), cep_log[-3000:])
+    for line in ("approach: at the goal", "F/T sensor tared", "hooking: hooked after", "open_mechanism: pulling"):
         assert line in cep_log, f"{line!r} not in the cep_controller log\n{cep_log[-3000:]}"
     if recessed:
         assert "snapped onto a recess's lip" in cep_log, f"no lip snap in the cep_controller log\n{cep_log[-3000:]}"

@@ -11,9 +11,10 @@
 //!    handle gives the surface and its normal; [`click_ui_core::snap_to_handle`] moves a handle
 //!    point that missed the bar onto it, or with no bar there [`click_ui_core::snap_to_recess`]
 //!    onto the lip of a recessed handle (both with `snap_to_handle`).
-//! 3. **Approach**: [`cep_controller_core::approach_goal`] for `approach_target`; first the arm
-//!    to [`cep_controller_core::ready_posture`] on `arm/jep` (a joint-space ramp at 0.5 rad/s:
-//!    the hook 25 cm out from the surface once the base stands at the goal), then the torso lift
+//! 3. **Approach**: [`cep_controller_core::approach_goal`] for `approach_target`; first, when
+//!    the arm's posture would press the hook into the surface at the goal, the arm to
+//!    [`cep_controller_core::ready_posture`] on `arm/jep` (a joint-space ramp at 0.5 rad/s: the
+//!    hook 25 cm out from the surface once the base stands at the goal), then the torso lift
 //!    on `torso/command` (std_msgs/Float64, m), the base by `base_controller/move_to`
 //!    (epc_msgs/action/MoveBase, tolerances `approach_tolerance_xy_m`, `approach_tolerance_yaw_rad`);
 //!    done when the goal succeeded and the measured lift is within 5 mm of its target.
@@ -349,8 +350,9 @@ async fn hook(
 }
 
 /// Step 3's first part: the JEP ramps on `arm/jep` to [`ready_posture`] (the hook clear of the
-/// surface once the base stands at `target`) before the base drives. Without a posture (no IK
-/// solution) the approach drives with the arm as it is, and says so.
+/// surface once the base stands at `target`) before the base drives, when the arm's posture
+/// would press the hook into the surface there. Without a posture (not needed, or no IK
+/// solution: it says so) the approach drives with the arm as it is.
 #[allow(clippy::too_many_arguments)]
 async fn ready(
     ctx: &Ctx,
@@ -380,7 +382,7 @@ async fn ready(
     ctx.logger.info(&format!(
         "approach: the arm to its approach posture first ({:.1} s; the hook {:.2} m further out than the hooking's start at the goal)",
         ramp.duration_s(),
-        arm.reach_clearance_m
+        arm.approach_clearance_m
     ));
     let mut rate = Rate::hz(ctx.clock.clone(), params.rate_hz);
     let clock_timeout = Duration::from_secs_f64(params.clock_timeout_s);

@@ -5,19 +5,15 @@
 //! (STOP_HOOK_FAILED).
 //!
 //! - Reach: the JEP moves linearly in joint space from the measured posture to the IK solution
-//!   of a waypoint `reach_clearance_m` further out from the surface than the start, then to the
-//!   IK solution of the start pose (the hook tip at [`Hooking::cep`]'s start, 10 cm out from the
-//!   surface, with the hook orientation in the torso frame), at most
-//!   `reach_joint_speed_rad_per_s` on any joint. The waypoint is ours: the straight joint path
-//!   from the approach's posture to a start below a low bar (handles at 0.58-0.66 m) came down
-//!   onto the bar, and the compliant hook stayed lying on it, 2 cm from the bar's centre
-//!   (generated doors of both evaluation sets, target 4). Without an IK solution for the waypoint
-//!   the reach goes straight to the start. It then waits until the measured hook tip has been
-//!   within `reach_tolerance_m` of the start for `reach_dwell_s`, or `reach_settle_s` has passed
-//!   with the tip within `reach_blocked_m`; further away than that the hook is held off its
-//!   start by something and the hooking fails (a tare there would zero the contact force and
-//!   the pull would read the lost contact as a steady pull). At rest, so that the F/T
-//!   sensor can be tared for the hooking (a tare while the arm still swings left a 2 N offset
+//!   of the start pose (the hook tip at [`Hooking::cep`]'s start, 10 cm out from the surface,
+//!   with the hook orientation in the torso frame), at most `reach_joint_speed_rad_per_s` on any
+//!   joint, then waits until the measured hook tip has been within `reach_tolerance_m` of the
+//!   start for `reach_dwell_s`, or `reach_settle_s` has passed with the tip within
+//!   `reach_blocked_m` (ours); further away than that the hook is held off its start by
+//!   something and the hooking fails: a tare there zeroes the contact force, and the pull read
+//!   the lost contact as a steady 8 N pull for 120 s (a hook lying on a low bar, generated doors
+//!   of both evaluation sets, target 4; [`ready_posture`] keeps it off the bar now).
+//!   At rest, so that the F/T sensor can be tared for the hooking (a tare while the arm still swings left a 2 N offset
 //!   that read as contact 10 cm in front of a drawer, measured in `composition`'s autonomous
 //!   trials). The released code moves the arm to its hooking
 //!   start in joint space too (`move_arm` to a precomputed posture); the start is 10 cm out from
@@ -55,11 +51,17 @@ pub struct HookArmParams {
     /// ... and has stayed so since the JEP arrived for this long (s), so that the arm is at rest
     /// when the F/T sensor is tared for the hooking. Default 1.0.
     pub reach_dwell_s: f64,
-    /// ... or this long after the JEP arrived in any case (s). Default 3.
+    /// ... or, with the tip then within `reach_blocked_m` of the start, this long after the JEP
+    /// arrived (s). Default 3.
     pub reach_settle_s: f64,
-    /// The reach's waypoint lies this much further out from the surface than the start (m; 0:
-    /// no waypoint). Default 0.15.
-    pub reach_clearance_m: f64,
+    /// [`ready_posture`]'s hook stands this much further out from the surface than the
+    /// hooking's start (m; 0: no approach posture). Default 0.15.
+    pub approach_clearance_m: f64,
+    /// [`ready_posture`] is taken only when the posture the arm is in would hold its hook tip
+    /// more than this far behind the surface once the base stands at the goal (m). Default
+    /// 0.03: the compliant arm yields that much at a few newtons (2-4 N measured on recessed
+    /// doors at targets 1-3, where the start posture's tip ends about at the surface).
+    pub approach_max_press_m: f64,
     /// A reach that ended by `reach_settle_s` with the hook tip further than this from the start
     /// fails the hooking: the hook is held off by an obstacle (m). Default 0.05.
     pub reach_blocked_m: f64,
@@ -80,7 +82,8 @@ impl Default for HookArmParams {
             reach_tolerance_m: 0.02,
             reach_dwell_s: 1.0,
             reach_settle_s: 3.0,
-            reach_clearance_m: 0.15,
+            approach_clearance_m: 0.15,
+            approach_max_press_m: 0.03,
             reach_blocked_m: 0.05,
             max_jep_step_rad: 0.15,
             ik_accept_position_m: 0.003,
@@ -231,18 +234,10 @@ impl HookArm {
             last_time_s: None,
             arrived_since: None,
         };
-        let start = arm.hooking.cep();
-        let via = (p.reach_clearance_m > 0.0)
-            .then(|| arm.solve(inputs, &(start + normal_odom.as_ref() * p.reach_clearance_m), 200, false).ok())
-            .flatten();
-        if let Some(q) = via {
-            arm.jep = q; // seeds the start's IK on the waypoint's branch
-        }
         let to = arm
-            .solve(inputs, &start, 200, false)
+            .solve(inputs, &arm.hooking.cep(), 200, false)
             .map_err(|reason| CepError::InvalidGoal { reason: format!("hooking start out of reach: {reason}") })?;
-        arm.jep = inputs.q_arm;
-        let points = [Some(inputs.q_arm), via, Some(to)].into_iter().flatten().collect();
+        let points = vec![inputs.q_arm, to];
         arm.reach = Some(JointRamp::new(points, p.reach_joint_speed_rad_per_s, inputs.time_s));
         Ok(arm)
     }
@@ -372,13 +367,19 @@ fn solve_hook_pose(
     Ok(std::array::from_fn(|i| q[i]))
 }
 
-/// The arm posture to take before the approach drives: the hook at the reach's waypoint
-/// (`reach_clearance_m` further out than the hooking's start) as it will be once the base
-/// stands at `goal` (ours). The posture the arm starts in put the hook tip 8-10 cm from the bar
-/// of a low handle (0.58-0.66 m) once the base stood at target 4, 10 cm closer than the
-/// others: the base drove the hook onto the bar (generated doors of both evaluation sets). Taken
-/// before the drive, the hook arrives 25 cm out from the surface. `None` with no waypoint
-/// (`reach_clearance_m` 0); an error when an input is not finite or the IK finds no posture.
+/// The arm posture to take before the approach drives (ours): the hook `approach_clearance_m`
+/// further out from the surface than the hooking's start, as it will be once the base stands at
+/// `goal`. Only when needed: `None` when the posture `q_now` would hold the hook tip less than
+/// `approach_max_press_m` behind the surface there (or `approach_clearance_m` is 0). The arm's
+/// start posture holds the hook tip 0.50 m ahead of the torso: 4 cm out from the panel beside a
+/// bar handle at targets 1-3, about at the panel for a recessed handle (no bar standing out),
+/// and 6-10 cm behind it at target 4 (10 cm closer). Driven there, the hook was pressed into
+/// the panel at 40-45 N, and on low bars (0.58-0.66 m, where the lift cannot bring the handle
+/// down to its target height) it came to lie on the bar (generated doors of both evaluation
+/// sets). Taken for every approach, the posture also changed how the arm met recessed slots
+/// afterwards (at targets 1-3, where the old approach touched the panel at 2-4 N), and of about
+/// 340 trials 6 that had succeeded failed (4 slips out of recessed slots): hence only when the
+/// hook would be pressed in. An error when an input is not finite or the IK finds no posture.
 #[allow(clippy::too_many_arguments)]
 pub fn ready_posture(
     model: &RobotModel,
@@ -390,21 +391,27 @@ pub fn ready_posture(
     p: &HookArmParams,
     q_now: &[f64; ARM_DOF],
 ) -> Result<Option<[f64; ARM_DOF]>, CepError> {
-    if p.reach_clearance_m <= 0.0 {
+    if p.approach_clearance_m <= 0.0 {
         return Ok(None);
     }
     if !q_now.iter().all(|v| v.is_finite()) {
         return Err(CepError::NonFiniteInput { what: "q_arm".into() });
     }
     let robot = RobotKinematics::new(model)?;
+    let tip_at_goal = robot.hook_tip_in_odom(&goal.odom_from_base, goal.torso_m, q_now)?;
+    if (tip_at_goal - surface_odom).dot(normal_odom) >= -p.approach_max_press_m {
+        return Ok(None);
+    }
     let ik = IkSolver::new(epc_arm_chain(model)?, IkConfig::default())?;
     let odom_from_torso = robot.odom_from_torso(&goal.odom_from_base, goal.torso_m)?;
     let finger = odom_from_torso.rotation * hook.finger_direction_in_torso();
     let start = Hooking::new(handle_odom, surface_odom, normal_odom, &finger, p.hooking)?.cep();
-    let via = start + normal_odom.as_ref() * p.reach_clearance_m;
-    solve_hook_pose(&ik, hook, p, &odom_from_torso, &via, q_now, 200)
-        .map(Some)
-        .map_err(|reason| CepError::InvalidGoal { reason: format!("the approach's arm posture: {reason}") })
+    let bad = |reason: String| CepError::InvalidGoal { reason: format!("the approach's arm posture: {reason}") };
+    // The start's posture as the reach would solve it from here, then the one out from it:
+    // the reach back in keeps the start's arm configuration (the 7-DOF arm's redundancy).
+    let at_start = solve_hook_pose(&ik, hook, p, &odom_from_torso, &start, q_now, 200).map_err(bad)?;
+    let via = start + normal_odom.as_ref() * p.approach_clearance_m;
+    solve_hook_pose(&ik, hook, p, &odom_from_torso, &via, &at_start, 0).map(Some).map_err(bad)
 }
 
 #[cfg(test)]
@@ -460,41 +467,21 @@ mod tests {
         assert!(out.jep != q, "a new JEP");
     }
 
-    /// A handle 0.56 m ahead of the torso at lift 0.2, the surface facing the robot (normal -x).
-    fn scene(robot: &RobotKinematics) -> (Point3<f64>, Point3<f64>, Unit<Vector3<f64>>) {
+    /// A handle `x` m ahead of the torso at lift 0.2, the surface facing the robot (normal -x).
+    fn scene(robot: &RobotKinematics, x: f64) -> (Point3<f64>, Point3<f64>, Unit<Vector3<f64>>) {
         let odom_from_torso = robot.odom_from_torso(&Isometry3::identity(), 0.2).unwrap();
-        let handle = odom_from_torso * Point3::new(0.56, -0.27, -0.16);
+        let handle = odom_from_torso * Point3::new(x, -0.27, -0.16);
         (handle, handle + Vector3::x() * 0.045, -Vector3::x_axis())
     }
 
     #[test]
-    fn the_reach_passes_a_waypoint_further_out_and_a_start_never_reached_fails_the_hooking() {
+    fn a_hook_held_off_its_start_fails_the_hooking_instead_of_taring_there() {
         let model = RobotModel::epc_robot().unwrap();
         let robot = RobotKinematics::new(&model).unwrap();
-        let (handle, surface, n) = scene(&robot);
-        let q0 = [0.0; ARM_DOF];
-        let tip = |q: &[f64; ARM_DOF]| robot.hook_tip_in_odom(&Isometry3::identity(), 0.2, q).unwrap();
-        for clearance in [0.15, 0.0] {
-            let p = HookArmParams { reach_clearance_m: clearance, ..HookArmParams::default() };
-            let mut arm =
-                HookArm::new(&model, HookOrientation::Up, &handle, &surface, &n, p, &inputs(&model, q0, 0.0)).unwrap();
-            let start = arm.hooking().cep();
-            let via = start + n.as_ref() * 0.15;
-            // The measured posture follows the JEP: its path passes the waypoint (0.25 m out)
-            // with the clearance, and not without it.
-            let (mut t, mut q, mut nearest) = (0.0, q0, f64::MAX);
-            while arm.phase() == HookArmPhase::Reach {
-                t += 0.1;
-                q = arm.tick(&inputs(&model, q, t)).jep;
-                nearest = nearest.min((tip(&q) - via).norm());
-                assert!(t < 30.0, "the reach did not end");
-            }
-            assert_eq!(nearest < 0.005, clearance > 0.0, "clearance {clearance}: {nearest:.3} m from the waypoint");
-            assert!((tip(&q) - start).norm() < 0.003, "ended {:.3} m from the start", (tip(&q) - start).norm());
-            assert_eq!(arm.phase(), HookArmPhase::Hooking(HookPhase::ToSurface));
-        }
+        let (handle, surface, n) = scene(&robot, 0.56);
         // The measured posture never leaves q0 (the hook held off by something): the hooking
-        // fails when reach_settle_s has passed, instead of taring there.
+        // fails when reach_settle_s has passed after the JEP arrived.
+        let q0 = [0.0; ARM_DOF];
         let mut arm = HookArm::new(
             &model,
             HookOrientation::Up,
@@ -516,24 +503,31 @@ mod tests {
     }
 
     #[test]
-    fn the_approach_posture_holds_the_hook_at_the_waypoint_as_seen_from_the_goal() {
+    fn the_approach_posture_is_taken_only_when_the_hook_would_end_at_the_surface() {
         let model = RobotModel::epc_robot().unwrap();
         let robot = RobotKinematics::new(&model).unwrap();
-        let (handle, surface, n) = scene(&robot);
         let odom_from_torso = robot.odom_from_torso(&Isometry3::identity(), 0.2).unwrap();
-        let goal = ApproachGoal {
+        let p = HookArmParams::default();
+        // The mock arm's start posture: its hook tip 0.504 m ahead of the torso.
+        let q0 = [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0];
+        let goal_for = |handle: &Point3<f64>| ApproachGoal {
             odom_from_base: Isometry3::identity(),
             torso_m: 0.2,
             handle_in_torso_m: (odom_from_torso.inverse() * handle).coords,
         };
-        let p = HookArmParams::default();
-        let q0 = [0.35, 0.15, 0.0, 1.3, 0.0, 0.0, 0.0];
+        // The surface 0.605 m ahead (target 2's handle depth): the tip would stand 10 cm out.
+        let (handle, surface, n) = scene(&robot, 0.56);
+        let posture = ready_posture(&model, HookOrientation::Left, &goal_for(&handle), &handle, &surface, &n, &p, &q0);
+        assert_eq!(posture.unwrap(), None);
+        // 0.445 m ahead (target 4's): the tip would be 6 cm behind the surface. The posture
+        // holds it 25 cm out, and a Left hook's start lies 8 cm to the right of the handle.
+        let (handle, surface, n) = scene(&robot, 0.40);
+        let goal = goal_for(&handle);
         let q = ready_posture(&model, HookOrientation::Left, &goal, &handle, &surface, &n, &p, &q0).unwrap().unwrap();
         let tip = robot.hook_tip_in_odom(&goal.odom_from_base, goal.torso_m, &q).unwrap();
-        // 25 cm out from the surface; a Left hook's start lies 8 cm to the right of the handle.
         assert!(((tip - surface).dot(&n) - 0.25).abs() < 0.003, "{tip}");
         assert!(((tip - handle).y + 0.08).abs() < 0.003 && (tip - handle).z.abs() < 0.003, "{tip} vs {handle}");
-        let none = HookArmParams { reach_clearance_m: 0.0, ..p };
+        let none = HookArmParams { approach_clearance_m: 0.0, ..p };
         assert_eq!(
             ready_posture(&model, HookOrientation::Left, &goal, &handle, &surface, &n, &none, &q0).unwrap(),
             None

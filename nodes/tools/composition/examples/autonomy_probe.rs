@@ -1,8 +1,8 @@
 //! One autonomous trial, printed: `cargo run -p composition --example autonomy_probe -- MECH [TARGET] [SEED] [moving|fixed]`.
 //! Environment: TRACE=1 (the hooking, per tick), TRACE_PULL=1 (the pull; TRACE_STEP=N every Nth),
-//! WRENCH_WINDOW_S, FRICTION_RATIO and REACH_CLEARANCE_M override `CepConfig::wrench_window_s`,
-//! `HookingParams::max_friction_ratio` and `HookArmParams::reach_clearance_m` (to compare with
-//! and without them; a clearance of 0 drops both the approach posture and the reach's waypoint).
+//! WRENCH_WINDOW_S, FRICTION_RATIO and APPROACH_CLEARANCE_M override `CepConfig::wrench_window_s`,
+//! `HookingParams::max_friction_ratio` and `HookArmParams::approach_clearance_m` (to compare with
+//! and without them; a clearance of 0: no approach posture).
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig};
 use composition::trial::{BaseSetup, OdometrySource};
 use mock_hardware_core::load_mechanism;
@@ -18,8 +18,8 @@ fn main() -> anyhow::Result<()> {
     if let Some(r) = std::env::var("FRICTION_RATIO").ok().and_then(|v| v.parse().ok()) {
         cfg.hook_arm.hooking.max_friction_ratio = r;
     }
-    if let Some(c) = std::env::var("REACH_CLEARANCE_M").ok().and_then(|v| v.parse().ok()) {
-        cfg.hook_arm.reach_clearance_m = c;
+    if let Some(c) = std::env::var("APPROACH_CLEARANCE_M").ok().and_then(|v| v.parse().ok()) {
+        cfg.hook_arm.approach_clearance_m = c;
     }
     if args.get(3).is_none_or(|s| s == "moving") {
         cfg.trial.base = BaseSetup::moving(OdometrySource::Visual);

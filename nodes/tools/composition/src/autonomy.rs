@@ -12,11 +12,11 @@
 //!    `odom` through the visual-odometry pose.
 //! 2. **Approach** (sec. III, `cep_controller` + `base_controller` `~/move_to`):
 //!    [`cep_controller_core::approach_goal`] for the target position, the arm first to
-//!    [`cep_controller_core::ready_posture`] (the hook clear of the surface at the goal), the
-//!    torso lift set, the base driven by [`base_controller_core::BaseController`]'s move-to on visual odometry (the floor
+//!    [`cep_controller_core::ready_posture`] when its posture would press the hook into the
+//!    surface at the goal, the torso lift set, the base driven by [`base_controller_core::BaseController`]'s move-to on visual odometry (the floor
 //!    camera and the VO core running from the first step).
-//! 3. **Hook** (sec. VIII-C, `cep_controller`): [`cep_controller_core::HookArm`]: the reach
-//!    through its waypoint to the hooking's start, the F/T sensor tared there with the arm at rest (as `cep_controller`
+//! 3. **Hook** (sec. VIII-C, `cep_controller`): [`cep_controller_core::HookArm`]: the reach to
+//!    the hooking's start, the F/T sensor tared there with the arm at rest (as `cep_controller`
 //!    calls `mock_hardware`'s `~/tare_ft`), the move to the surface, the bang-bang slide until
 //!    the handle is felt.
 //! 4. **Pull**: the pull of [`crate::trial`] from there, the base fixed (not commanded) or moving
@@ -368,10 +368,10 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
         Err(e) => return fail(out, &st, Phase::Approach, e.to_string()),
     };
     st.trial.arm_loop.sim_mut().set_torso_target(goal.torso_m)?;
-    // The arm to its approach posture first (the hook clear of the surface at the goal), as
-    // cep_controller does before base_controller/move_to.
+    // The arm to its approach posture first when its posture would press the hook into the
+    // surface at the goal, as cep_controller does before base_controller/move_to.
     let q_now = st.trial.arm_loop.state().position_rad;
-    // Without a posture (no IK solution) the approach drives with the arm as it is.
+    // Without a posture (not needed, or no IK solution) the approach drives with the arm as it is.
     if let Ok(Some(q)) =
         ready_posture(&st.model, hook, &goal, &handle_odom, &surface_odom, &normal_odom, &cfg.hook_arm, &q_now)
     {

@@ -129,10 +129,10 @@ fn on_a_low_bar_the_arm_takes_its_approach_posture_before_the_base_drives_up() {
     let path = format!("{}/tests/data/low_bar_door.urdf", env!("CARGO_MANIFEST_DIR"));
     let run = |clearance: f64| {
         let mut cfg = config(4, 7);
-        cfg.hook_arm.reach_clearance_m = clearance;
+        cfg.hook_arm.approach_clearance_m = clearance;
         run_autonomous_trial(load_mechanism(&path).unwrap(), &cfg).unwrap()
     };
-    let r = run(HookArmParams::default().reach_clearance_m);
+    let r = run(HookArmParams::default().approach_clearance_m);
     println!(
         "low bar door: {} ({}), hook peak {:.1} N, slid {:.1} cm, opened {:.3}",
         r.success,
