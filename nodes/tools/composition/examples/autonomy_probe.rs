@@ -1,8 +1,9 @@
 //! One autonomous trial, printed: `cargo run -p composition --example autonomy_probe -- MECH [TARGET] [SEED] [moving|fixed]`.
 //! Environment: TRACE=1 (the hooking, per tick), TRACE_PULL=1 (the pull; TRACE_STEP=N every Nth),
-//! WRENCH_WINDOW_S, FRICTION_RATIO and APPROACH_CLEARANCE_M override `CepConfig::wrench_window_s`,
-//! `HookingParams::max_friction_ratio` and `HookArmParams::approach_clearance_m` (to compare with
-//! and without them; a clearance of 0: no approach posture).
+//! WRENCH_WINDOW_S, FRICTION_RATIO, APPROACH_CLEARANCE_M and PICK_MIN_SURFACE_POINTS override
+//! `CepConfig::wrench_window_s`, `HookingParams::max_friction_ratio`,
+//! `HookArmParams::approach_clearance_m` and `PickParams::min_surface_points` (to compare with
+//! and without them; a clearance of 0: no approach posture; a huge count: all candidates vote).
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig};
 use composition::trial::{BaseSetup, OdometrySource};
 use mock_hardware_core::load_mechanism;
@@ -17,6 +18,9 @@ fn main() -> anyhow::Result<()> {
     }
     if let Some(r) = std::env::var("FRICTION_RATIO").ok().and_then(|v| v.parse().ok()) {
         cfg.hook_arm.hooking.max_friction_ratio = r;
+    }
+    if let Some(n) = std::env::var("PICK_MIN_SURFACE_POINTS").ok().and_then(|v| v.parse().ok()) {
+        cfg.pick.min_surface_points = n;
     }
     if let Some(c) = std::env::var("APPROACH_CLEARANCE_M").ok().and_then(|v| v.parse().ok()) {
         cfg.hook_arm.approach_clearance_m = c;

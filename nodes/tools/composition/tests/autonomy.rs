@@ -6,7 +6,7 @@
 //! On a light door the panel's friction under the finger is not taken for the bar; on a low bar
 //! the arm takes its approach posture before the base drives up, so the hook does not land on it.
 
-use cep_controller_core::HookArmParams;
+use cep_controller_core::{HookArmParams, HookOrientation};
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig, Phase};
 use composition::trial::{BaseSetup, OdometrySource};
 use mock_hardware_core::load_mechanism;
@@ -40,7 +40,14 @@ fn from_a_click_one_metre_away_the_robot_drives_up_hooks_and_opens_the_mechanism
         assert_eq!(r.failed, None, "{name}: {}", r.message);
         assert!(r.success, "{name}: {}", r.message);
         assert!((0.85..1.2).contains(&r.start_distance_m), "{name}: started {} m away", r.start_distance_m);
-        assert!(r.handle_error_m < 0.02, "{name}: handle {} m off", r.handle_error_m);
+        // The handle estimate: within 2 cm out of the surface and along the finger (where the
+        // hooking starts and slides), within 4 cm along the bar (anywhere on it hooks).
+        let [n, h, v] = r.handle_error_nhv_m;
+        let (along_finger, along_bar) = if r.hook == HookOrientation::Up { (v, h) } else { (h, v) };
+        assert!(
+            n.abs() < 0.02 && along_finger.abs() < 0.02 && along_bar.abs() < 0.04,
+            "{name}: handle {n:.3} {h:.3} {v:.3} m off"
+        );
         assert!(r.normal_error_deg < 8.0, "{name}: normal {} deg off", r.normal_error_deg);
         assert!(r.approach_error_m < 0.05, "{name}: the handle {} m off its target", r.approach_error_m);
         assert!(r.hook_slid_m > 0.02 && r.hook_slid_m < 0.20, "{name}: slid {}", r.hook_slid_m);
@@ -96,6 +103,9 @@ fn on_a_light_bar_door_the_panels_friction_is_not_taken_for_the_bar() {
     let run = |ratio: f64| {
         let mut cfg = config(3, 1773);
         cfg.hook_arm.hooking.max_friction_ratio = ratio;
+        // The pick as when this case was found (all candidates voting): the first-surface pick
+        // starts this hooking 2.5 mm elsewhere, where friction alone did not stop the slide.
+        cfg.pick.min_surface_points = usize::MAX;
         run_autonomous_trial(load_mechanism(&path).unwrap(), &cfg).unwrap()
     };
     let r = run(HookArmParams::default().hooking.max_friction_ratio);
