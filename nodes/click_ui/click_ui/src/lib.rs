@@ -184,12 +184,15 @@ fn spawn_cloud(node: &mut EpcNode<Params>, state: Arc<Mutex<State>>) -> anyhow::
             else {
                 continue;
             };
-            if first {
-                logger.info(&format!("first cloud: {} points in {}", points.points.len(), msg.header.frame_id));
-                first = false;
-            }
+            let n = points.points.len();
             lock(&state).cloud =
                 Some(Cloud { points: points.points, frame: msg.header.frame_id.clone(), stamp_ns: stamp });
+            // Logged once the cloud is stored: a client that waits for this line may pick at once
+            // (logged before, a loaded fresh-machine run's pick 'had no cloud yet').
+            if first {
+                logger.info(&format!("first cloud: {n} points in {}", msg.header.frame_id));
+                first = false;
+            }
         }
     });
     Ok(())
