@@ -254,6 +254,24 @@ async fn drive(
     }
 }
 
+/// The next `rate` tick's time (ns), or the goal's end: cancelled during `phase` (the arm
+/// holds), or a ROS clock that did not reach the tick within `clock_timeout_s` of wall time.
+async fn next_tick(
+    rate: &mut Rate,
+    gctx: &mut GoalContext<OpenMechanismFeedback>,
+    params: &Params,
+    phase: &str,
+) -> Result<i64, Failure> {
+    tokio::select! {
+        t = rate.tick() => Ok(t.now_ns),
+        _ = gctx.cancelled() => fail(OpenMechanismResult::STOP_CANCELED, format!("cancelled during {phase}: the arm holds")),
+        _ = tokio::time::sleep(Duration::from_secs_f64(params.clock_timeout_s)) => fail(
+            OpenMechanismResult::STOP_SENSOR_TIMEOUT,
+            format!("the ROS clock did not reach the next tick within {:.1} s of wall time (/clock stopped?)", params.clock_timeout_s),
+        ),
+    }
+}
+
 /// Tare the F/T sensor (`mock_hardware/tare_ft`).
 async fn tare(ctx: &Ctx, io: &ApproachIo, timeout_s: f64) -> Result<(), Failure> {
     let call = io.tare.async_call_service(TriggerRequest::default());
@@ -294,18 +312,10 @@ async fn hook(
         .map_err(|e| (failed, e.to_string()))?;
     let robot = RobotKinematics::new(&ctx.model).map_err(|e| (OpenMechanismResult::STOP_FAULT, e.to_string()))?;
     let mut rate = Rate::hz(ctx.clock.clone(), params.rate_hz);
-    let clock_timeout = Duration::from_secs_f64(params.clock_timeout_s);
     let t0 = now;
     let mut tared = false;
     loop {
-        let now_ns = tokio::select! {
-            t = rate.tick() => t.now_ns,
-            _ = gctx.cancelled() => return fail(OpenMechanismResult::STOP_CANCELED, "cancelled during the hooking: the arm holds"),
-            _ = tokio::time::sleep(clock_timeout) => return fail(
-                OpenMechanismResult::STOP_SENSOR_TIMEOUT,
-                format!("the ROS clock did not reach the next tick within {:.1} s of wall time (/clock stopped?)", params.clock_timeout_s),
-            ),
-        };
+        let now_ns = next_tick(&mut rate, gctx, params, "the hooking").await?;
         let inputs = lock(&ctx.latest)
             .inputs(now_ns, params.sensor_timeout_s, params.cep.wrench_window_s)
             .map_err(|e| (OpenMechanismResult::STOP_SENSOR_TIMEOUT, format!("hooking: {e}")))?;
@@ -385,16 +395,8 @@ async fn ready(
         arm.approach_clearance_m
     ));
     let mut rate = Rate::hz(ctx.clock.clone(), params.rate_hz);
-    let clock_timeout = Duration::from_secs_f64(params.clock_timeout_s);
     loop {
-        let now_ns = tokio::select! {
-            t = rate.tick() => t.now_ns,
-            _ = gctx.cancelled() => return fail(OpenMechanismResult::STOP_CANCELED, "cancelled during the approach: the arm holds"),
-            _ = tokio::time::sleep(clock_timeout) => return fail(
-                OpenMechanismResult::STOP_SENSOR_TIMEOUT,
-                format!("the ROS clock did not reach the next tick within {:.1} s of wall time (/clock stopped?)", params.clock_timeout_s),
-            ),
-        };
+        let now_ns = next_tick(&mut rate, gctx, params, "the approach").await?;
         let t = now_ns as f64 * 1e-9;
         if let Err(e) = ctx.jep_pub.async_publish(jep_msg(now_ns, &ramp.jep(t))).await {
             ctx.logger.warn_throttled("jep_pub", &format!("cannot publish arm/jep: {e:?}"));
