@@ -388,7 +388,7 @@ async fn ready(
             return Ok(());
         }
     };
-    let ramp = JointRamp::new(vec![q_now, q], arm.reach_joint_speed_rad_per_s, now as f64 * 1e-9);
+    let ramp = JointRamp::new(q_now, q, arm.reach_joint_speed_rad_per_s, now as f64 * 1e-9);
     ctx.logger.info(&format!(
         "approach: the arm to its approach posture first ({:.1} s; the hook {:.2} m further out than the hooking's start at the goal)",
         ramp.duration_s(),

@@ -153,51 +153,41 @@ pub struct HookArm {
     arrived_since: Option<f64>,
 }
 
-/// A JEP path of straight joint-space legs through `points` from `t0_s`, each taking
+/// A JEP path straight in joint space from `from` to `to` from `t0_s`, taking
 /// `max |dq| / joint_speed` (at least 0.5 s): the reach, and the move to [`ready_posture`].
 #[derive(Debug, Clone)]
 pub struct JointRamp {
-    /// The posture at the start, then each leg's end (rad).
-    points: Vec<[f64; ARM_DOF]>,
-    /// Each leg's duration (s).
-    legs_s: Vec<f64>,
+    from: [f64; ARM_DOF],
+    to: [f64; ARM_DOF],
     t0_s: f64,
+    duration_s: f64,
 }
 
 impl JointRamp {
-    /// The ramp through `points` (the first is the posture at `t0_s`) at `joint_speed` (rad/s).
-    pub fn new(points: Vec<[f64; ARM_DOF]>, joint_speed: f64, t0_s: f64) -> Self {
-        let legs_s = points
-            .windows(2)
-            .map(|w| {
-                let largest = w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-                (largest / joint_speed).max(0.5)
-            })
-            .collect();
-        Self { points, legs_s, t0_s }
+    /// The ramp from `from` (the posture at `t0_s`) to `to` at `joint_speed` (rad/s).
+    pub fn new(from: [f64; ARM_DOF], to: [f64; ARM_DOF], joint_speed: f64, t0_s: f64) -> Self {
+        let largest = from.iter().zip(&to).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        Self { from, to, t0_s, duration_s: (largest / joint_speed).max(0.5) }
     }
 
     /// Its duration (s).
     pub fn duration_s(&self) -> f64 {
-        self.legs_s.iter().sum()
+        self.duration_s
     }
 
     /// When it ends (s).
     pub fn end_s(&self) -> f64 {
-        self.t0_s + self.duration_s()
+        self.t0_s + self.duration_s
     }
 
-    /// The JEP at `time_s` (the first posture before `t0_s`, the last after the end).
+    /// The JEP at `time_s` (`from` before `t0_s`, exactly `to` from the end on).
     pub fn jep(&self, time_s: f64) -> [f64; ARM_DOF] {
-        let mut t = time_s - self.t0_s;
-        for (w, &d) in self.points.windows(2).zip(&self.legs_s) {
-            if t < d {
-                let s = (t / d).clamp(0.0, 1.0);
-                return std::array::from_fn(|i| w[0][i] + s * (w[1][i] - w[0][i]));
-            }
-            t -= d;
+        let t = time_s - self.t0_s;
+        if t >= self.duration_s {
+            return self.to;
         }
-        self.points[self.points.len() - 1]
+        let s = (t / self.duration_s).clamp(0.0, 1.0);
+        std::array::from_fn(|i| self.from[i] + s * (self.to[i] - self.from[i]))
     }
 }
 
@@ -237,8 +227,7 @@ impl HookArm {
         let to = arm
             .solve(inputs, &arm.hooking.cep(), 200, false)
             .map_err(|reason| CepError::InvalidGoal { reason: format!("hooking start out of reach: {reason}") })?;
-        let points = vec![inputs.q_arm, to];
-        arm.reach = Some(JointRamp::new(points, p.reach_joint_speed_rad_per_s, inputs.time_s));
+        arm.reach = Some(JointRamp::new(inputs.q_arm, to, p.reach_joint_speed_rad_per_s, inputs.time_s));
         Ok(arm)
     }
 

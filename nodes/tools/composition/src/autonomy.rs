@@ -375,7 +375,7 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
     if let Ok(Some(q)) =
         ready_posture(&st.model, hook, &goal, &handle_odom, &surface_odom, &normal_odom, &cfg.hook_arm, &q_now)
     {
-        let ramp = JointRamp::new(vec![q_now, q], cfg.hook_arm.reach_joint_speed_rad_per_s, st.trial.arm_loop.time_s());
+        let ramp = JointRamp::new(q_now, q, cfg.hook_arm.reach_joint_speed_rad_per_s, st.trial.arm_loop.time_s());
         loop {
             let now = st.run_to_tick()?;
             st.trial.arm_loop.set_jep_position(ramp.jep(now))?;
