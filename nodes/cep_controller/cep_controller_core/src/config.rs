@@ -61,6 +61,16 @@ pub struct CepConfig {
     /// Consecutive ticks without a joint equilibrium point for the new CEP after which the CEP
     /// has left the arm's workspace (STOP_LEFT_WORKSPACE). Default 3 (0.3 s at 10 Hz).
     pub ik_fail_limit: u32,
+    /// Consecutive ticks the CEP may be held where only another IK branch reaches it before the
+    /// pull stops (STOP_IK_FAILED; our addition: the paper stops when the CEP leaves the
+    /// workspace). The hold keeps the compliant arm from jumping branches while the base (eq.
+    /// (12), the standoff and the door clearance) goes on moving, which carries the CEP, fixed
+    /// in w, back to where the arm's current branch reaches it. On Right Door 2 t3 (an Up hook
+    /// slid 19 cm along the bar to its post, so the hook pulls on a 0.74 m circle and the handle
+    /// ends 0.48 m to the torso's right) `ik_fail_limit`'s 3 ticks stopped it at 59 deg; with 20
+    /// the base came 14 cm to the right within 1.2 s and the door opened 101 deg. Within
+    /// `ik_fail_limit` .. 100. Default 20 (2 s, as `frozen_tick_limit`).
+    pub branch_wait_tick_limit: u32,
     /// Non-finite inputs for longer than this (s, on `time_s`) end the pull with
     /// STOP_SENSOR_TIMEOUT. Default 0.5.
     pub sensor_timeout_s: f64,
@@ -184,6 +194,7 @@ impl Default for CepConfig {
             slip_force_n: 1.0,
             slip_duration_s: 1.0,
             ik_fail_limit: 3,
+            branch_wait_tick_limit: 20,
             sensor_timeout_s: 0.5,
             tick_period_s: 0.1,
             wrench_window_s: 0.1,
@@ -289,6 +300,13 @@ impl CepConfig {
         }
         if self.ik_fail_limit == 0 {
             return bad("ik_fail_limit", 0.0, "must be >= 1");
+        }
+        if !(self.ik_fail_limit..=100).contains(&self.branch_wait_tick_limit) {
+            return bad(
+                "branch_wait_tick_limit",
+                self.branch_wait_tick_limit as f64,
+                "must be within ik_fail_limit .. 100",
+            );
         }
         if self.min_estimate_points < 3 {
             return bad(

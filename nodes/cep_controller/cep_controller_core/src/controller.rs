@@ -721,8 +721,8 @@ impl CepController {
     }
 
     /// Step 5 applied: the CEP and JEP move, or the tick holds and counts an IK failure
-    /// (`ik_fail_limit` in a row: [`StopReason::LeftWorkspace`], or [`StopReason::IkFailed`] when
-    /// only another IK branch reaches the CEP).
+    /// (`ik_fail_limit` in a row: [`StopReason::LeftWorkspace`]; `branch_wait_tick_limit` in a
+    /// row while only another IK branch reaches the CEP: [`StopReason::IkFailed`]).
     fn apply_jep(
         &self,
         a: &mut Active,
@@ -756,7 +756,10 @@ impl CepController {
             }
             Err(jump_needed) => {
                 a.ik_failures += 1;
-                if a.ik_failures >= cfg.ik_fail_limit {
+                // Where only another branch reaches the CEP, hold longer: the base moving on
+                // brings it back within the current branch's reach.
+                let limit = if jump_needed { cfg.branch_wait_tick_limit } else { cfg.ik_fail_limit };
+                if a.ik_failures >= limit {
                     let (reason, why) = if jump_needed {
                         let why = format!(
                             "the arm reaches it only on another IK branch (a joint would move > {:.2} rad): stopped rather than jump the compliant arm",

@@ -106,7 +106,9 @@
 //! 4. Goal: the usable estimate's opening >= goal_angle (rotary) or goal_distance (prismatic),
 //!    a goal of 0 meaning none (the pull goes on until another stop) -> [`StopReason::GoalReached`].
 //! 5. Workspace: no acceptable IK solution for the new CEP for `ik_fail_limit` (3) consecutive
-//!    ticks -> [`StopReason::LeftWorkspace`]; on a failing tick the CEP and JEP hold. This is
+//!    ticks -> [`StopReason::LeftWorkspace`]; on a failing tick the CEP and JEP hold. Where a
+//!    solution exists only on another IK branch the hold lasts up to `branch_wait_tick_limit`
+//!    (20) ticks while the base moves on -> [`StopReason::IkFailed`] (our addition). This is
 //!    the paper's "the CEP leaves the workspace" for a fixed base; the planar workspace boundary
 //!    of the base controller (eqs. (9)-(13)) is not part of this crate yet.
 //!

@@ -113,8 +113,8 @@ pub enum StopReason {
     LeftWorkspace,
     /// [`crate::CepController::cancel`].
     Canceled,
-    /// No acceptable JEP for `ik_fail_limit` ticks while the CEP was reachable only on another
-    /// IK branch (a joint would move by more than `max_jep_step_rad`).
+    /// No acceptable JEP for `branch_wait_tick_limit` ticks while the CEP was reachable only on
+    /// another IK branch (a joint would move by more than `max_jep_step_rad`).
     IkFailed,
     /// Non-finite inputs for longer than `sensor_timeout_s` (the node also raises it for a
     /// missing stream).

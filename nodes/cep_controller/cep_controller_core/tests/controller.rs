@@ -510,6 +510,8 @@ fn start_and_config_refuse_bad_values() {
         (CepConfig { step_m: 0.0, ..Default::default() }, "step_m"),
         (CepConfig { radial_gain_slack_m_per_n: f64::NAN, ..Default::default() }, "radial_gain_slack_m_per_n"),
         (CepConfig { ik_fail_limit: 0, ..Default::default() }, "ik_fail_limit"),
+        (CepConfig { branch_wait_tick_limit: 2, ..Default::default() }, "branch_wait_tick_limit"),
+        (CepConfig { branch_wait_tick_limit: 101, ..Default::default() }, "branch_wait_tick_limit"),
         (CepConfig { slip_force_n: 90.0, ..Default::default() }, "slip_force_n"),
         (CepConfig { seed_table_x_m: [0.5, 0.1], ..Default::default() }, "seed_table_x_m"),
     ];
@@ -592,24 +594,32 @@ fn the_hook_yaw_limit_is_relative_to_the_torso() {
 }
 
 #[test]
-fn a_cep_reachable_only_on_another_ik_branch_stops_as_ik_failed() {
+fn a_cep_reachable_only_on_another_ik_branch_holds_then_stops_as_ik_failed() {
     // With a JEP step limit far below what a 1 cm CEP step needs, every solution is "another
-    // branch": the stop must say IK_FAILED, not that the CEP left the workspace.
+    // branch": the CEP and JEP hold for `branch_wait_tick_limit` ticks (not `ik_fail_limit`:
+    // the base may bring the CEP back onto the branch meanwhile), then the stop says IK_FAILED,
+    // not that the CEP left the workspace.
     let rig = Rig::identity();
     let q = rig.start_q(HookOrientation::Up);
     let cfg = CepConfig { max_jep_step_rad: 1e-4, ..CepConfig::default() };
+    let limit = cfg.branch_wait_tick_limit;
+    assert!(limit > cfg.ik_fail_limit, "the default waits longer for the base than for the reach");
     let mut ctl = rig.controller_with(cfg);
     ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
     let ow = ctl.odom_from_w().unwrap();
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
-    for k in 1..=10 {
+    for k in 1..=limit + 5 {
         let o = ctl.tick(&rig.inputs(0.1 * k as f64, &q, w, None)).unwrap();
+        assert_eq!(o.jep, q, "holds the start JEP (tick {k})");
         if let Some(s) = o.stop {
+            assert_eq!(k, limit, "stopped after {k} ticks");
             assert_eq!(s.reason, StopReason::IkFailed, "{}", s.message);
             assert!(s.message.contains("another IK branch"), "{}", s.message);
-            assert_eq!(o.jep, q, "holds the start JEP");
+            assert!(s.message.contains(&format!("for {limit} ticks")), "{}", s.message);
             return;
         }
+        assert_eq!(o.mode, CepMode::Hold, "tick {k}");
+        assert_eq!(o.ik_failures, k);
     }
     panic!("never stopped");
 }
