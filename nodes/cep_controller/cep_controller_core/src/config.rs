@@ -53,6 +53,13 @@ pub struct CepConfig {
     pub force_margin_n: f64,
     /// Hook-tip travel from its start that defines t_mv, eq. (8) (m). Default 0.10.
     pub moved_distance_m: f64,
+    /// Eq. (7) stops the pull when |F| > F_th on this many ticks in a row (our addition; 1 = the
+    /// paper, which stops on the first). On the ticks before, the CEP holds, which stops it
+    /// pressing on as the stop would; |F| > `max_force_n` stops at once. A post catching an Up
+    /// hook that slid along a long bar gives a 0.1 s spike: over DDS, Right Door 2 t3 stopped on
+    /// one at 38 deg (33.4 N against F_th = 31.4 N; |F(t_mv)| = 1.4 N while the bar slid).
+    /// Within 1 .. 10. Default 2.
+    pub force_threshold_ticks: u32,
     /// |F| below this counts as "no contact" for the slip stop (N). Default 1.
     pub slip_force_n: f64,
     /// The hook slipped when |F| < `slip_force_n` for longer than this (s, on `time_s`).
@@ -191,6 +198,7 @@ impl Default for CepConfig {
             max_force_n: 80.0,
             force_margin_n: 30.0,
             moved_distance_m: 0.10,
+            force_threshold_ticks: 2,
             slip_force_n: 1.0,
             slip_duration_s: 1.0,
             ik_fail_limit: 3,
@@ -297,6 +305,9 @@ impl CepConfig {
         }
         if self.slip_force_n >= self.max_force_n {
             return bad("slip_force_n", self.slip_force_n, "must be below max_force_n");
+        }
+        if !(1..=10).contains(&self.force_threshold_ticks) {
+            return bad("force_threshold_ticks", self.force_threshold_ticks as f64, "must be within 1 .. 10");
         }
         if self.ik_fail_limit == 0 {
             return bad("ik_fail_limit", 0.0, "must be >= 1");

@@ -437,6 +437,10 @@ impl CepController {
             Self::stop_with(a, reason, message, t);
             return Self::hold(a, out);
         }
+        if a.stops.holding() {
+            // |F| > F_th on fewer than `force_threshold_ticks` ticks: hold, as the stop would.
+            return Self::hold(a, out);
+        }
         if let Some(message) = self.opened_past_limit(a, &m) {
             Self::stop_with(a, StopReason::GoalReached, message, t);
             return Self::hold(a, out);

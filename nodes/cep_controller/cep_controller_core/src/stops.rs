@@ -3,7 +3,11 @@
 //!
 //! - (7)(8): |F| > F_th, where F_th = `max_force_n` until t_mv, the first tick the measured hook
 //!   tip is `moved_distance_m` (10 cm) from its start, and min(|F(t_mv)| + `force_margin_n`,
-//!   `max_force_n`) after it -> [`StopReason::ForceThreshold`];
+//!   `max_force_n`) after it -> [`StopReason::ForceThreshold`] on `force_threshold_ticks` (2)
+//!   ticks in a row; on the ticks before, the CEP holds ([`StopMonitor::over_threshold_ticks`]).
+//!   Our addition (the paper stops on the first tick): a 0.1 s spike when a sliding bar's post
+//!   catches the hook is not a blocked mechanism. Holding stops the CEP pressing on, as the stop
+//!   would; a force that persists stops on the next tick; above `max_force_n` it stops at once;
 //! - |F| < `slip_force_n` (1 N) continuously for more than `slip_duration_s` (1 s) -> the hook
 //!   slipped off, [`StopReason::HookSlipped`]; judged on the mean wrench of the tick's samples
 //!   (`Inputs::wrench_mean_ft`, `CepConfig::wrench_window_s`), the question being whether the
@@ -24,6 +28,9 @@ pub struct StopMonitor {
     pub force_at_t_mv_n: Option<f64>,
     /// Time (s) since which |F| has stayed below `slip_force_n`.
     pub low_force_since_s: Option<f64>,
+    /// Consecutive ticks with |F| > F_th so far (0 after a tick at or below it); while it is
+    /// above 0 and below `force_threshold_ticks`, the controller holds the CEP.
+    pub over_threshold_ticks: u32,
 }
 
 impl StopMonitor {
@@ -34,6 +41,11 @@ impl StopMonitor {
             self.force_at_t_mv_n = Some(force_magnitude_n);
         }
         force_threshold_n(self.force_at_t_mv_n, cfg)
+    }
+
+    /// The CEP holds this tick: |F| is above F_th, but not yet for `force_threshold_ticks`.
+    pub fn holding(&self) -> bool {
+        self.over_threshold_ticks > 0
     }
 
     /// The first force or goal stop that holds at time `time_s` (s) for |F| =
@@ -52,14 +64,23 @@ impl StopMonitor {
         cfg: &CepConfig,
     ) -> Option<(StopReason, String)> {
         if force_magnitude_n > threshold_n {
-            let after = match self.force_at_t_mv_n {
-                Some(f) => format!("after t_mv (|F(t_mv)| = {f:.1} N)"),
-                None => "before t_mv".to_string(),
-            };
-            return Some((
-                StopReason::ForceThreshold,
-                format!("|F| = {force_magnitude_n:.1} N > F_th = {threshold_n:.1} N ({after})"),
-            ));
+            self.over_threshold_ticks += 1;
+            let n = self.over_threshold_ticks;
+            if n >= cfg.force_threshold_ticks || force_magnitude_n > cfg.max_force_n {
+                let after = match self.force_at_t_mv_n {
+                    Some(f) => format!("after t_mv (|F(t_mv)| = {f:.1} N)"),
+                    None => "before t_mv".to_string(),
+                };
+                let ticks = if n > 1 { format!(", {n} ticks in a row") } else { String::new() };
+                return Some((
+                    StopReason::ForceThreshold,
+                    format!("|F| = {force_magnitude_n:.1} N > F_th = {threshold_n:.1} N ({after}{ticks})"),
+                ));
+            }
+            // Holding: the next tick decides (the slip timer and the goal wait for it).
+            return None;
+        } else {
+            self.over_threshold_ticks = 0;
         }
         if contact_force_n < cfg.slip_force_n {
             let since = *self.low_force_since_s.get_or_insert(time_s);
@@ -115,10 +136,42 @@ mod tests {
     #[test]
     fn a_force_above_the_threshold_stops_first_and_says_when_it_was_latched() {
         let cfg = CepConfig::default();
+        assert_eq!(cfg.force_threshold_ticks, 2);
         let mut m = StopMonitor { force_at_t_mv_n: Some(12.0), ..Default::default() };
-        let (reason, text) = m.check(1.0, 50.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).unwrap();
+        // The first tick above F_th holds (no stop, not even the goal that is reached).
+        assert!(m.check(1.0, 50.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).is_none());
+        assert!(m.holding());
+        let (reason, text) = m.check(1.1, 50.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).unwrap();
         assert_eq!(reason, StopReason::ForceThreshold);
-        assert!(text.contains("after t_mv (|F(t_mv)| = 12.0 N)"), "{text}");
+        assert!(text.contains("after t_mv (|F(t_mv)| = 12.0 N), 2 ticks in a row)"), "{text}");
+        // With 1 tick (the paper's rule) the first stops.
+        let paper = CepConfig { force_threshold_ticks: 1, ..CepConfig::default() };
+        let mut m = StopMonitor { force_at_t_mv_n: Some(12.0), ..Default::default() };
+        let (reason, text) = m.check(1.0, 50.0, 50.0, 42.0, None, &goal(1.0, 0.0), &paper).unwrap();
+        assert_eq!(
+            (reason, text.as_str()),
+            (StopReason::ForceThreshold, "|F| = 50.0 N > F_th = 42.0 N (after t_mv (|F(t_mv)| = 12.0 N))")
+        );
+    }
+
+    #[test]
+    fn a_one_tick_spike_over_the_threshold_holds_once_and_the_pull_goes_on() {
+        let cfg = CepConfig::default();
+        let g = goal(0.0, 0.0);
+        let mut m = StopMonitor { force_at_t_mv_n: Some(2.0), ..Default::default() };
+        assert!(m.check(1.0, 10.0, 10.0, 32.0, None, &g, &cfg).is_none());
+        assert!(!m.holding());
+        assert!(m.check(1.1, 33.4, 33.4, 32.0, None, &g, &cfg).is_none(), "the spike holds");
+        assert!(m.holding());
+        assert!(m.check(1.2, 12.0, 12.0, 32.0, None, &g, &cfg).is_none(), "gone: the pull goes on");
+        assert!(!m.holding());
+        // A new spike counts from 1 again.
+        assert!(m.check(1.3, 40.0, 40.0, 32.0, None, &g, &cfg).is_none());
+        assert!(m.check(1.4, 40.0, 40.0, 32.0, None, &g, &cfg).is_some(), "persists: stop");
+        // Above max_force_n the first tick stops.
+        let mut m = StopMonitor { force_at_t_mv_n: Some(2.0), ..Default::default() };
+        let (reason, _) = m.check(1.0, 81.0, 81.0, 32.0, None, &g, &cfg).unwrap();
+        assert_eq!(reason, StopReason::ForceThreshold);
     }
 
     #[test]

@@ -184,8 +184,9 @@ fn force_threshold_latches_at_t_mv() {
     let q0 = rig.start_q(HookOrientation::Up);
     let (mut ctl, ow) = rig.started(&q0, HookOrientation::Up);
     // A stiff arm: the measured posture is the previous JEP, so the hook follows the CEP.
-    // |F| = 20 N, except 55 N at tick 3 (below 80 N: no stop before t_mv) and 55 N on the tick
-    // after t_mv (above the latched 20 + 30 = 50 N: stop).
+    // |F| = 20 N, except 55 N at tick 3 (below 80 N: no stop before t_mv) and 55 N from the
+    // tick after t_mv on (above the latched 20 + 30 = 50 N: that tick holds, the next stops,
+    // `force_threshold_ticks` = 2).
     let mut q = q0;
     let mut t_mv = None;
     for k in 1..=30 {
@@ -195,9 +196,15 @@ fn force_threshold_latches_at_t_mv() {
         let moved = (out.hook_tip_w - Point3::origin()).norm();
         if let Some(stop) = out.stop {
             assert_eq!(stop.reason, StopReason::ForceThreshold, "{}", stop.message);
-            assert_eq!(t_mv.map(|m| m + 1), Some(k), "must stop on the tick after t_mv, stopped at {k}");
+            assert_eq!(t_mv.map(|m| m + 2), Some(k), "must stop two ticks after t_mv, stopped at {k}");
             assert!((out.force_threshold_n - 50.0).abs() < 1e-6);
+            assert_eq!(out.jep, q, "the held JEP");
             return;
+        }
+        if t_mv.is_some_and(|m| k == m + 1) {
+            assert_eq!(out.mode, CepMode::Hold, "the first tick above F_th holds");
+            assert_eq!(out.jep, q);
+            continue;
         }
         if moved >= 0.10 {
             assert!(t_mv.is_none(), "tick {k}: t_mv {t_mv:?} but no stop at 55 N");
@@ -510,6 +517,7 @@ fn start_and_config_refuse_bad_values() {
         (CepConfig { step_m: 0.0, ..Default::default() }, "step_m"),
         (CepConfig { radial_gain_slack_m_per_n: f64::NAN, ..Default::default() }, "radial_gain_slack_m_per_n"),
         (CepConfig { ik_fail_limit: 0, ..Default::default() }, "ik_fail_limit"),
+        (CepConfig { force_threshold_ticks: 0, ..Default::default() }, "force_threshold_ticks"),
         (CepConfig { branch_wait_tick_limit: 2, ..Default::default() }, "branch_wait_tick_limit"),
         (CepConfig { branch_wait_tick_limit: 101, ..Default::default() }, "branch_wait_tick_limit"),
         (CepConfig { slip_force_n: 90.0, ..Default::default() }, "slip_force_n"),
