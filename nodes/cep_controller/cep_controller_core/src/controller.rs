@@ -777,6 +777,12 @@ impl CepController {
                     let message =
                         format!("no JEP for the CEP ({:.3}, {:.3}, {:.3}) m in w for {n} ticks: {why}", p.x, p.y, p.z);
                     Self::stop_with(a, reason, message, out.time_s);
+                } else if jump_needed {
+                    // Waiting for the base: hold the CEP in w, not the JEP, where the arm's
+                    // branch still reaches it (the base moves the torso under the held CEP).
+                    if let Ok(q) = self.solve(a, &m.torso_from_w, &a.cep_w, a.yaw_rad, false) {
+                        a.jep = q;
+                    }
                 }
                 Self::hold(a, out)
             }
