@@ -632,6 +632,38 @@ fn a_cep_reachable_only_on_another_ik_branch_holds_then_stops_as_ik_failed() {
     panic!("never stopped");
 }
 
+#[test]
+fn waiting_on_an_ik_branch_holds_the_cep_in_w_while_the_base_moves() {
+    // A JEP step limit (1e-3 rad) below what the pull's 1 cm CEP step needs (~0.02 rad) but above
+    // what a 0.2 mm shift of the base needs: the new CEP is a branch jump, the held CEP is not.
+    let mut rig = Rig::identity();
+    let q = rig.start_q(HookOrientation::Up);
+    let cfg = CepConfig { max_jep_step_rad: 1e-3, ..CepConfig::default() };
+    let mut ctl = rig.controller_with(cfg);
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
+    let ow = ctl.odom_from_w().unwrap();
+    let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
+    let first = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
+    assert_eq!((first.mode, first.ik_failures, first.jep), (CepMode::Hold, 1, q), "the new CEP needs a jump");
+    let held_odom = rig.odom_from_hook(&q).translation.vector;
+    let mut jep = q;
+    for k in 2..=5 {
+        // The base backs away 0.2 mm per tick: the hook tip must stay where it was in odom.
+        rig.odom_from_base = Isometry3::translation(-0.0002 * (k - 1) as f64, 0.0, 0.0);
+        let o = ctl.tick(&rig.inputs(0.1 * k as f64, &jep, w, None)).unwrap();
+        assert_eq!((o.mode, o.ik_failures), (CepMode::Hold, k), "tick {k}");
+        assert!(o.stop.is_none());
+        let tip = rig.odom_from_hook(&o.jep).translation.vector;
+        assert!(
+            (tip - held_odom).norm() < 2e-5,
+            "tick {k}: the JEP's hook tip {:.2e} m off the held CEP",
+            (tip - held_odom).norm()
+        );
+        assert_ne!(o.jep, jep, "tick {k}: re-solved for the moved torso");
+        jep = o.jep;
+    }
+}
+
 /// Hook Up on a horizontal bar (our extension, `CepConfig::lift_force_target_n`): the CEP rises
 /// by `lift_gain_m_per_n` x (target - the upward force on the bar) per tick, up to `max_lift_m`
 /// and never below the start height; a Left hook stays at the start height. Without the lift an
