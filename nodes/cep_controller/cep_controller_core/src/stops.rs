@@ -79,9 +79,8 @@ impl StopMonitor {
             }
             // Holding: the next tick decides (the slip timer and the goal wait for it).
             return None;
-        } else {
-            self.over_threshold_ticks = 0;
         }
+        self.over_threshold_ticks = 0;
         if contact_force_n < cfg.slip_force_n {
             let since = *self.low_force_since_s.get_or_insert(time_s);
             if time_s - since > cfg.slip_duration_s {
