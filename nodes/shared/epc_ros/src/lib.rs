@@ -11,6 +11,8 @@
 //! - [`reply`]: service and action replies held until the requester's reply reader is known.
 //! - [`clock`]: ROS time: wall time, or `/clock` (rosgraph_msgs/Clock) when `use_sim_time`;
 //!   rate loops on that clock.
+//! - [`estop`]: the e-stop latch of the actuator-commanding nodes (`e_stop`, `e_stop/reset`,
+//!   `~/e_stop`).
 //! - [`guard`]: input guards (non-finite fields found by walking any message; ranges) and
 //!   rate-limited reporting.
 //! - [`log`]: logging to stderr and `/rosout`, with rate-limited warnings.
@@ -26,6 +28,7 @@
 pub mod action;
 pub mod args;
 pub mod clock;
+pub mod estop;
 pub mod guard;
 pub mod log;
 pub mod names;
