@@ -10,8 +10,11 @@
 # cached in $EPC_CACHE_DIR (default out/cache), shared by base_controller and cep_controller.
 # click_ui (the click-to-3D interface: ~/pixel_to_point, clicked_point) runs beside them on
 # mock_hardware's front camera and tilting laser.
-#   usage: [EPC_BASE=moving|fixed] [EPC_NAMESPACE=/robot1] [EPC_HOST_NETWORK=1] \
+#   usage: [EPC_BASE=moving|fixed] [EPC_NAMESPACE=/robot1] [EPC_HOST_NETWORK=1] [EPC_RESPAWN=1] \
 #          launch_scripts/start_all.sh [MECHANISM] [-- EXTRA ROS ARGS FOR EVERY NODE]
+# A node that exits leaves the others running; EPC_RESPAWN=1 starts it again (after
+# EPC_RESPAWN_DELAY_S, default 1 s) with the same arguments, so it rejoins with its parameters
+# (e.g. `-- --params-file my_params.yaml`).
 # MECHANISM: a name in urdf/mechanisms (default right_door_1) or a URDF path.
 # EPC_PERCEPTION=off: no tilting laser, no front camera and no click_ui (a pull that starts
 # hooked needs none of them; the lock step runs ~15 % faster without).
@@ -52,10 +55,12 @@ esac
 for b in "${nodes[@]}"; do
   [ -x "$bin/$b" ] || { echo "$bin/$b is not built: cargo build" >&2; exit 1; }
 done
-pids=()
+declare -A pid=() runs=()
+pids() { local n; for n in "${!pid[@]}"; do echo "${pid[$n]}"; done; }
 stop() {
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
-  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+  local p
+  for p in $(pids); do kill -TERM "$p" 2>/dev/null || true; done
+  for p in $(pids); do wait "$p" 2>/dev/null || true; done
 }
 trap stop EXIT
 trap 'exit 0' INT TERM
@@ -64,49 +69,86 @@ if [ -n "${EPC_NAMESPACE:-}" ]; then
   case "$EPC_NAMESPACE" in /*) ;; *) echo "EPC_NAMESPACE=$EPC_NAMESPACE: must start with /" >&2; exit 2 ;; esac
   ns_args=(-r "__ns:=$EPC_NAMESPACE")
 fi
+respawn="${EPC_RESPAWN:-0}"
+case "$respawn" in 0|1) ;; *) echo "EPC_RESPAWN=$respawn: expected 0 or 1" >&2; exit 2 ;; esac
+respawn_delay="${EPC_RESPAWN_DELAY_S:-1}"
 sim=(--ros-args -p use_sim_time:=true "${ns_args[@]}" "$@")
 ws=(-p "workspace_cache_dir:=$cache")
+back=()
+[ -n "${EPC_START_BACK_M:-}" ] && back=(-p "start_back_m:=$EPC_START_BACK_M")
+target=()
+[ -n "${EPC_APPROACH_TARGET:-}" ] && target=(-p "approach_target:=$EPC_APPROACH_TARGET")
+# Starts node $1 in the background with its command line (the same at every respawn), its output
+# to $logs/$1.log (appended to at a respawn).
+launch() {
+  local name=$1 redirect=">"
+  shift
+  [ -n "${runs[$name]:-}" ] && { redirect=">>"; echo "--- respawn ${runs[$name]} at $(date -u +%H:%M:%S) ---" >>"$logs/$name.log"; }
+  local args
+  case "$name" in
+    base_controller) args=("${sim[@]}" "${ws[@]}" -r "odom:=$odom") ;;
+    mock_hardware) args=(--ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${back[@]}" "${ns_args[@]}" "$@") ;;
+    kinematics_estimator) args=("${sim[@]}" -r "odom:=$odom") ;;
+    cep_controller) args=("${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" "${target[@]}") ;;
+    *) args=("${sim[@]}") ;;
+  esac
+  if [ "$redirect" = ">" ]; then "$bin/$name" "${args[@]}" >"$logs/$name.log" 2>&1 &
+  else "$bin/$name" "${args[@]}" >>"$logs/$name.log" 2>&1 &
+  fi
+  pid[$name]=$!
+  runs[$name]=$(( ${runs[$name]:-0} + 1 ))
+}
 # Each node once the previous one is up: started together, a node was sometimes never listed by
 # rclpy / `ros2 node list` (Fast DDS missed some of its endpoints for good; docs/node_layer.md,
 # "Discovery between rclpy and our nodes").
-wait_ready() {  # NAME PID [TIMEOUT_S]
-  for _ in $(seq 1 $(( ${3:-30} * 10 ))); do
+wait_ready() {  # NAME [TIMEOUT_S]
+  for _ in $(seq 1 $(( ${2:-30} * 10 ))); do
     grep -q "ready:" "$logs/$1.log" 2>/dev/null && return 0
-    kill -0 "$2" 2>/dev/null || { echo "$1 exited: $logs/$1.log" >&2; exit 1; }
+    kill -0 "${pid[$1]}" 2>/dev/null || { echo "$1 exited: $logs/$1.log" >&2; exit 1; }
     sleep 0.1
   done
-  echo "$1 not ready after ${3:-30} s: $logs/$1.log" >&2
+  echo "$1 not ready after ${2:-30} s: $logs/$1.log" >&2
   exit 1
 }
 if [ "$base" = moving ]; then
   # First, so that the workspace map is computed once (about 15 s cold) and cep_controller loads
   # it from the cache.
-  "$bin/base_controller" "${sim[@]}" "${ws[@]}" -r "odom:=$odom" >"$logs/base_controller.log" 2>&1 & pids+=($!)
-  wait_ready base_controller $! 120
+  launch base_controller "$@"; wait_ready base_controller 120
 fi
-back=()
-[ -n "${EPC_START_BACK_M:-}" ] && back=(-p "start_back_m:=$EPC_START_BACK_M")
-"$bin/mock_hardware" --ros-args -p "mechanism:=$mechanism" -p "base_mode:=$mode" "${perception[@]}" "${back[@]}" "${ns_args[@]}" "$@" >"$logs/mock_hardware.log" 2>&1 & pids+=($!)
-wait_ready mock_hardware $!
-"$bin/arm_impedance" "${sim[@]}" >"$logs/arm_impedance.log" 2>&1 & pids+=($!)
-wait_ready arm_impedance $!
+launch mock_hardware "$@"; wait_ready mock_hardware
+launch arm_impedance "$@"; wait_ready arm_impedance
 if [ "$base" = moving ]; then
-  "$bin/visual_odometry" "${sim[@]}" >"$logs/visual_odometry.log" 2>&1 & pids+=($!)
-  wait_ready visual_odometry $!
+  launch visual_odometry "$@"; wait_ready visual_odometry
 fi
-"$bin/kinematics_estimator" "${sim[@]}" -r "odom:=$odom" >"$logs/kinematics_estimator.log" 2>&1 & pids+=($!)
-wait_ready kinematics_estimator $!
-target=()
-[ -n "${EPC_APPROACH_TARGET:-}" ] && target=(-p "approach_target:=$EPC_APPROACH_TARGET")
-"$bin/cep_controller" "${sim[@]}" "${ws[@]}" -p "coordinate_with_base:=$coordinate" -r "odom:=$odom" "${target[@]}" \
-  >"$logs/cep_controller.log" 2>&1 & pids+=($!)
-wait_ready cep_controller $!
+launch kinematics_estimator "$@"; wait_ready kinematics_estimator
+launch cep_controller "$@"; wait_ready cep_controller
 if [ "${EPC_PERCEPTION:-on}" = on ]; then
-  "$bin/click_ui" "${sim[@]}" >"$logs/click_ui.log" 2>&1 & pids+=($!)
+  launch click_ui "$@"
 fi
 where="private network namespace"
 [ "${EPC_HOST_NETWORK:-}" = "1" ] && where="host network"
-echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom, namespace ${EPC_NAMESPACE:-/}, $where): PIDs ${pids[*]}; logs in $logs; perception ${EPC_PERCEPTION:-on}"
-wait -n "${pids[@]}" || true
-echo "a node exited; stopping the others" >&2
+order=()
+for n in "${nodes[@]}"; do order+=("${pid[$n]}"); done
+echo "started ${nodes[*]} ($mechanism, base $base, odom from $odom, namespace ${EPC_NAMESPACE:-/}, $where): PIDs ${order[*]}; logs in $logs; perception ${EPC_PERCEPTION:-on}; respawn $respawn"
+# A node that exits leaves the others running (their safe states: docs/reliability.md); with
+# EPC_RESPAWN=1 it is started again after EPC_RESPAWN_DELAY_S with the same arguments (its
+# parameters from the command line and any --params-file), and rejoins.
+while [ "${#pid[@]}" -gt 0 ]; do
+  dead=""; rc=0
+  wait -n -p dead $(pids) 2>/dev/null || rc=$?
+  [ -n "$dead" ] || continue
+  for n in "${!pid[@]}"; do
+    [ "${pid[$n]}" = "$dead" ] || continue
+    unset "pid[$n]"
+    if [ "$respawn" = 1 ]; then
+      echo "$n (PID $dead) exited with status $rc; respawning in $respawn_delay s" >&2
+      sleep "$respawn_delay"
+      launch "$n" "$@"
+      echo "$n respawned: PID ${pid[$n]} (start ${runs[$n]})" >&2
+    else
+      echo "$n (PID $dead) exited with status $rc; the other nodes go on (EPC_RESPAWN=1 restarts it)" >&2
+    fi
+  done
+done
+echo "every node has exited" >&2
 exit 1
