@@ -2,6 +2,7 @@
 arm_impedance, driven and observed from rclpy."""
 import math
 import re
+import signal
 import time
 
 import numpy as np
@@ -241,6 +242,32 @@ def test_realtime_mode_is_paced_by_the_wall_clock(node, spawn, ns):
     spin_until(node, lambda: False, 2.0)
     rate = (stamp_s(truth[-1]) - s0) / (time.monotonic() - w0)
     assert 0.7 <= rate <= 1.1, rate
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_when_arm_commands_stop_the_arm_holds_and_the_clock_goes_on(node, spawn, ns, mode):
+    """arm_impedance killed (SIGKILL): after command_lost_s (0.05 s of wall time) mock_hardware
+    holds the arm (MODE_HOLD), in lock step at real-time pace so that /clock goes on; a new
+    arm_impedance's commands end the hold."""
+    hw = spawn("mock_hardware", "--ros-args", "-r", f"__ns:={ns}", "-p", f"mode:={mode}")
+    imp = spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true")
+    truth = []
+    node.create_subscription(JointState, f"{ns}/ground_truth/joint_states", truth.append, 100)
+    assert spin_until(node, lambda: len(truth) > 5 and "Kp" in imp.text(), 20)
+    spin_until(node, lambda: False, 1.0)
+    imp.stop(signal.SIGKILL)
+    assert spin_until(node, lambda: "the arm holds (MODE_HOLD)" in hw.text(), 10), hw.text()[-2000:]
+    assert ("stepping at real-time pace" in hw.text()) == (mode == "lockstep"), hw.text()[-2000:]
+    # The clock goes on at about real time, and the arm stays where it was.
+    spin_until(node, lambda: False, 0.5)
+    w0, s0, q0 = time.monotonic(), stamp_s(truth[-1]), list(truth[-1].position[:7])
+    spin_until(node, lambda: False, 2.0)
+    rate = (stamp_s(truth[-1]) - s0) / (time.monotonic() - w0)
+    assert 0.5 <= rate <= 1.1, rate
+    moved = max(abs(a - b) for a, b in zip(q0, truth[-1].position[:7]))
+    assert moved < math.radians(0.5), math.degrees(moved)
+    spawn("arm_impedance", "--ros-args", "-r", f"__ns:={ns}", "-p", "use_sim_time:=true")
+    assert spin_until(node, lambda: "arm/command resumed after" in hw.text(), 20), hw.text()[-2000:]
 
 
 def test_a_non_finite_arm_command_is_reported_and_held(node, spawn, ns):

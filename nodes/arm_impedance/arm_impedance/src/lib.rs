@@ -8,7 +8,8 @@
 //! Safe states: before the first JEP the arm holds its first measured position with gravity
 //! compensation; a non-finite state is answered with MODE_HOLD; a refused JEP keeps the
 //! previous one; no state for `state_timeout_s` (steady clock): the node says so and sends
-//! nothing (the hardware holds) until states resume.
+//! nothing (the hardware holds) until states resume. The e-stop (`e_stop`, `epc_ros::estop`):
+//! every state is answered with MODE_HOLD until a reset.
 
 // Product code: no bare unwrap() (an error carries its context); tests may unwrap.
 #![cfg_attr(not(test), warn(clippy::unwrap_used))]
@@ -20,14 +21,18 @@ use std::time::{Duration, Instant};
 
 use arm_impedance_core::ImpedanceController;
 use epc_msgs::epc_msgs::msg::{ArmCommand, ArmState, JointEquilibriumPoint};
+use epc_ros::estop::EStop;
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
-use epc_ros::{lock, qos, EpcNode};
+use epc_ros::{lock, qos, EpcNode, Rate};
 use futures::StreamExt;
-use msg_conversions::{arm_command_msg, ArmStateSample, JepRequest};
+use msg_conversions::{arm_command_msg, jep_msg, ArmStateSample, JepRequest};
 use robot_model::frames::ARM_JOINTS;
 
 pub use params::Params;
+
+/// Rate of `arm_impedance/applied_jep` (Hz, node clock).
+pub const APPLIED_JEP_RATE_HZ: f64 = 10.0;
 
 /// What the state and JEP tasks share.
 struct Shared {
@@ -40,6 +45,8 @@ struct Shared {
     last_state: Option<Instant>,
     /// Rejections of `arm/jep`, by the message rule or the controller's policy.
     jep_guard: InputGuard,
+    /// The e-stop latch: while engaged every state is answered with MODE_HOLD.
+    estop: EStop,
 }
 
 fn keep_previous(logger: &Logger) -> impl FnOnce(&str) + '_ {
@@ -48,6 +55,10 @@ fn keep_previous(logger: &Logger) -> impl FnOnce(&str) + '_ {
 
 /// Hands `jep` to the controller (the core's policy decides), reporting clamps and refusals.
 fn apply_jep(s: &mut Shared, jep: JepRequest, logger: &Logger) {
+    if let Some(why) = s.estop.engaged() {
+        logger.warn_throttled("jep_estop", &format!("arm/jep refused: {why}"));
+        return;
+    }
     let Some(q_now) = s.last_q else {
         s.pending_jep = Some(jep);
         return;
@@ -87,6 +98,37 @@ fn spawn_jep_input(node: &mut EpcNode<Params>, shared: Arc<Mutex<Shared>>) -> an
     Ok(())
 }
 
+/// `arm_impedance/applied_jep` at [`APPLIED_JEP_RATE_HZ`] on the node clock: the JEP the law
+/// tracks now (the requested one within the joint limits and the slew limit; before the first JEP
+/// the posture the arm holds). It is also this node's heartbeat: `cep_controller` ends a pull
+/// with STOP_FAULT when it stops.
+fn spawn_applied_jep(node: &mut EpcNode<Params>, shared: Arc<Mutex<Shared>>) -> anyhow::Result<()> {
+    let publisher = node.publisher::<JointEquilibriumPoint>("arm_impedance/applied_jep", qos::reliable())?;
+    let (clock, logger) = (node.clock(), node.logger());
+    tokio::spawn(async move {
+        let mut rate = Rate::hz(clock, APPLIED_JEP_RATE_HZ);
+        loop {
+            let now_ns = rate.tick().await.now_ns;
+            let msg = {
+                let s = lock(&shared);
+                let scale = s.controller.jep().map_or([1.0; 5], |j| j.stiffness_scale);
+                s.controller.applied_jep().copied().or(s.last_q).map(|q| {
+                    let mut m = jep_msg(now_ns, &q);
+                    m.stiffness_scale = scale.iter().copied().chain([1.0, 1.0]).collect();
+                    m
+                })
+            };
+            if let Some(m) = msg {
+                if let Err(e) = publisher.async_publish(m).await {
+                    logger
+                        .warn_throttled("applied_jep_pub", &format!("cannot publish arm_impedance/applied_jep: {e:?}"));
+                }
+            }
+        }
+    });
+    Ok(())
+}
+
 /// Watchdog on the steady clock: says when states stop and when they resume.
 fn spawn_watchdog(node: &EpcNode<Params>, shared: Arc<Mutex<Shared>>) {
     let (logger, store) = (node.logger(), node.param_store());
@@ -120,6 +162,15 @@ fn answer(
     now_ns: i64,
 ) -> ArmCommand {
     s.last_state = Some(Instant::now());
+    if s.estop.engaged().is_some() {
+        // The JEP is forgotten: after the reset the arm holds where it stands until a new JEP.
+        s.controller.clear_jep();
+        s.pending_jep = None;
+        if let Ok(state) = state {
+            s.last_q = Some(state.position_rad);
+        }
+        return arm_command_msg(now_ns, step, None);
+    }
     let command = guard.admit(state, |t| logger.warn(&format!("{t}; answered with MODE_HOLD"))).and_then(|state| {
         s.last_q = Some(state.position_rad);
         if let Some(jep) = s.pending_jep.take() {
@@ -138,13 +189,21 @@ pub async fn run() -> anyhow::Result<()> {
     let p = node.params();
     let controller = ImpedanceController::with_policy(&model, p.gains.clone(), p.jep)?;
     let jep_guard = InputGuard::new(&node.resolve("arm/jep")?.to_string());
-    let shared =
-        Arc::new(Mutex::new(Shared { controller, last_q: None, pending_jep: None, last_state: None, jep_guard }));
+    let estop = EStop::spawn(&mut node)?;
+    let shared = Arc::new(Mutex::new(Shared {
+        controller,
+        last_q: None,
+        pending_jep: None,
+        last_state: None,
+        jep_guard,
+        estop,
+    }));
     let states = node.subscription::<ArmState>("arm/state", qos::reliable())?;
     let commands = node.publisher::<ArmCommand>("arm/command", qos::reliable())?;
     let mut guard = InputGuard::new(&node.resolve("arm/state")?.to_string());
     spawn_jep_input(&mut node, Arc::clone(&shared))?;
     spawn_watchdog(&node, Arc::clone(&shared));
+    spawn_applied_jep(&mut node, Arc::clone(&shared))?;
     let (clock, mut params, loop_logger) = (node.clock(), node.params_watch(), logger.clone());
     let control = async move {
         let mut stream = Box::pin(states.async_stream());

@@ -17,7 +17,9 @@
 //! its type, `msg_conversions`) is reported and ages like a missing one. Every time the
 //! controller stops commanding it publishes one zero twist; on shutdown too. Beyond that the
 //! base's own `cmd_vel` timeout (mock_hardware: 0.25 s) stops it if this node dies.
-//! `mechanism/kinematics` is optional: a rotary estimate younger than `mechanism_timeout_s` adds
+//! The e-stop (`e_stop`, `epc_ros::estop`): a running pull coordination or `~/move_to` goal ends
+//! (the goal with REASON_FAULT), every tick is a zero twist and new goals are refused, until the
+//! reset. `mechanism/kinematics` is optional: a rotary estimate younger than `mechanism_timeout_s` adds
 //! the door clearance (`base_controller_core::door`); a missing, stale or refused one only
 //! removes it.
 //!
@@ -41,6 +43,7 @@ use epc_msgs::geometry_msgs::msg::Twist;
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::RosMessage;
 use epc_ros::action::{GoalContext, GoalOutcome};
+use epc_ros::estop::EStop;
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::params::ParamStore;
@@ -293,6 +296,23 @@ impl Core {
 
     /// One control tick at `now_ns` (node clock): the engagement, the controller's tick, the
     /// move-to goal's events, and what to publish.
+    /// The e-stop engaged: whatever runs ends (a `~/move_to` goal with REASON_FAULT), and every
+    /// tick is a zero twist until the reset.
+    fn estopped(&mut self, now_ns: i64, why: &str, logger: &Logger) -> TickOutput {
+        match std::mem::replace(&mut self.mode, Mode::Idle) {
+            Mode::MoveTo { events, .. } => {
+                end_goal(&events, aborted(MoveBaseResult::REASON_FAULT, format!("{why}: base stopped"), logger))
+            }
+            Mode::Pull { .. } => logger.warn(&format!("pull coordination off: {why}: base stopped")),
+            Mode::Idle => {}
+        }
+        let cmd = disabled();
+        TickOutput {
+            cmd_vel: Some(PlanarTwist::ZERO),
+            state: base_controller_state_msg(now_ns, frames::TORSO, self.hook, &cmd),
+        }
+    }
+
     pub fn tick(
         &mut self,
         now_ns: i64,
@@ -300,7 +320,11 @@ impl Core {
         kin: &RobotKinematics,
         ws: &Workspace,
         logger: &Logger,
+        estop: Option<&str>,
     ) -> TickOutput {
+        if let Some(why) = estop {
+            return self.estopped(now_ns, why, logger);
+        }
         self.engage(now_ns, p, ws, logger);
         let inputs = BaseInputs::from_measurements(kin, &self.latest.measurements());
         let now_s = s_of(now_ns);
@@ -398,6 +422,7 @@ impl Core {
 /// What the action's goals need.
 struct Ctx {
     core: Arc<Mutex<Core>>,
+    estop: EStop,
     workspace: Arc<Workspace>,
     clock: RosClock,
     store: Arc<ParamStore<Params>>,
@@ -467,6 +492,7 @@ fn spawn_loop(
     core: Arc<Mutex<Core>>,
     kin: Arc<RobotKinematics>,
     ws: Arc<Workspace>,
+    estop: EStop,
 ) -> anyhow::Result<()> {
     let cmd_pub = node.publisher::<Twist>("cmd_vel", qos::reliable())?;
     let state_pub = node.publisher::<BaseControllerState>("base_controller/state", qos::reliable())?;
@@ -489,7 +515,8 @@ fn spawn_loop(
                 tokio::select! {
                     tick = rate.tick() => {
                         let p = store.snapshot();
-                        let out = lock(&core).tick(tick.now_ns, &p, &kin, &ws, &logger);
+                        let why = estop.engaged();
+                        let out = lock(&core).tick(tick.now_ns, &p, &kin, &ws, &logger, why.as_deref());
                         publish(out);
                     }
                     changed = watch.changed() => { if changed.is_err() { return; } break; }
@@ -509,6 +536,9 @@ fn spawn_loop(
 
 /// Goal-level check: a malformed goal, or one during a pull, is rejected (the reason logged).
 fn check_goal(ctx: &Ctx, goal: &MoveBaseGoal) -> Result<(), String> {
+    if let Some(why) = ctx.estop.engaged() {
+        return Err(format!("{why}: ~/move_to is refused until the reset"));
+    }
     let p = ctx.store.snapshot();
     move_base_target(goal, &p.odom_frame).map_err(|e| e.to_string())?;
     if let Some(why) = lock(&ctx.core).pulling(ctx.clock.now_ns(), &p) {
@@ -627,9 +657,11 @@ pub async fn run() -> anyhow::Result<()> {
     let workspace = Arc::new(workspace);
     let core = Arc::new(Mutex::new(Core::default()));
     spawn_inputs(&mut node, &core)?;
-    spawn_loop(&mut node, Arc::clone(&core), kin, Arc::clone(&workspace))?;
+    let estop = EStop::spawn(&mut node)?;
+    spawn_loop(&mut node, Arc::clone(&core), kin, Arc::clone(&workspace), estop.clone())?;
     let ctx = Arc::new(Ctx {
         core,
+        estop,
         workspace,
         clock: node.clock(),
         store: node.param_store(),

@@ -9,7 +9,10 @@
 //! within `sensor_timeout_s` of the node clock, at goal start and at every tick; otherwise the CEP
 //! holds and the goal ends with STOP_SENSOR_TIMEOUT. A refused message (the conversion rule of its
 //! type) is reported and ages like a missing one. A ROS clock that stops for `clock_timeout_s` of
-//! wall time ends the goal. Cancel: the CEP stops, the last JEP is published once more and held.
+//! wall time ends the goal. A node heard at the pull's start that goes silent for
+//! `node_timeout_s` ends it with STOP_FAULT naming the node ([`watch`]); so does the e-stop
+//! (`e_stop`, `epc_ros::estop`), within a tick, and while it is engaged a new goal ends at once
+//! with STOP_FAULT. Cancel: the CEP stops, the last JEP is published once more and held.
 //! After a goal nothing more is published: the impedance node keeps the last JEP.
 
 // Product code: no bare unwrap() (an error carries its context); tests may unwrap.
@@ -17,6 +20,7 @@
 
 mod approach;
 pub mod params;
+mod watch;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -25,12 +29,15 @@ use cep_controller_core::{CepController, CepError, Inputs, PullGoal, StopReason,
 use epc_msgs::epc_msgs::action::{
     MoveBase, OpenMechanism, OpenMechanismFeedback, OpenMechanismGoal, OpenMechanismResult,
 };
-use epc_msgs::epc_msgs::msg::{CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics};
+use epc_msgs::epc_msgs::msg::{
+    BaseControllerState, CartesianEquilibriumPoint, JointEquilibriumPoint, MechanismKinematics, VisualOdometryStatus,
+};
 use epc_msgs::nav_msgs::msg::Odometry;
 use epc_msgs::std_msgs::msg::Float64;
 use epc_msgs::std_srvs::srv::{Trigger, TriggerRequest, TriggerResponse};
 use epc_msgs::RosMessage;
 use epc_ros::action::{GoalContext, GoalOutcome};
+use epc_ros::estop::EStop;
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::params::ParamStore;
@@ -70,6 +77,8 @@ pub(crate) struct Latest {
     estimate: Option<MechanismEstimate>,
     /// The newest `tilt_laser/points` cloud (the approach's surface).
     pub(crate) cloud: Option<approach::CloudSample>,
+    /// When the nodes a pull depends on were last heard ([`watch`]).
+    heartbeats: watch::Heartbeats,
 }
 
 impl Latest {
@@ -80,6 +89,9 @@ impl Latest {
         fn fresh<T: Copy>(name: &str, rx: Option<Received<T>>, now_ns: i64, timeout_s: f64) -> Result<T, String> {
             let r = rx.ok_or_else(|| format!("no {name} received"))?;
             let age = (now_ns - r.rx_ns) as f64 * 1e-9;
+            if age < 0.0 {
+                return Err(format!("{name}: nothing since the ROS clock went back (the simulation restarted?)"));
+            }
             if age > timeout_s {
                 return Err(format!("{name}: last sample {age:.2} s ago (> sensor_timeout_s = {timeout_s} s)"));
             }
@@ -114,6 +126,8 @@ pub(crate) struct Ctx {
     pub(crate) model: RobotModel,
     /// The arm's workspace map (`coordinate_with_base`), the same sweep the base controller loads.
     workspace: Option<WorkspaceReport>,
+    /// The e-stop latch: a goal ends with STOP_FAULT within a tick; none starts while engaged.
+    estop: EStop,
 }
 
 /// The workspace boundary of eq. (13) for a pull with `hook` starting at `inputs`: the slice of
@@ -179,8 +193,33 @@ fn spawn_inputs(node: &mut EpcNode<Params>, latest: &Arc<Mutex<Latest>>) -> anyh
         "mechanism/kinematics",
         latest.clone(),
         |m: &MechanismKinematics| mechanism_estimate(m, ODOM_FRAME),
-        |l, value, _| l.estimate = Some(value),
-    )
+        |l, value, rx_ns| {
+            l.estimate = Some(value);
+            l.heartbeats.beat(watch::Producer::KinematicsEstimator, rx_ns);
+        },
+    )?;
+    spawn_heartbeat::<JointEquilibriumPoint>(node, watch::Producer::ArmImpedance, latest)?;
+    spawn_heartbeat::<BaseControllerState>(node, watch::Producer::BaseController, latest)?;
+    spawn_heartbeat::<VisualOdometryStatus>(node, watch::Producer::VisualOdometry, latest)
+}
+
+/// Subscribes a producer's heartbeat topic ([`watch`]): any sample that arrives counts.
+fn spawn_heartbeat<M: RosMessage>(
+    node: &mut EpcNode<Params>,
+    producer: watch::Producer,
+    latest: &Arc<Mutex<Latest>>,
+) -> anyhow::Result<()> {
+    let sub = node.subscription::<M>(producer.topic(), qos::reliable())?;
+    let (clock, latest) = (node.clock(), latest.clone());
+    tokio::spawn(async move {
+        let mut stream = Box::pin(sub.async_stream());
+        while let Some(sample) = stream.next().await {
+            if sample.is_ok() {
+                lock(&latest).heartbeats.beat(producer, clock.now_ns());
+            }
+        }
+    });
+    Ok(())
 }
 
 /// Goal-level check: a malformed goal is rejected (with the reason in the log).
@@ -255,8 +294,16 @@ async fn start_inputs(ctx: &Ctx, params: &Params) -> Result<Inputs, String> {
     }
 }
 
-/// A failure of the approach or the hooking as the goal's end (a cancel as Canceled).
-fn approach_outcome((reason, message): approach::Failure, logger: &Logger) -> GoalOutcome<OpenMechanismResult> {
+/// A failure of the approach or the hooking as the goal's end (a cancel as Canceled; any failure
+/// while the e-stop is engaged as STOP_FAULT).
+fn approach_outcome(
+    (reason, message): approach::Failure,
+    estop: &EStop,
+    logger: &Logger,
+) -> GoalOutcome<OpenMechanismResult> {
+    if let Some(why) = estop.engaged() {
+        return aborted(OpenMechanismResult::STOP_FAULT, format!("{why} ({message})"), logger);
+    }
     if reason == OpenMechanismResult::STOP_CANCELED {
         logger.info(&format!("open_mechanism: {message}"));
         return GoalOutcome::Canceled(result(reason, message, false, None));
@@ -272,7 +319,7 @@ async fn begin(
     goal: &OpenMechanismGoal,
     params: &Params,
     gctx: &mut GoalContext<OpenMechanismFeedback>,
-) -> Result<(CepController, Inputs), GoalOutcome<OpenMechanismResult>> {
+) -> Result<(CepController, Inputs, Vec<watch::Producer>), GoalOutcome<OpenMechanismResult>> {
     let logger = &ctx.logger;
     let hook =
         hook_orientation(goal).map_err(|e| aborted(OpenMechanismResult::STOP_INVALID_GOAL, e.to_string(), logger))?;
@@ -283,7 +330,7 @@ async fn begin(
         logger.info(&format!("open_mechanism: approach and hooking (hook {hook})"));
         approach::approach_and_hook(ctx, &ctx.approach, goal, hook, params, gctx, &inputs)
             .await
-            .map_err(|f| approach_outcome(f, logger))?;
+            .map_err(|f| approach_outcome(f, &ctx.estop, logger))?;
     }
     if let Err(e) = call_reset(ctx, params.reset_timeout_s).await {
         return Err(aborted(OpenMechanismResult::STOP_FAULT, format!("cannot start: {e}"), logger));
@@ -305,11 +352,14 @@ async fn begin(
         };
         return Err(aborted(reason, format!("cannot start: {e}"), logger));
     }
+    let watched = lock(&ctx.latest).heartbeats.alive(ctx.clock.now_ns(), params.node_timeout_s);
     logger.info(&format!(
-        "open_mechanism: pulling (hook {hook}, goal {:.3} rad / {:.3} m)",
-        goal.goal_angle, goal.goal_distance
+        "open_mechanism: pulling (hook {hook}, goal {:.3} rad / {:.3} m); {}",
+        goal.goal_angle,
+        goal.goal_distance,
+        watch::describe(&watched)
     ));
-    Ok((ctl, inputs))
+    Ok((ctl, inputs, watched))
 }
 
 /// How a pull's stop becomes the action's end.
@@ -333,8 +383,11 @@ async fn execute(
     goal: OpenMechanismGoal,
     mut gctx: GoalContext<OpenMechanismFeedback>,
 ) -> GoalOutcome<OpenMechanismResult> {
+    if let Some(why) = ctx.estop.engaged() {
+        return aborted(OpenMechanismResult::STOP_FAULT, format!("not started: {why}"), &ctx.logger);
+    }
     let params = ctx.store.snapshot();
-    let (mut ctl, mut last_inputs) = match begin(&ctx, &goal, &params, &mut gctx).await {
+    let (mut ctl, mut last_inputs, watched) = match begin(&ctx, &goal, &params, &mut gctx).await {
         Ok(started) => started,
         Err(outcome) => return outcome,
     };
@@ -360,8 +413,32 @@ async fn execute(
         if gctx.is_cancel_requested() {
             ctl.cancel();
         }
-        let ready = lock(&ctx.latest).inputs(now_ns, params.sensor_timeout_s, params.cep.wrench_window_s);
+        let last_ns = (last_inputs.time_s * 1e9) as i64;
+        // A clock that went back keeps the last inputs (and their time) for the stopping tick.
+        let went_back = now_ns < last_ns;
+        if went_back {
+            ctl.halt(
+                StopReason::Fault,
+                format!(
+                    "the ROS clock went back from {:.3} s to {:.3} s (the simulation restarted?)",
+                    last_ns as f64 * 1e-9,
+                    now_ns as f64 * 1e-9
+                ),
+            );
+        }
+        let (silent, ready) = {
+            let l = lock(&ctx.latest);
+            let silent = l.heartbeats.silent(&watched, now_ns, params.node_timeout_s);
+            (silent, l.inputs(now_ns, params.sensor_timeout_s, params.cep.wrench_window_s))
+        };
+        if let Some(why) = ctx.estop.engaged() {
+            ctl.halt(StopReason::Fault, why);
+        }
+        if let Some(why) = silent {
+            ctl.halt(StopReason::Fault, why);
+        }
         match ready {
+            _ if went_back => {}
             Ok(inputs) => last_inputs = inputs,
             Err(e) => {
                 ctl.halt(StopReason::SensorTimeout, e);
@@ -408,6 +485,7 @@ pub async fn run() -> anyhow::Result<()> {
     };
     let latest = Arc::new(Mutex::new(Latest::default()));
     spawn_inputs(&mut node, &latest)?;
+    let estop = EStop::spawn(&mut node)?;
     approach::spawn_cloud(&mut node, latest.clone())?;
     let approach = approach::ApproachIo {
         move_to: node.action_client::<MoveBase>("base_controller/move_to")?,
@@ -425,6 +503,7 @@ pub async fn run() -> anyhow::Result<()> {
         store: node.param_store(),
         model,
         workspace,
+        estop,
     });
     let server = node.action_server::<OpenMechanism>("open_mechanism")?;
     tokio::spawn(epc_ros::action::serve::<OpenMechanism, _, _, _>(

@@ -14,6 +14,8 @@ pub struct Params {
     pub rate_hz: f64,
     /// Age of a required stream that ends the goal (s, node clock).
     pub sensor_timeout_s: f64,
+    /// A watched node silent this long ends the pull with STOP_FAULT (s, node clock).
+    pub node_timeout_s: f64,
     /// Wait for `kinematics_estimator/reset` at goal start (s, wall clock).
     pub reset_timeout_s: f64,
     /// Wall time without a control tick (the ROS clock stopped) that ends a goal (s).
@@ -50,6 +52,7 @@ impl NodeParams for Params {
         vec![
             ParamSpec::double("rate_hz", 10.0, "Hz", "CEP update rate on the node clock (paper: 10 Hz).").range(1.0, 100.0),
             ParamSpec::double("sensor_timeout_s", d.sensor_timeout_s, "s", "A required stream (/joint_states, ft/wrench, odom) older than this ends the goal with STOP_SENSOR_TIMEOUT.").range(0.05, 10.0),
+            ParamSpec::double("node_timeout_s", 0.4, "s", "A node heard at the pull's start (arm_impedance, kinematics_estimator, base_controller, visual_odometry) that then publishes nothing on its heartbeat topic for this long ends the goal with STOP_FAULT naming it. Keep it below sensor_timeout_s, so that a dead visual_odometry is named before its odom times out.").range(0.1, 10.0),
             ParamSpec::double("reset_timeout_s", 1.0, "s", "Wait this long for kinematics_estimator/reset at goal start; no answer ends the goal with STOP_FAULT.").range(0.0, 10.0),
             ParamSpec::double("clock_timeout_s", 5.0, "s", "Wall time without a control tick (the ROS clock stopped, e.g. /clock) that ends a goal with STOP_SENSOR_TIMEOUT.").range(0.5, 600.0),
             ParamSpec::double("step_m", d.step_m, "m", "Eq. (5): CEP step along v_tan per tick.").range(0.001, 0.05),
@@ -152,6 +155,7 @@ impl NodeParams for Params {
             cep,
             rate_hz,
             sensor_timeout_s,
+            node_timeout_s: v.f64("node_timeout_s")?,
             reset_timeout_s: v.f64("reset_timeout_s")?,
             clock_timeout_s: v.f64("clock_timeout_s")?,
             coordinate_with_base: v.bool("coordinate_with_base")?,

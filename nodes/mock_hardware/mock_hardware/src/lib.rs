@@ -7,9 +7,15 @@
 //! - `lockstep` (default): after publishing the state of step k, the simulation waits for the
 //!   `arm/command` whose `step` is k, at most `command_timeout_s` of wall time; on timeout it
 //!   applies the last command and counts a missed deadline. Results do not depend on host timing:
-//!   the same seed and commands give the same trajectory.
+//!   the same seed and commands give the same trajectory. Commands lost (none for
+//!   `command_lost_s` of wall time, e.g. arm_impedance died): the arm holds (MODE_HOLD) and the
+//!   steps are paced by the wall clock, so `/clock` goes on and the other nodes see the fault;
+//!   the first answer to a step since ends it.
 //! - `realtime`: the simulation is paced by the wall clock (the physics thread sleeps to each 1 ms
-//!   deadline), commands are zero-order held, and the loop's lateness is reported.
+//!   deadline), commands are zero-order held, and the loop's lateness is reported; after
+//!   `command_lost_s` without a command the arm holds until one comes.
+//!
+//! The base: `cmd_vel` stopped for the omni base's `cmd_timeout_s` (0.25 s sim time) brakes it.
 //!
 //! Time: `/clock` and every stamp are simulated time, monotonic across resets (a reset does not
 //! send time backwards); `step` numbers are monotonic too, so a late command from before a reset
@@ -38,6 +44,7 @@ use epc_msgs::std_msgs::msg::Float64;
 use epc_msgs::std_srvs::srv::{Trigger, TriggerResponse};
 use epc_msgs::tf2_msgs::msg::TFMessage;
 use epc_msgs::RosService;
+use epc_ros::estop::EStop;
 use epc_ros::guard::InputGuard;
 use epc_ros::log::Logger;
 use epc_ros::{qos, EpcNode};
@@ -232,6 +239,14 @@ struct Physics {
     /// Realtime mode: the wall-clock start and the steps paced since.
     start: Instant,
     rt_step: u64,
+    /// When the last `arm/command` arrived (None: none yet; the arm holds until the first).
+    last_command_at: Option<Instant>,
+    /// Commands lost for `command_lost_s`: the arm holds until they resume.
+    lost: Option<Lost>,
+    /// The e-stop latch (`epc_ros::estop`): while engaged the arm holds and the base brakes,
+    /// whatever is commanded.
+    estop: EStop,
+    estopped: bool,
     pacing: Pacing,
     /// The floor camera's schedule (omni base with `floor_camera`), else None.
     camera: Option<camera::CameraFeed>,
@@ -239,6 +254,15 @@ struct Physics {
     perception: Option<perception::PerceptionFeed>,
     /// The robot's movable sensor-mount joints, for `/tf`.
     mounts: Mounts,
+}
+
+/// Commands stopped for `command_lost_s`: the arm holds (MODE_HOLD), and in lock step the steps are
+/// paced by the wall clock from `anchor` so that `/clock` goes on.
+struct Lost {
+    anchor: Instant,
+    steps: u64,
+    /// The first step without a command: an answer to it or a later step ends the loss.
+    since_step: u64,
 }
 
 /// The lift and the laser tilt as `/tf` transforms (the fixed joints go on `/tf_static` once).
@@ -293,6 +317,7 @@ struct Pacing {
     /// The sensors and ground truth go out every this many steps (`joint_states_rate_hz`).
     sensor_every_steps: u64,
     command_timeout: Duration,
+    command_lost: Duration,
     report_period: Duration,
     /// The physics step (ns); `dt_s` is read once at start.
     dt_ns: i64,
@@ -303,6 +328,7 @@ impl Pacing {
         Self {
             sensor_every_steps: ((1.0 / p.joint_states_rate_hz) / p.sim.dt_s).round().max(1.0) as u64,
             command_timeout: Duration::from_secs_f64(p.command_timeout_s),
+            command_lost: Duration::from_secs_f64(p.command_lost_s),
             report_period: Duration::from_secs_f64(p.report_period_s),
             dt_ns: (p.sim.dt_s * 1e9).round() as i64,
         }
@@ -317,11 +343,13 @@ impl Physics {
             if self.params_rx.has_changed().unwrap_or(false) {
                 let p = self.params_rx.borrow_and_update().clone();
                 self.params.command_timeout_s = p.command_timeout_s;
+                self.params.command_lost_s = p.command_lost_s;
                 self.params.joint_states_rate_hz = p.joint_states_rate_hz;
                 self.params.report_period_s = p.report_period_s;
                 self.pacing = Pacing::of(&self.params);
             }
             self.serve_requests();
+            self.follow_estop();
             let (step, published) = self.publish_state();
             let connected = match self.params.mode {
                 Mode::Lockstep => self.await_command(step, published),
@@ -330,7 +358,8 @@ impl Physics {
             if !connected {
                 return;
             }
-            self.sim.step(&self.last_cmd);
+            let command = if self.estopped { ArmCommand::hold() } else { self.last_cmd };
+            self.sim.step(&command);
             self.timing.steps += 1;
             if Instant::now() >= report_at {
                 let now = Instant::now();
@@ -355,10 +384,38 @@ impl Physics {
         format!("{floor}{perception}")
     }
 
+    /// The e-stop's edges: engaged, the base is commanded to a stop at once (and `cmd_vel` and
+    /// `torso/command` are ignored, [`Physics::serve_requests`]); the arm holds in the step.
+    fn follow_estop(&mut self) {
+        let engaged = self.estop.engaged();
+        if engaged.is_some() == self.estopped {
+            return;
+        }
+        self.estopped = engaged.is_some();
+        match engaged {
+            Some(why) => {
+                if self.sim.omni_base().is_some() {
+                    let _ = self.sim.command_base(PlanarTwist { vx_m_per_s: 0.0, vy_m_per_s: 0.0, wz_rad_per_s: 0.0 });
+                }
+                let torso = self.sim.state().torso_position_m;
+                let _ = self.sim.set_torso_target(torso);
+                let t = (self.base_ns as f64) * 1e-9 + self.sim.time_s();
+                self.logger.warn(&format!(
+                    "{why} at {t:.3} s sim time: the arm holds (MODE_HOLD), the base brakes, the lift stops"
+                ));
+            }
+            None => self.logger.info("e-stop reset: commands are applied again"),
+        }
+    }
+
     /// The services' and the torso's requests, between two steps.
     fn serve_requests(&mut self) {
         while let Ok(r) = self.requests.try_recv() {
             match r {
+                Request::CmdVel(_) | Request::Torso(_) if self.estopped => {
+                    self.logger
+                        .warn_throttled("estop_ignored", "cmd_vel / torso/command ignored: the e-stop is engaged");
+                }
                 Request::CmdVel([vx, vy, wz]) => {
                     let twist = PlanarTwist { vx_m_per_s: vx, vy_m_per_s: vy, wz_rad_per_s: wz };
                     if let Err(e) = self.sim.command_base(twist) {
@@ -438,24 +495,32 @@ impl Physics {
     }
 
     /// Lock step: the command answering `step`, waited for at most `command_timeout_s` (then the
-    /// last one again, and a missed deadline). False when the subscription is gone.
+    /// last one again, and a missed deadline). Once no command has come for `command_lost_s`, the
+    /// arm holds and the steps are paced by the wall clock ([`Physics::free_run`]) until one does.
+    /// False when the subscription is gone.
     fn await_command(&mut self, step: u64, published: Instant) -> bool {
+        if self.lost.is_some() {
+            return self.free_run(step);
+        }
         let deadline = Instant::now() + self.pacing.command_timeout;
         loop {
             match self.commands.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
                 Ok(c) if c.step == step => {
                     self.last_cmd = to_sim_command(c.request);
+                    self.last_command_at = Some(Instant::now());
                     self.timing.round_trip_us.push(c.received.saturating_duration_since(published).as_secs_f64() * 1e6);
                     return true;
                 }
                 Ok(c) if c.step > step => {
                     // From the future cannot happen; take it rather than stall.
                     self.last_cmd = to_sim_command(c.request);
+                    self.last_command_at = Some(Instant::now());
                     return true;
                 }
                 Ok(_) => continue, // an answer to an earlier step, arrived late
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     self.timing.missed += 1;
+                    self.check_lost(step);
                     return true;
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => return false,
@@ -463,10 +528,77 @@ impl Physics {
         }
     }
 
-    /// Realtime: the newest command (zero-order hold), then sleep to this step's 1 ms deadline.
+    /// After `command_lost_s` without a command (once one has come): the arm holds.
+    fn check_lost(&mut self, step: u64) {
+        let Some(at) = self.last_command_at else { return };
+        if self.lost.is_some() || at.elapsed() < self.pacing.command_lost {
+            return;
+        }
+        self.last_cmd = ArmCommand::hold();
+        self.lost = Some(Lost { anchor: Instant::now(), steps: 0, since_step: step });
+        let pace = match self.params.mode {
+            Mode::Lockstep => "; stepping at real-time pace until commands resume",
+            Mode::Realtime => "",
+        };
+        self.logger.warn(&format!(
+            "no arm/command for {:.3} s (> command_lost_s = {} s; is arm_impedance running?): the arm holds (MODE_HOLD){pace}",
+            at.elapsed().as_secs_f64(),
+            self.params.command_lost_s
+        ));
+    }
+
+    /// A command arrived: a loss, if any, ends.
+    fn commands_resumed(&mut self) {
+        self.last_command_at = Some(Instant::now());
+        if let Some(l) = self.lost.take() {
+            self.logger.info(&format!(
+                "arm/command resumed after {:.2} s of holding: commanding again",
+                l.anchor.elapsed().as_secs_f64()
+            ));
+        }
+    }
+
+    /// Lock step with commands lost: a command answering the first step without one, or a later
+    /// step, ends the loss; until then the arm holds and each step waits for its 1 ms of wall time.
+    fn free_run(&mut self, step: u64) -> bool {
+        let since = self.lost.as_ref().map_or(step, |l| l.since_step);
+        loop {
+            match self.commands.try_recv() {
+                Ok(c) if c.step >= since => {
+                    self.last_cmd = to_sim_command(c.request);
+                    self.commands_resumed();
+                    return true;
+                }
+                Ok(_) => continue,
+                Err(mpsc::TryRecvError::Empty) => break,
+                Err(mpsc::TryRecvError::Disconnected) => return false,
+            }
+        }
+        let dt_ns = self.pacing.dt_ns as u64;
+        if let Some(l) = &mut self.lost {
+            l.steps += 1;
+            let target = l.anchor + Duration::from_nanos(l.steps * dt_ns);
+            let now = Instant::now();
+            if target > now {
+                std::thread::sleep(target - now);
+            }
+        }
+        true
+    }
+
+    /// Realtime: the newest command (zero-order hold; the arm holds once none has come for
+    /// `command_lost_s`), then sleep to this step's 1 ms deadline.
     fn pace_realtime(&mut self) -> bool {
+        let mut arrived = false;
         while let Ok(c) = self.commands.try_recv() {
             self.last_cmd = to_sim_command(c.request);
+            arrived = true;
+        }
+        if arrived {
+            self.commands_resumed();
+        } else {
+            let step = self.base_step + self.sim.step_count();
+            self.check_lost(step);
         }
         self.rt_step += 1;
         let dt_ns = self.pacing.dt_ns;
@@ -643,6 +775,7 @@ pub async fn run() -> anyhow::Result<()> {
     spawn_torso(&mut node, req_tx.clone())?;
     spawn_cmd_vel(&mut node, req_tx.clone())?;
     spawn_services(&mut node, &req_tx)?;
+    let estop = EStop::spawn(&mut node)?;
     let (camera, camera_thread) = if params.floor_camera && params.sim.base_mode == BaseMode::Omni {
         let base_from_camera = base_from_floor_camera(sim.model())?;
         let period = Duration::from_secs_f64(params.report_period_s);
@@ -692,6 +825,10 @@ pub async fn run() -> anyhow::Result<()> {
         timing: Timing::default(),
         start: Instant::now(),
         rt_step: 0,
+        last_command_at: None,
+        lost: None,
+        estop,
+        estopped: false,
         camera,
         perception,
         mounts,

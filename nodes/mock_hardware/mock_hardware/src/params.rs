@@ -21,6 +21,8 @@ pub struct Params {
     pub mode: Mode,
     /// Lock step: wall time to wait for a step's command (s).
     pub command_timeout_s: f64,
+    /// No `arm/command` for this long (wall clock): the arm holds (s).
+    pub command_lost_s: f64,
     /// Rate of `/joint_states`, `ft/wrench` and the ground truth (Hz, sim time).
     pub joint_states_rate_hz: f64,
     /// The simulation's configuration (`sim_config_file`, then `seed` and the initial posture).
@@ -45,6 +47,7 @@ impl NodeParams for Params {
         vec![
             ParamSpec::string("mode", "lockstep", "lockstep: each step waits for its command; realtime: paced by the wall clock.").read_only(),
             ParamSpec::double("command_timeout_s", 0.1, "s", "Lock step: wall time to wait for a step's command before reusing the last one (a missed deadline).").range(0.0001, 10.0),
+            ParamSpec::double("command_lost_s", 0.05, "s", "No arm/command for this long (wall clock, once one has come): the arm holds (MODE_HOLD: every motor holds its angle, the springs carry the arm) until commands resume; in lock step the steps are then paced by the wall clock so /clock goes on.").range(0.002, 10.0),
             ParamSpec::double("joint_states_rate_hz", 100.0, "Hz", "Rate of /joint_states and the ground-truth topics (sim time).").range(1.0, 1000.0),
             ParamSpec::string("base_mode", "", "fixed: the base is fixed to the world; omni: the omni base on its Mecanum wheels, driven by cmd_vel; empty = as sim_config_file says (default fixed).").read_only(),
             ParamSpec::string("sim_config_file", "", "YAML file with mock_hardware_core's SimConfig fields (SEA parameters, noise, ...); empty = the documented model.").read_only(),
@@ -89,6 +92,7 @@ impl NodeParams for Params {
         Ok(Self {
             mode,
             command_timeout_s: v.f64("command_timeout_s")?,
+            command_lost_s: v.f64("command_lost_s")?,
             joint_states_rate_hz: v.f64("joint_states_rate_hz")?,
             sim,
             report_period_s: v.f64("report_period_s")?,
