@@ -147,12 +147,18 @@ def test_gravity_compensation_holds_the_arm_within_0_1_deg_for_10_s(robot):
 
 
 def test_lockstep_runs_are_identical(robot):
+    # A reset moves the arm further than it can move in one step: arm_impedance forgets its JEP
+    # and holds the reset posture (it would drag the arm back to the old JEP otherwise), so each
+    # run is the arm settling at q on its springs under gravity compensation and seeded noise,
+    # from the same reset (each run resets to `target` first: the same jump to q in both).
     q = np.radians([15.0, 25.0, 5.0, 85.0, 5.0, 0.0, 0.0])
     target = np.radians([25.0, 35.0, 10.0, 75.0, 10.0, 5.0, -5.0])
     robot.jep(target)
     spin_until(robot.node, lambda: False, 0.3)
     runs = []
     for _ in range(2):
+        robot.reset(target, seed=3)  # elsewhere first, so that both runs start with the same jump
+        robot.wait_sim(0.2)
         first = len(robot.truth)
         robot.reset(q, seed=7)
         robot.wait_sim(1.5)
@@ -163,6 +169,9 @@ def test_lockstep_runs_are_identical(robot):
         runs.append([tuple(m.position) for m in samples[start:start + 120]])
     assert len(runs[0]) == len(runs[1]) == 120
     assert runs[0] == runs[1], "the two lock-step runs differ"
+    # The old JEP (target) was forgotten at the reset: the arm stayed at q.
+    assert np.max(np.abs(np.array(runs[1][-1][:7]) - q)) < math.radians(0.5), np.degrees(runs[1][-1][:7])
+    assert "JEP cleared, the arm holds where it is" in robot.imp.text()
 
 
 def test_bad_service_requests_are_refused_with_a_reason(robot):

@@ -8,7 +8,9 @@
 //! Safe states: before the first JEP the arm holds its first measured position with gravity
 //! compensation; a non-finite state is answered with MODE_HOLD; a refused JEP keeps the
 //! previous one; no state for `state_timeout_s` (steady clock): the node says so and sends
-//! nothing (the hardware holds) until states resume. The e-stop (`e_stop`, `epc_ros::estop`):
+//! nothing (the hardware holds) until states resume. A measured posture that jumps by more than
+//! `POSTURE_JUMP_RAD` between two states (a simulation reset, a sensor fault) clears the JEP: the
+//! arm holds where it is until the next JEP. The e-stop (`e_stop`, `epc_ros::estop`):
 //! every state is answered with MODE_HOLD until a reset.
 
 // Product code: no bare unwrap() (an error carries its context); tests may unwrap.
@@ -152,6 +154,18 @@ fn spawn_watchdog(node: &EpcNode<Params>, shared: Arc<Mutex<Shared>>) {
     });
 }
 
+/// A measured joint angle change between two consecutive states above this (rad) is not motion:
+/// the arm's joints move at most ~3 rad/s, 0.003 rad per 1 ms state.
+pub const POSTURE_JUMP_RAD: f64 = 0.05;
+
+/// The joint whose measured angle moved more than [`POSTURE_JUMP_RAD`] since `last`, and by how
+/// much.
+fn posture_jump(last: Option<&[f64; 7]>, q: &[f64; 7]) -> Option<(&'static str, f64)> {
+    let last = last?;
+    let (i, d) = last.iter().zip(q).map(|(a, b)| (b - a).abs()).enumerate().max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (d > POSTURE_JUMP_RAD).then(|| (ARM_JOINTS[i], d))
+}
+
 /// The command answering one state: MODE_EFFORT from the law, or MODE_HOLD for a non-finite state.
 fn answer(
     s: &mut Shared,
@@ -172,6 +186,19 @@ fn answer(
         return arm_command_msg(now_ns, step, None);
     }
     let command = guard.admit(state, |t| logger.warn(&format!("{t}; answered with MODE_HOLD"))).and_then(|state| {
+        if let Some((joint, jump)) = posture_jump(s.last_q.as_ref(), &state.position_rad) {
+            // No arm moves this far in one control period: the hardware was reset (or a sensor
+            // failed). The old JEP would drag the arm back to where it stood before: forget it.
+            s.controller.clear_jep();
+            s.pending_jep = None;
+            s.last_q = Some(state.position_rad);
+            logger.warn(&format!(
+                "{joint} jumped {:.3} rad between two arm states (> {POSTURE_JUMP_RAD} rad: a hardware reset or a \
+                 sensor fault): JEP cleared, the arm holds where it is until the next JEP",
+                jump
+            ));
+            return None;
+        }
         s.last_q = Some(state.position_rad);
         if let Some(jep) = s.pending_jep.take() {
             apply_jep(s, jep, logger);
@@ -241,4 +268,22 @@ pub async fn run() -> anyhow::Result<()> {
         _ = shutdown.wait() => logger.info("shutting down"),
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_posture_jump_is_a_change_no_arm_makes_in_one_state() {
+        let q = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
+        assert_eq!(posture_jump(None, &q), None);
+        let mut moved = q;
+        moved[1] += 0.004; // 4 rad/s for 1 ms: fast, but motion
+        assert_eq!(posture_jump(Some(&q), &moved), None);
+        moved[3] -= 0.2;
+        let (joint, d) = posture_jump(Some(&q), &moved).unwrap();
+        assert_eq!(joint, ARM_JOINTS[3]);
+        assert!((d - 0.2).abs() < 1e-12);
+    }
 }
