@@ -52,10 +52,15 @@ def test_the_e_stop_latches_in_every_actuator_node_ends_the_goal_and_clears_only
     assert all(t is not None for t in times.values()), times
     assert max(times.values()) - min(times.values()) < 0.1, times
     print(f"\ne-stop latched at (sim time, s): {times}")
-    # Held: the hook tip and the base stand still from 0.3 s after the e-stop, for a second.
-    assert spin_until(node, lambda: stamp_s(s.tip[-1]) > t_engage + 1.4, 60), s.logs()
-    assert drift_after(s.tip, t_engage + 0.3, 1.0) < 0.003
-    assert drift_after(s.odom, t_engage + 0.3, 1.0) < 0.002
+    # Held: the base's set point ramps to zero at its acceleration limit (0.5 m/s^2: up to 1 s
+    # from its top speed, ~0.2 s from a pull's), and the compliant arm settles onto the held
+    # posture; from 1 s after the e-stop the hook tip and the base stand still, for a second.
+    assert spin_until(node, lambda: stamp_s(s.tip[-1]) > t_engage + 2.1, 60), s.logs()
+    tip_drift, base_drift = drift_after(s.tip, t_engage + 1.0, 1.0), drift_after(s.odom, t_engage + 1.0, 1.0)
+    print(f"e-stop: over [1, 2] s after it the hook tip moved {tip_drift * 1e3:.2f} mm, the base "
+          f"{base_drift * 1e3:.2f} mm (over [0.3, 1.3] s: {drift_after(s.tip, t_engage + 0.3, 1.0) * 1e3:.2f} mm, "
+          f"{drift_after(s.odom, t_engage + 0.3, 1.0) * 1e3:.2f} mm)")
+    assert tip_drift < 0.002 and base_drift < 0.002, (tip_drift, base_drift)
 
     # Latched: `false` is not a reset, and goals end at once.
     engage.publish(Bool(data=False))

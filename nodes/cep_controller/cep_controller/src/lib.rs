@@ -59,6 +59,10 @@ pub use params::Params;
 /// in it.
 pub const ODOM_FRAME: &str = "odom";
 
+/// A receive time this far after `now` (s) is from before the ROS clock went back, not a sample
+/// that arrived after the tick's time was taken.
+pub(crate) const CLOCK_BACK_S: f64 = 1.0;
+
 /// A sample with the node-clock time it arrived.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Received<T> {
@@ -89,7 +93,9 @@ impl Latest {
         fn fresh<T: Copy>(name: &str, rx: Option<Received<T>>, now_ns: i64, timeout_s: f64) -> Result<T, String> {
             let r = rx.ok_or_else(|| format!("no {name} received"))?;
             let age = (now_ns - r.rx_ns) as f64 * 1e-9;
-            if age < 0.0 {
+            // A sample that arrived after the tick's time has a small negative age; one from
+            // before the clock went back (a restarted simulation), a large one.
+            if age < -CLOCK_BACK_S {
                 return Err(format!("{name}: nothing since the ROS clock went back (the simulation restarted?)"));
             }
             if age > timeout_s {

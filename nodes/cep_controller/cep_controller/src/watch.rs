@@ -71,12 +71,15 @@ impl Heartbeats {
     }
 
     /// The producers heard within `timeout_s` before `now_ns`: what a pull starting now watches.
-    /// A heartbeat stamped after `now_ns` came before the clock went back (a restarted
-    /// simulation): it does not count.
+    /// A heartbeat received more than `CLOCK_BACK_S` after `now_ns` came before the clock went
+    /// back (a restarted simulation): it does not count.
     pub(crate) fn alive(&self, now_ns: i64, timeout_s: f64) -> Vec<Producer> {
         Producer::ALL
             .into_iter()
-            .filter(|p| self.last_rx_ns[p.index()].is_some_and(|t| (0.0..=timeout_s).contains(&age_s(now_ns, t))))
+            .filter(|p| {
+                self.last_rx_ns[p.index()]
+                    .is_some_and(|t| (-crate::CLOCK_BACK_S..=timeout_s).contains(&age_s(now_ns, t)))
+            })
             .collect()
     }
 
@@ -136,5 +139,8 @@ mod tests {
         let mut h = Heartbeats::default();
         h.beat(Producer::ArmImpedance, 50 * S);
         assert!(h.alive(2 * S, 0.5).is_empty());
+        // One that arrived just after `now` was taken (a race of a few ms) counts.
+        h.beat(Producer::KinematicsEstimator, 2 * S + S / 100);
+        assert_eq!(h.alive(2 * S, 0.5), vec![Producer::KinematicsEstimator]);
     }
 }
