@@ -30,8 +30,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter, ParameterValue, ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Empty
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from epc_msgs.action import OpenMechanism
 from epc_msgs.srv import ResetSimulation
@@ -248,10 +247,14 @@ def test_fuzzed_input_on_every_interface_keeps_every_node_up_and_within_its_limi
     assert worst_joint < 0.02, truth
     assert truth["worst_speed"] < 0.05, truth
 
-    # Nothing left broken: reset the e-stop and the simulation, then a goal succeeds.
-    reset = node.create_publisher(Empty, f"{ns}/e_stop/reset", 10)
-    spin_until(node, lambda: reset.get_subscription_count() >= 4, 10)
-    reset.publish(Empty())
+    # Nothing left broken: reset the e-stop (each actuator node by its service: an answered call,
+    # where a message on the volatile e_stop/reset topic can go out before a reader has matched
+    # this writer) and the simulation, then a goal succeeds.
+    for n in ("mock_hardware", "arm_impedance", "base_controller", "cep_controller"):
+        c = node.create_client(SetBool, f"{ns}/{n}/e_stop")
+        assert c.wait_for_service(timeout_sec=10.0), n
+        r = call(c, SetBool.Request(data=False))
+        assert r is not None and r.success, (n, r)
     sim = node.create_client(ResetSimulation, f"{ns}/mock_hardware/reset")
     assert sim.wait_for_service(timeout_sec=10.0)
     f = sim.call_async(ResetSimulation.Request(mechanisms=["drawer_1"]))
