@@ -13,7 +13,7 @@ from rclpy.action import ActionClient
 from std_msgs.msg import Bool, Empty
 from std_srvs.srv import SetBool
 
-from epc_msgs.action import MoveBase, OpenMechanism
+from epc_msgs.action import MoveBase
 from conftest import spin_until
 from test_end_to_end import call
 from test_faults import Stack, drift_after, stamp_s, R, STATUS_ABORTED

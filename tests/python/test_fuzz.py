@@ -19,9 +19,6 @@ time jumps, in test_faults.py) and `/parameter_events` (the nodes do not act on 
 import collections
 import math
 import os
-import pathlib
-import re
-import time
 import xml.etree.ElementTree as ET
 
 from rclpy.action import ActionClient, get_action_server_names_and_types_by_node
@@ -32,7 +29,6 @@ from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from epc_msgs.action import OpenMechanism
 from epc_msgs.srv import ResetSimulation
 import fuzz
 from conftest import REPO, spin_until
