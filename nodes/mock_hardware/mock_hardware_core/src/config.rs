@@ -116,6 +116,12 @@ pub struct SimConfig {
     pub ft_force_bias_std_n: f64,
     /// F/T torque bias sigma per axis (Nm). Default 0.03.
     pub ft_torque_bias_std_nm: f64,
+    /// F/T force bias drift (temperature, strain-gauge creep): after each reset the force bias
+    /// walks randomly, N(0, (rate)^2 t) per axis after t seconds, so the tare taken at the start
+    /// is off by that much later (N/sqrt(s)). Default 0 (a fault to inject; a warm Mini40 drifts
+    /// well under 0.1 N/sqrt(s)). Drawn from its own generator: a value of 0 leaves every other
+    /// draw as it was.
+    pub ft_force_bias_drift_n_per_sqrt_s: f64,
     /// Joint encoder noise, standard deviation (rad). Default 1e-4 (~ a 14-bit encoder's
     /// quantisation, 2 pi / 2^14 / sqrt(12)).
     pub position_noise_std_rad: f64,
@@ -182,6 +188,7 @@ impl Default for SimConfig {
             ft_torque_noise_std_nm: 0.002,
             ft_force_bias_std_n: 1.0,
             ft_torque_bias_std_nm: 0.03,
+            ft_force_bias_drift_n_per_sqrt_s: 0.0,
             position_noise_std_rad: 1e-4,
             velocity_noise_std_rad_per_s: 2e-3,
             effort_noise_std_nm: 0.03,
@@ -250,6 +257,7 @@ impl SimConfig {
             ("ft_torque_noise_std_nm", self.ft_torque_noise_std_nm),
             ("ft_force_bias_std_n", self.ft_force_bias_std_n),
             ("ft_torque_bias_std_nm", self.ft_torque_bias_std_nm),
+            ("ft_force_bias_drift_n_per_sqrt_s", self.ft_force_bias_drift_n_per_sqrt_s),
         ];
         noise.into_iter().try_for_each(|(field, v)| non_negative(field, v))?;
         finite_all("initial_position_rad", &self.initial_position_rad)?;

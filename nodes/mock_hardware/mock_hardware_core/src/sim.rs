@@ -217,6 +217,9 @@ pub struct Simulation {
     /// Hook centre of mass in `ft_sensor_link` (m).
     hook_com_sensor_m: Vector3<f64>,
     rng: ChaCha8Rng,
+    /// Generator of the F/T bias drift only (`ft_force_bias_drift_n_per_sqrt_s`), so the drift
+    /// leaves `rng`'s fixed draw order alone.
+    drift_rng: ChaCha8Rng,
     step: u64,
     rejected: u64,
     measured: ArmState,
@@ -307,6 +310,7 @@ impl Simulation {
         let mut sim = Self {
             gains: std::array::from_fn(|i| TorqueLoopGains::new(&cfg.sea[i], cfg.torque_loop_damping_ratio)),
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
+            drift_rng: ChaCha8Rng::seed_from_u64(drift_seed(cfg.seed)),
             hook_mass_kg: hook.inertial.mass_kg,
             hook_com_sensor_m: (sensor_from_hook * hook.inertial.com_link_m).coords,
             cfg,
@@ -431,6 +435,7 @@ impl Simulation {
         self.torso_profile_m = torso_position_m;
         self.wrenches.clear();
         self.rng = ChaCha8Rng::seed_from_u64(self.cfg.seed);
+        self.drift_rng = ChaCha8Rng::seed_from_u64(drift_seed(self.cfg.seed));
         self.hook_contact = (Vector3::zeros(), Vector3::zeros(), 0);
         for i in 0..6 {
             let sd = if i < 3 { self.cfg.ft_force_bias_std_n } else { self.cfg.ft_torque_bias_std_nm };
@@ -860,6 +865,14 @@ impl Simulation {
             s.effort_nm[i] = tau_s + self.cfg.effort_noise_std_nm * gaussian(&mut self.rng);
         }
         s.torso_position_m += self.cfg.torso_noise_std_m * gaussian(&mut self.rng);
+        let drift = self.cfg.ft_force_bias_drift_n_per_sqrt_s;
+        if drift > 0.0 {
+            // A random walk: sigma^2 grows by rate^2 * dt per step.
+            let sd = drift * self.cfg.dt_s.sqrt();
+            for b in &mut self.ft_bias[..3] {
+                *b += sd * gaussian(&mut self.drift_rng);
+            }
+        }
         let raw = self.ft_raw();
         for i in 0..6 {
             let sd = if i < 3 { self.cfg.ft_force_noise_std_n } else { self.cfg.ft_torque_noise_std_nm };
@@ -950,6 +963,11 @@ const CONTACT_TANGENT_SIGN: f64 = 1.0;
 /// result) do not depend on whether the base moves.
 fn base_seed(seed: u64) -> u64 {
     seed ^ 0x0b5e_ba5e_0000_0001
+}
+
+/// The F/T bias drift's seed (its own stream).
+fn drift_seed(seed: u64) -> u64 {
+    seed ^ 0x00f7_d21f_7000_0002
 }
 
 /// The base's configured start pose (the odometry's origin: `odom` = the world at reset).

@@ -34,11 +34,26 @@ pub struct FloorTextureConfig {
     /// How many 64 mm x 64 mm texture chunks are kept (16 KiB each); the least recently used
     /// is dropped beyond it and regenerated, identically, if seen again. Default 96 (1.5 MiB).
     pub max_cached_chunks: usize,
+    /// Fraction of the tiles that are texture-poor (a fault to inject: freshly polished or
+    /// plain tiles, a rug): on such a tile every layer's contrast about the tile's mean albedo
+    /// is scaled by `plain_tile_contrast`, grout lines included. Which tiles: a hash of the
+    /// floor's seed and the tile index. Default 0.
+    pub plain_tile_fraction: f64,
+    /// The contrast left on a texture-poor tile (0..=1). Default 0.05.
+    pub plain_tile_contrast: f64,
 }
 
 impl Default for FloorTextureConfig {
     fn default() -> Self {
-        Self { style: FloorStyle::VinylPrint, tile_size_m: 0.3, grout_width_m: 0.003, seed: 7, max_cached_chunks: 96 }
+        Self {
+            style: FloorStyle::VinylPrint,
+            tile_size_m: 0.3,
+            grout_width_m: 0.003,
+            seed: 7,
+            max_cached_chunks: 96,
+            plain_tile_fraction: 0.0,
+            plain_tile_contrast: 0.05,
+        }
     }
 }
 
@@ -231,6 +246,13 @@ impl FloorCameraConfig {
         }
         if !(f.grout_width_m.is_finite() && f.grout_width_m >= 0.0 && f.grout_width_m < 0.2 * f.tile_size_m) {
             return bad("floor.grout_width_m", format!("{} not in [0, tile_size_m / 5)", f.grout_width_m));
+        }
+        for (name, v) in
+            [("floor.plain_tile_fraction", f.plain_tile_fraction), ("floor.plain_tile_contrast", f.plain_tile_contrast)]
+        {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return bad(name, format!("{v} not in [0, 1]"));
+            }
         }
         if f.max_cached_chunks < 32 {
             return bad(

@@ -188,7 +188,28 @@ impl FloorTexture {
         self.paint_base(&mut albedo, tx0, ty0);
         self.paint_chips(&mut albedo, tx0, ty0);
         self.paint_grain_and_grout(&mut albedo, tx0, ty0);
+        if self.cfg.plain_tile_fraction > 0.0 {
+            self.flatten_plain_tiles(&mut albedo, tx0, ty0);
+        }
         albedo.iter().map(|&a| a.round().clamp(0.0, 255.0) as u8).collect()
+    }
+
+    /// Layer 5 (a fault, `plain_tile_fraction`): on the texture-poor tiles, every texel's
+    /// deviation from the print's mean albedo is scaled by `plain_tile_contrast`.
+    fn flatten_plain_tiles(&self, albedo: &mut [f32], tx0: i64, ty0: i64) {
+        let n = CHUNK_TEXELS as usize;
+        let mean = if self.vinyl() { 146.0 } else { 132.0 };
+        let contrast = self.cfg.plain_tile_contrast as f32;
+        for j in 0..n {
+            let (tile_y, _) = self.tile_of(ty0 + j as i64);
+            for i in 0..n {
+                let (tile_x, _) = self.tile_of(tx0 + i as i64);
+                if unit(hash3(self.cfg.seed, 9, tile_x, tile_y), 0) < self.cfg.plain_tile_fraction {
+                    let a = &mut albedo[j * n + i];
+                    *a = mean + contrast * (*a - mean);
+                }
+            }
+        }
     }
 
     fn tile_size_texels(&self) -> f64 {
@@ -386,5 +407,44 @@ mod tests {
         let grout: f64 = (0..100).map(|i| f64::from(tex.albedo_at(0.3, 0.05 + i as f64 * 0.002))).sum::<f64>() / 100.0;
         let tile: f64 = (0..100).map(|i| f64::from(tex.albedo_at(0.15, 0.05 + i as f64 * 0.002))).sum::<f64>() / 100.0;
         assert!(grout + 40.0 < tile, "grout {grout:.0} vs tile {tile:.0}");
+    }
+
+    fn std_over_tiles(tex: &mut FloorTexture, tiles: i64) -> Vec<f64> {
+        (0..tiles)
+            .map(|t| {
+                let v: Vec<f64> =
+                    (0..400)
+                        .map(|i| {
+                            f64::from(tex.albedo_at(
+                                t as f64 * 0.3 + 0.01 + (i % 20) as f64 * 0.014,
+                                0.01 + (i / 20) as f64 * 0.014,
+                            ))
+                        })
+                        .collect();
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn texture_poor_tiles_keep_only_their_contrast_and_the_fraction_picks_them() {
+        let normal = std_over_tiles(&mut FloorTexture::new(FloorTextureConfig::default()), 40);
+        let cfg =
+            FloorTextureConfig { plain_tile_fraction: 0.5, plain_tile_contrast: 0.05, ..FloorTextureConfig::default() };
+        let poor = std_over_tiles(&mut FloorTexture::new(cfg), 40);
+        let mut flat = 0;
+        for (n, p) in normal.iter().zip(&poor) {
+            if p < n {
+                // Rounding to u8 adds up to 0.29 DN of std; the layers' contrast drops 20-fold.
+                assert!(*p < 0.05 * n + 0.6, "a poor tile: std {p:.2} DN vs {n:.2} normal");
+                flat += 1;
+            } else {
+                assert_eq!(p, n, "an untouched tile changed");
+            }
+        }
+        assert!((10..=30).contains(&flat), "{flat} of 40 tiles texture-poor at fraction 0.5");
+        let none = FloorTextureConfig { plain_tile_fraction: 0.0, ..FloorTextureConfig::default() };
+        assert_eq!(std_over_tiles(&mut FloorTexture::new(none), 40), normal);
     }
 }
