@@ -39,6 +39,8 @@ use mock_hardware_core::{
     hooked_simulation, BaseMode, FtAverager, MechanismTruth, PlanarTwist, SimConfig, TargetPosition,
 };
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use robot_model::workspace::{compute_slice, WorkspaceBoundary, WorkspaceParams};
 use robot_model::{
     HookOrientation, IkSolver, MechanismEstimate, MechanismKind, RobotKinematics, RobotModel, Wrench, WrenchWindow,
@@ -103,6 +105,12 @@ pub struct TrialConfig {
     pub settle_s: f64,
     /// Fixed or moving base.
     pub base: BaseSetup,
+    /// The floor camera the visual odometry sees (`OdometrySource::Visual`; its floor's
+    /// `plain_tile_fraction` makes texture-poor patches).
+    pub floor_camera: FloorCameraConfig,
+    /// Probability that a floor-camera frame is lost before the VO sees it (a fault to inject:
+    /// a USB hiccup, a dropped DDS image; 0..1). Which frames: seeded by `sim.seed`. Default 0.
+    pub vo_frame_drop_probability: f64,
 }
 
 impl Default for TrialConfig {
@@ -118,6 +126,8 @@ impl Default for TrialConfig {
             max_duration_s: 120.0,
             settle_s: 0.5,
             base: BaseSetup::Fixed,
+            floor_camera: FloorCameraConfig::default(),
+            vo_frame_drop_probability: 0.0,
         }
     }
 }
@@ -239,6 +249,8 @@ pub struct TrialResult {
     pub vo_us: Vec<f64>,
     /// Frames the VO skipped (visual odometry only).
     pub vo_skipped: u64,
+    /// Floor-camera frames lost before the VO (`vo_frame_drop_probability`), the whole trial.
+    pub vo_frames_dropped: u64,
 }
 
 impl TrialResult {
@@ -329,12 +341,20 @@ pub(crate) struct CameraLoop {
     render_us: Vec<f64>,
     vo_us: Vec<f64>,
     skipped: u64,
+    /// `TrialConfig::vo_frame_drop_probability` and its generator; frames lost so far.
+    drop_probability: f64,
+    drops: ChaCha8Rng,
+    pub(crate) dropped: u64,
 }
 
 impl CameraLoop {
-    pub(crate) fn new(model: &RobotModel, dt_s: f64) -> Result<Self> {
+    pub(crate) fn new(model: &RobotModel, dt_s: f64, trial: &TrialConfig) -> Result<Self> {
         let component = |e: &dyn std::fmt::Display| CompositionError::Component(e.to_string());
-        let cfg = FloorCameraConfig::default();
+        let p = trial.vo_frame_drop_probability;
+        if !(0.0..=1.0).contains(&p) {
+            return Err(component(&format!("vo_frame_drop_probability {p} not in [0, 1]")));
+        }
+        let cfg = trial.floor_camera.clone();
         let info = cfg.camera_info();
         let intrinsics =
             CameraIntrinsics::from_camera_info(info.width, info.height, &info.k).map_err(|e| component(&e))?;
@@ -355,6 +375,9 @@ impl CameraLoop {
             render_us: Vec::new(),
             vo_us: Vec::new(),
             skipped: 0,
+            drop_probability: p,
+            drops: ChaCha8Rng::seed_from_u64(trial.sim.seed ^ 0x0d20_9f4a_3e00_0003),
+            dropped: 0,
         })
     }
 
@@ -370,6 +393,10 @@ impl CameraLoop {
         let Some(start) = self.world_from_camera_at_start.filter(|_| phase == self.exposure_steps) else {
             return Ok(());
         };
+        if self.drop_probability > 0.0 && self.drops.random::<f64>() < self.drop_probability {
+            self.dropped += 1;
+            return Ok(());
+        }
         let exposure_s = self.camera.config().exposure_s;
         let t = std::time::Instant::now();
         let image = self
@@ -436,7 +463,7 @@ impl Trial {
         let truth0 = arm_loop.ground_truth();
         let mech0 = truth0.mechanism.clone().ok_or_else(|| CompositionError::Component("no mechanism".into()))?;
         let camera = match (odometry, camera) {
-            (OdometrySource::Visual, None) => Some(CameraLoop::new(model, arm_loop.sim().config().dt_s)?),
+            (OdometrySource::Visual, None) => Some(CameraLoop::new(model, arm_loop.sim().config().dt_s, cfg)?),
             (OdometrySource::Visual, c) => c,
             _ => None,
         };
@@ -482,7 +509,7 @@ impl Trial {
                 base.enable_pull(None);
                 self.base = Some(base);
                 if self.odometry == OdometrySource::Visual && self.camera.is_none() {
-                    self.camera = Some(CameraLoop::new(model, self.arm_loop.sim().config().dt_s)?);
+                    self.camera = Some(CameraLoop::new(model, self.arm_loop.sim().config().dt_s, cfg)?);
                 }
                 let inputs = self.inputs(self.t0);
                 self.cep.start_coordinated(goal, &inputs, Some(boundary)).map_err(|e| component(&e))?;
@@ -785,6 +812,7 @@ pub(crate) fn finish(
         render_us: trial.camera.as_ref().map_or_else(Vec::new, |c| c.render_us.clone()),
         vo_us: trial.camera.as_ref().map_or_else(Vec::new, |c| c.vo_us.clone()),
         vo_skipped: trial.camera.as_ref().map_or(0, |c| c.skipped),
+        vo_frames_dropped: trial.camera.as_ref().map_or(0, |c| c.dropped),
         samples: rec.samples,
         track_xy_m: track.points_xy_m,
     }

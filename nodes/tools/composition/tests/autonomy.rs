@@ -5,6 +5,8 @@
 //! short approach budget fails in the approach phase with the reason, and nothing after it runs.
 //! On a light door the panel's friction under the finger is not taken for the bar; on a low bar
 //! the arm takes its approach posture before the base drives up, so the hook does not land on it.
+//! With a fifth of the floor-camera frames lost (a fault of the fault matrix) a drawer still
+//! opens, and the losses are counted.
 
 use cep_controller_core::{HookArmParams, HookOrientation};
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig, Phase};
@@ -157,4 +159,28 @@ fn on_a_low_bar_the_arm_takes_its_approach_posture_before_the_base_drives_up() {
     println!("without the approach posture: {:?} ({})", without.failed, without.message);
     assert_eq!(without.failed, Some(Phase::Hook), "{}", without.message);
     assert!(without.message.contains("held off by an obstacle"), "{}", without.message);
+}
+
+#[test]
+fn with_a_fifth_of_the_floor_camera_frames_lost_the_drawer_still_opens_and_the_losses_are_counted() {
+    // (At target 4, seed 1014, the same loss makes the approach stall 4 cm and 6 deg from its
+    // goal: docs/reliability.md, the fault matrix.)
+    let mut cfg = config(2, 1012);
+    cfg.trial.vo_frame_drop_probability = 0.2;
+    let r = run_autonomous_trial(load_mechanism("drawer_2").unwrap(), &cfg).unwrap();
+    assert!(r.success, "{:?}: {}", r.failed, r.message);
+    let pull = r.pull.as_ref().unwrap();
+    // The camera runs at 20 Hz of sim time from the first step; a fifth of its frames lost.
+    let frames = r.total_s * 20.0;
+    let share = pull.vo_frames_dropped as f64 / frames;
+    println!(
+        "{} of ~{frames:.0} frames lost ({:.1} %), opened {:.3} m",
+        pull.vo_frames_dropped,
+        100.0 * share,
+        r.opening_true
+    );
+    assert!((0.15..0.25).contains(&share), "{} of ~{frames:.0} frames lost", pull.vo_frames_dropped);
+    cfg.trial.vo_frame_drop_probability = 1.5;
+    let e = run_autonomous_trial(load_mechanism("drawer_2").unwrap(), &cfg).unwrap_err().to_string();
+    assert!(e.contains("vo_frame_drop_probability 1.5 not in [0, 1]"), "{e}");
 }
