@@ -15,6 +15,11 @@ ls /usr/lib/llvm-*/lib/libclang.so* >/dev/null 2>&1 || need+=(clang libclang-dev
 # The click UI's browser test: Debian's Chromium and its WebDriver (selenium drives them).
 command -v chromium >/dev/null || need+=(chromium)
 command -v chromedriver >/dev/null || need+=(chromium-driver)
+# Packet loss injected on the private namespace's loopback (the fault tests, evaluation_dds.py
+# --drop-percent): nftables' numgen (this kernel has no netem).
+command -v nft >/dev/null || need+=(nftables)
+# The DDS-security keystore (launch_scripts/make_keystore.sh, test_security.py).
+command -v openssl >/dev/null || need+=(openssl)
 if [ ${#need[@]} -gt 0 ]; then
   echo "[install_deps] apt-get install ${need[*]}"
   export DEBIAN_FRONTEND=noninteractive
