@@ -8,10 +8,12 @@ successes and the openings per mechanism (mean, std) and writes table.md and tri
 inside the loopback-only network namespace, with the venv (what `evaluation --dds` does):
 
     launch_scripts/netns_run.sh env AMENT_PREFIX_PATH=.venv .venv/bin/python \\
-        launch_scripts/evaluation_dds.py [--out DIR] [--targets 1,2,3,4] [--seed N] [MECHANISM ...]
+        launch_scripts/evaluation_dds.py [--out DIR] [--targets 1,2,3,4] [--seed N] [--drop-percent P] [MECHANISM ...]
 
 MECHANISM: names in urdf/mechanisms (default: the paper's ten). Unlike the in-process run, the
 start pose has no random error (mock_hardware's start is the hooked start moved back).
+--drop-percent P: P % of every UDP datagram in the namespace dropped on arrival for the whole run
+(launch_scripts/netfault.py; the evaluation's own rclpy node is behind the same lossy loopback).
 """
 import argparse
 import math
@@ -35,6 +37,7 @@ from epc_msgs.action import OpenMechanism
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from open_mechanism import click  # noqa: E402
+import netfault  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 STOPS = {v: k[5:] for k, v in vars(OpenMechanism.Result).items() if k.startswith("STOP_")}
@@ -121,6 +124,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--click-sigma-px", type=float, default=1.5)
     ap.add_argument("--timeout", type=float, default=300.0)
+    ap.add_argument("--drop-percent", type=float, default=0.0)
     ap.add_argument("mechanisms", nargs="*")
     args = ap.parse_args()
     targets = [int(t) for t in args.targets.split(",")]
@@ -130,17 +134,24 @@ def main():
     names = args.mechanisms or sorted(p.stem for p in (REPO / "urdf" / "mechanisms").glob("*.urdf"))
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.drop_percent > 0.0:
+        netfault.set_udp_loss(args.drop_percent)
     rclpy.init()
     rows, started = [], time.monotonic()
-    for name in names:
-        for t in targets:
-            row = trial(name, t, args.seed, out, args.click_sigma_px, args.timeout)
-            rows.append(row)
-            print(f"{name} target {t}: {'success' if row['success'] else 'FAILED'} opened "
-                  f"{math.degrees(row['opening']) if row.get('rotary') else row['opening']:.2f} "
-                  f"{'deg' if row.get('rotary') else 'm'} ({row['stop']}: {row['message'][:120]}) in {row['wall_s']:.0f} s",
-                  flush=True)
-    rclpy.shutdown()
+    try:
+        for name in names:
+            for t in targets:
+                row = trial(name, t, args.seed, out, args.click_sigma_px, args.timeout)
+                rows.append(row)
+                print(f"{name} target {t}: {'success' if row['success'] else 'FAILED'} opened "
+                      f"{math.degrees(row['opening']) if row.get('rotary') else row['opening']:.2f} "
+                      f"{'deg' if row.get('rotary') else 'm'} ({row['stop']}: {row['message'][:120]}) in {row['wall_s']:.0f} s",
+                      flush=True)
+    finally:
+        rclpy.shutdown()
+        lost = netfault.dropped() if args.drop_percent > 0.0 else 0
+        if args.drop_percent > 0.0:
+            netfault.clear()
     wall = time.monotonic() - started
     md = ["| mechanism | hook | opened: mean (std) | success |", "|---|---|---|---|"]
     for name in names:
@@ -154,7 +165,8 @@ def main():
     ok = sum(r["success"] for r in rows)
     md.append("")
     md.append(f"**Over DDS, base moving: {ok}/{len(rows)}** past the paper's criteria (60 deg, 0.30 m); "
-              f"{len(rows)} trials in {wall:.0f} s of wall time, seed {args.seed}, click sigma {args.click_sigma_px} px.")
+              f"{len(rows)} trials in {wall:.0f} s of wall time, seed {args.seed}, click sigma {args.click_sigma_px} px"
+              + (f", {args.drop_percent} % of UDP datagrams dropped ({lost} in all)." if args.drop_percent > 0.0 else "."))
     for hook in ("left", "up"):
         rs = [r for r in rows if r["hook"] == hook]
         if rs:
