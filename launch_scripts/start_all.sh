@@ -21,6 +21,9 @@
 # EPC_START_BACK_M=0.45: mock_hardware starts not hooked, the base this far behind the hooked
 # start (~1 m from the handle), for an open_mechanism goal with start_hooked = false;
 # EPC_APPROACH_TARGET=1..4: cep_controller's approach_target (the paper's target positions).
+# EPC_NODES="mock_hardware arm_impedance": start only these of the nodes the settings above select
+# (in the same order, each once the previous is ready), e.g. one host's share of the stack
+# (launch_scripts/two_hosts.sh); default: all of them.
 # EPC_NAMESPACE: a ROS namespace for every node (`-r __ns:=...`); /tf, /tf_static, /clock and
 # RViz's /clicked_point stay global, as ROS 2 tools expect.
 # DDS: by default the script runs itself inside launch_scripts/netns_run.sh (a private
@@ -52,6 +55,15 @@ case "$base" in
   fixed) odom=ground_truth/odom; mode=fixed; coordinate=false ;;
   *) echo "EPC_BASE=$base: expected moving or fixed" >&2; exit 2 ;;
 esac
+if [ -n "${EPC_NODES:-}" ]; then
+  for b in $EPC_NODES; do
+    case " ${nodes[*]} " in *" $b "*) ;; *) echo "EPC_NODES: $b is not one of ${nodes[*]}" >&2; exit 2 ;; esac
+  done
+  subset=()
+  for b in "${nodes[@]}"; do case " $EPC_NODES " in *" $b "*) subset+=("$b") ;; esac; done
+  nodes=("${subset[@]}")
+fi
+selected() { case " ${nodes[*]} " in *" $1 "*) return 0 ;; esac; return 1; }
 for b in "${nodes[@]}"; do
   [ -x "$bin/$b" ] || { echo "$bin/$b is not built: cargo build" >&2; exit 1; }
 done
@@ -110,19 +122,15 @@ wait_ready() {  # NAME [TIMEOUT_S]
   echo "$1 not ready after ${2:-30} s: $logs/$1.log" >&2
   exit 1
 }
-if [ "$base" = moving ]; then
+if selected base_controller; then
   # First, so that the workspace map is computed once (about 15 s cold) and cep_controller loads
   # it from the cache.
   launch base_controller "$@"; wait_ready base_controller 120
 fi
-launch mock_hardware "$@"; wait_ready mock_hardware
-launch arm_impedance "$@"; wait_ready arm_impedance
-if [ "$base" = moving ]; then
-  launch visual_odometry "$@"; wait_ready visual_odometry
-fi
-launch kinematics_estimator "$@"; wait_ready kinematics_estimator
-launch cep_controller "$@"; wait_ready cep_controller
-if [ "${EPC_PERCEPTION:-on}" = on ]; then
+for n in mock_hardware arm_impedance visual_odometry kinematics_estimator cep_controller; do
+  if selected "$n"; then launch "$n" "$@"; wait_ready "$n"; fi
+done
+if selected click_ui; then
   launch click_ui "$@"
 fi
 where="private network namespace"
