@@ -82,6 +82,21 @@ pub enum FloorCameraError {
         /// z of the corner ray in the world (must be < 0).
         ray_z: f64,
     },
+    /// The image sees more floor than the texture cache holds (the camera tilted towards the
+    /// horizon: the base pitched or tipped); rendering it would generate that many chunks.
+    #[error(
+        "the floor camera sees {width_m:.2} m x {depth_m:.2} m of floor ({chunks} texture chunks > max_cached_chunks {max_chunks}): tilted too far from looking down (the base pitched or tipped?)"
+    )]
+    FloorTooFar {
+        /// Extent of the seen floor along world x (m).
+        width_m: f64,
+        /// Extent along world y (m).
+        depth_m: f64,
+        /// Chunks the window would need.
+        chunks: u64,
+        /// The cache's bound.
+        max_chunks: usize,
+    },
     /// The robot model lacks the camera frames.
     #[error("robot model: {0}")]
     Model(#[from] robot_model::KinematicsError),

@@ -13,7 +13,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::config::FloorCameraConfig;
-use super::texture::{FloorTexture, TEXEL_M};
+use super::texture::{FloorTexture, CHUNK_TEXELS, TEXEL_M};
 use super::FloorCameraError;
 
 /// Jitter patterns: pixels pick one by a hash of their position.
@@ -184,6 +184,19 @@ impl FloorCamera {
                     hi[a] = hi[a].max(p[a] / TEXEL_M);
                 }
             }
+        }
+        // A window is generated whole and kept while in use: bound it by the cache, or a camera
+        // tilted towards the horizon would generate (and hold) kilometres of floor.
+        let chunk_m = CHUNK_TEXELS as f64 * TEXEL_M;
+        let chunks =
+            ((hi[0] - lo[0]) * TEXEL_M / chunk_m + 2.0).ceil() * ((hi[1] - lo[1]) * TEXEL_M / chunk_m + 2.0).ceil();
+        if chunks.is_nan() || chunks > self.cfg.floor.max_cached_chunks as f64 {
+            return Err(FloorCameraError::FloorTooFar {
+                width_m: (hi[0] - lo[0]) * TEXEL_M,
+                depth_m: (hi[1] - lo[1]) * TEXEL_M,
+                chunks: if chunks.is_finite() { chunks as u64 } else { u64::MAX },
+                max_chunks: self.cfg.floor.max_cached_chunks,
+            });
         }
         let window = self.texture.window(
             lo[0].floor() as i64 - 2,
@@ -483,6 +496,30 @@ mod tests {
         nan.translation.x = f64::NAN;
         assert!(matches!(cam.render(&nan, &nan, 0.0), Err(FloorCameraError::NonFinite { .. })));
         assert!(FloorCamera::new(FloorCameraConfig { rate_hz: 10.0, ..FloorCameraConfig::default() }).is_err());
+    }
+
+    /// Tilted about the world x axis through the camera by `deg`.
+    fn tilted(deg: f64) -> Isometry3<f64> {
+        let down = looking_down(0.0, 0.0, 0.0);
+        let tilt = UnitQuaternion::from_euler_angles(deg.to_radians(), 0.0, 0.0);
+        Isometry3::from_parts(down.translation, tilt * down.rotation)
+    }
+
+    #[test]
+    fn a_camera_tilted_towards_the_horizon_is_refused_before_it_generates_the_floor_it_sees() {
+        // 10 deg (a base on a bump): rendered as usual.
+        let mut cam = camera();
+        cam.render(&tilted(10.0), &tilted(10.0), 0.0).unwrap();
+        // 55 deg (a tipped base): ~1 m of floor, hundreds of chunks: an error naming it, and
+        // nothing generated (the fault matrix once grew to 24 GB on a tipped base's frames).
+        let before = cam.texture().generated_chunks();
+        match cam.render(&tilted(55.0), &tilted(55.0), 0.0) {
+            Err(FloorCameraError::FloorTooFar { chunks, max_chunks, .. }) => {
+                assert!(chunks > max_chunks as u64, "{chunks} chunks")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(cam.texture().generated_chunks(), before);
     }
 
     /// Writes a few frames as PGM to $FLOOR_CAMERA_DUMP (a directory) to look at them.
