@@ -80,7 +80,7 @@ impl Fault {
                 "wheel slip {} % mean, bursts {} /s of {} % (default 2 %, 0.2 /s, 25 %)",
                 [5, 10, 20][i],
                 [0.5, 1.0, 2.0][i],
-                [40, 60, 80][i]
+                [35, 45, 55][i]
             ),
             Fault::VoDrops => format!("{} % of the floor-camera frames lost", [20, 50, 80][i]),
             Fault::PoorFloor => format!("{} % of the floor tiles texture-poor (5 % contrast)", [25, 50, 75][i]),
@@ -104,9 +104,10 @@ impl Fault {
             }
             Fault::Slip => {
                 let b = &mut cfg.trial.sim.base;
+                // Both fractions must stay below 0.6 (OmniBaseParams: their +-50 % spread < 1).
                 b.slip_fraction = [0.05, 0.10, 0.20][i];
                 b.slip_burst_rate_hz = [0.5, 1.0, 2.0][i];
-                b.slip_burst_fraction = [0.4, 0.6, 0.8][i];
+                b.slip_burst_fraction = [0.35, 0.45, 0.55][i];
             }
             Fault::VoDrops => cfg.trial.vo_frame_drop_probability = [0.2, 0.5, 0.8][i],
             Fault::PoorFloor => cfg.trial.floor_camera.floor.plain_tile_fraction = [0.25, 0.5, 0.75][i],
@@ -206,8 +207,19 @@ fn run(specs: &[MechanismSpec], job: &Job, seed: u64) -> anyhow::Result<Autonomy
         f.apply(job.level, &mut cfg, &mut spec);
     }
     let name = spec.name.clone();
-    let r =
-        run_autonomous_trial(spec, &cfg).with_context(|| format!("{} {name} target {}", job.label(), job.target))?;
+    let mut r = run_autonomous_trial(spec, &cfg)
+        .with_context(|| format!("{} {name} target {}", job.label(), job.target))
+        .inspect_err(|e| eprintln!("{}: {name} target {}: simulation error: {e:#}", job.label(), job.target))?;
+    // Keep the figures, not the traces: hundreds of trials are held until the table is written.
+    r.hook_trace = Vec::new();
+    if let Some(p) = r.pull.as_mut() {
+        p.samples = Vec::new();
+        p.track_xy_m = Vec::new();
+        p.render_us = Vec::new();
+        p.vo_us = Vec::new();
+        p.cep_tick_us = Vec::new();
+        p.estimate_us = Vec::new();
+    }
     eprintln!(
         "{}: {name} target {}: {}{}",
         job.label(),
