@@ -27,5 +27,8 @@ step "cargo test (in a private network namespace)"
 bash launch_scripts/netns_run.sh cargo test --locked --offline --workspace --exclude ik_bench
 step "pytest: rclpy harness against the Rust nodes (in a private network namespace)"
 export AMENT_PREFIX_PATH="$repo/.venv" EPC_BIN_DIR="${CARGO_TARGET_DIR:-$repo/target}/debug"
-bash launch_scripts/netns_run.sh "$repo/.venv/bin/python" -m pytest -q -p no:cacheprovider tests/python
+bash launch_scripts/netns_run.sh "$repo/.venv/bin/python" -m pytest -q -p no:cacheprovider tests/python \
+  --ignore=tests/python/test_two_hosts.py
+step "pytest: two hosts (a process of its own: its DDS participant must be made after the veth exists)"
+bash launch_scripts/netns_run.sh "$repo/.venv/bin/python" -m pytest -q -p no:cacheprovider tests/python/test_two_hosts.py
 step "all tests passed"

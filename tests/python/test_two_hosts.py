@@ -8,6 +8,11 @@ test's ROS namespace.
 
 (a) Every node is discovered from both sides, and Drawer 1 opens from a click (click_ui's
 ~/pixel_to_point, then a goal with start_hooked = false from ~1 m back).
+Run this file in a pytest process of its own (launch_scripts/test.sh does): rclpy makes its DDS
+participant with a context's first node, and one made before the veth existed advertises
+loopback only and never sees the other host; in the whole suite another test's node can keep
+such a participant alive (CI saw it: only the operator's five nodes listed).
+
 (b) The link drops for 1 s mid-pull (`two_hosts.sh drop 1`: the robot's end set down). The arm
 holds (mock_hardware's ground truth: the hook settles onto the held JEP within a second and then
 stands still), the goal ends with STOP_FAULT naming arm_impedance (why, and when: the docstring of
