@@ -214,7 +214,8 @@ def test_every_node_is_discovered_from_both_hosts_and_a_drawer_opens_from_a_clic
     assert handle.accepted
     res = call(node, handle.get_result_async(), timeout=900.0)
     r = res.result
-    spin_until(node, lambda: False, 0.5)
+    n = len(truth)  # the opening from a ground-truth sample that arrived after the result
+    assert spin_until(node, lambda: len(truth) > n, 30), "no ground truth after the result\n" + s.logs()
     opened = truth[-1].position[0] if truth and truth[-1].position else 0.0
     print(f"two hosts: click to result {time.monotonic() - t0:.0f} s: status {res.status}, stop {r.stop_reason}, "
           f"success {r.success}, opened {opened:.3f} m (true): {r.message}")
