@@ -238,6 +238,33 @@ def test_force_above_80n_stops_with_force_threshold(harness):
     assert [c.mode for c in harness.ceps] == [CartesianEquilibriumPoint.MODE_HOLD], "stopped without moving"
 
 
+def test_a_force_stop_releases_the_cep_halfway_back_to_the_hook_tip(harness, frames):
+    """`force_stop_release` (0.5; `ros2 param get /<ns>/cep_controller force_stop_release`):
+    on STOP_FORCE_THRESHOLD the CEP moves back towards the measured hook tip to half its offset,
+    and the stop's JEP (the last the node publishes) reaches that CEP, so the arm does not rest
+    pressing on a blocked mechanism with the force that stopped it. The joints here stay put:
+    the hook tip stays at w's origin while the CEP walks away from it."""
+    harness.set_force([20.0, 0.0, SEATED_Z_N])
+    handle = harness.send()
+    assert handle.accepted
+    assert spin_until(harness.node, lambda: len(harness.pull_steps_w()) >= 5, 20), harness.proc.text()[-2000:]
+    harness.force_w = np.array([85.0, 0.0, 0.0])  # above max_force_n: the next tick stops
+    res = harness.result(handle)
+    assert res.result.stop_reason == R.STOP_FORCE_THRESHOLD, res.result.message
+    assert spin_until(harness.node, lambda: harness.ceps[-1].mode == CartesianEquilibriumPoint.MODE_HOLD, 5)
+    spin_until(harness.node, lambda: False, 0.5)  # the stop's JEP travels on its own topic
+
+    def in_w(c):
+        p = np.array([c.pose.position.x, c.pose.position.y, c.pose.position.z])
+        return frames["r_w"].T @ (p - frames["p_w"])
+
+    pulled = [c for c in harness.ceps if c.mode != CartesianEquilibriumPoint.MODE_HOLD]
+    last, stop = in_w(pulled[-1]), in_w(harness.ceps[-1])
+    assert np.linalg.norm(last) > 0.04, last
+    np.testing.assert_allclose(stop, 0.5 * last, atol=1e-4)
+    check_jeps_reach_ceps(harness, frames)
+
+
 def pull_until_slipped(h):
     """Sends a goal; it must end with STOP_HOOK_SLIPPED after more than 1 s. Returns the result."""
     t0 = time.monotonic()

@@ -53,13 +53,22 @@ pub struct CepConfig {
     pub force_margin_n: f64,
     /// Hook-tip travel from its start that defines t_mv, eq. (8) (m). Default 0.10.
     pub moved_distance_m: f64,
-    /// Eq. (7) stops the pull when |F| > F_th on this many ticks in a row (our addition; 1 = the
-    /// paper, which stops on the first). On the ticks before, the CEP holds, which stops it
-    /// pressing on as the stop would; |F| > `max_force_n` stops at once. A post catching an Up
-    /// hook that slid along a long bar gives a 0.1 s spike: over DDS, Right Door 2 t3 stopped on
-    /// one at 38 deg (33.4 N against F_th = 31.4 N; |F(t_mv)| = 1.4 N while the bar slid).
-    /// Within 1 .. 10. Default 2.
+    /// Eq. (7) stops the pull when |F| > F_th on this many ticks in a row (1 = the paper, which
+    /// stops on the first; more is our option). On the ticks before, the CEP holds in w (its JEP
+    /// solved again where the torso is) and the base stops (`cep` MODE_HOLD); |F| >
+    /// `max_force_n` stops at once. More than 1 lets a 0.1 s spike pass: a post catching an Up
+    /// hook that slid along a long bar (over DDS, Right Door 2 t3 stopped on one at 38 deg, 33.4 N
+    /// against F_th = 31.4 N). It costs force: with 2, a drawer's end stop, met with the base
+    /// backing away, rose 8-12 N more during the held tick (peak |F| - F_th +12.0 N over the
+    /// paper's 40 trials on VO, against +7.7 N with 1). Within 1 .. 10. Default 1.
     pub force_threshold_ticks: u32,
+    /// On a [`crate::StopReason::ForceThreshold`] stop the CEP moves back towards the measured
+    /// hook tip to this fraction of its offset from it (our addition; 1 = the paper, which holds
+    /// the CEP that pressed past F_th). On the arm's springs |F| is about proportional to that
+    /// offset, so the arm rests pressing with about this fraction of the stopping force instead
+    /// of its full value against a blocked mechanism (a drawer's end stop: 55 N held against
+    /// F_th = 34 N before). Within 0 .. 1. Default 0.5.
+    pub force_stop_release: f64,
     /// |F| below this counts as "no contact" for the slip stop (N). Default 1.
     pub slip_force_n: f64,
     /// The hook slipped when |F| < `slip_force_n` for longer than this (s, on `time_s`).
@@ -198,7 +207,8 @@ impl Default for CepConfig {
             max_force_n: 80.0,
             force_margin_n: 30.0,
             moved_distance_m: 0.10,
-            force_threshold_ticks: 2,
+            force_threshold_ticks: 1,
+            force_stop_release: 0.5,
             slip_force_n: 1.0,
             slip_duration_s: 1.0,
             ik_fail_limit: 3,
@@ -308,6 +318,9 @@ impl CepConfig {
         }
         if !(1..=10).contains(&self.force_threshold_ticks) {
             return bad("force_threshold_ticks", self.force_threshold_ticks as f64, "must be within 1 .. 10");
+        }
+        if !(self.force_stop_release.is_finite() && (0.0..=1.0).contains(&self.force_stop_release)) {
+            return bad("force_stop_release", self.force_stop_release, "must be within 0 .. 1");
         }
         if self.ik_fail_limit == 0 {
             return bad("ik_fail_limit", 0.0, "must be >= 1");

@@ -404,6 +404,24 @@ impl CepController {
         out
     }
 
+    /// A force hold: the CEP `cep_w` stays fixed in w, its JEP solved again for where the
+    /// torso is now, so a base still moving does not carry the equilibrium point with it (the
+    /// last JEP, held in the torso frame, did: a drawer's end stop went from 38 N to 54 N in the
+    /// tick the CEP held while the base backed away 6 mm). Where no JEP reaches it, the last JEP
+    /// holds.
+    fn hold_in_w(&self, a: &mut Active, m: &Measured, out: TickOutput, cep_w: Point3<f64>) -> TickOutput {
+        if let Ok((yaw, q)) = self.solve_jep(a, &m.torso_from_w, &cep_w, a.yaw_rad, m.base_turn_rad) {
+            a.cep_w = cep_w;
+            a.yaw_rad = yaw;
+            a.jep = q;
+        }
+        let mut out = out;
+        out.cep_w = Isometry3::from_parts(Translation3::from(a.cep_w.coords), Self::hook_rotation_w(a, a.yaw_rad));
+        out.cep_odom = a.odom_from_w * out.cep_w;
+        out.hook_yaw_rad = a.yaw_rad;
+        Self::hold(a, out)
+    }
+
     fn stop_with(a: &mut Active, reason: StopReason, message: String, time_s: f64) {
         if a.stop.is_none() {
             a.stop = Some(Stop { reason, message, time_s });
@@ -435,11 +453,17 @@ impl CepController {
             &self.cfg,
         ) {
             Self::stop_with(a, reason, message, t);
+            if reason == StopReason::ForceThreshold {
+                let release = self.cfg.force_stop_release;
+                let cep = m.hook_tip_w + (a.cep_w - m.hook_tip_w) * release;
+                return self.hold_in_w(a, &m, out, cep);
+            }
             return Self::hold(a, out);
         }
         if a.stops.holding() {
             // |F| > F_th on fewer than `force_threshold_ticks` ticks: hold, as the stop would.
-            return Self::hold(a, out);
+            let cep = a.cep_w;
+            return self.hold_in_w(a, &m, out, cep);
         }
         if let Some(message) = self.opened_past_limit(a, &m) {
             Self::stop_with(a, StopReason::GoalReached, message, t);
@@ -783,6 +807,11 @@ impl CepController {
                     if let Ok(q) = self.solve(a, &m.torso_from_w, &a.cep_w, a.yaw_rad, false) {
                         a.jep = q;
                     }
+                    // MODE_BOUNDARY, not HOLD: the base coordination stays on (the
+                    // base_controller node stops the base on MODE_HOLD).
+                    let mut held = Self::hold(a, out);
+                    held.mode = CepMode::Boundary;
+                    return held;
                 }
                 Self::hold(a, out)
             }

@@ -3,11 +3,12 @@
 //!
 //! - (7)(8): |F| > F_th, where F_th = `max_force_n` until t_mv, the first tick the measured hook
 //!   tip is `moved_distance_m` (10 cm) from its start, and min(|F(t_mv)| + `force_margin_n`,
-//!   `max_force_n`) after it -> [`StopReason::ForceThreshold`] on `force_threshold_ticks` (2)
-//!   ticks in a row; on the ticks before, the CEP holds ([`StopMonitor::over_threshold_ticks`]).
-//!   Our addition (the paper stops on the first tick): a 0.1 s spike when a sliding bar's post
-//!   catches the hook is not a blocked mechanism. Holding stops the CEP pressing on, as the stop
-//!   would; a force that persists stops on the next tick; above `max_force_n` it stops at once;
+//!   `max_force_n`) after it -> [`StopReason::ForceThreshold`] on `force_threshold_ticks` (1,
+//!   the paper's rule) ticks in a row; on the ticks before, the CEP holds
+//!   ([`StopMonitor::over_threshold_ticks`]). Our option (2 or more): a 0.1 s spike when a
+//!   sliding bar's post catches the hook is not a blocked mechanism; a force that persists stops
+//!   on the next tick, and the held tick costs force (config docs); above `max_force_n` it stops
+//!   at once;
 //! - |F| < `slip_force_n` (1 N) continuously for more than `slip_duration_s` (1 s) -> the hook
 //!   slipped off, [`StopReason::HookSlipped`]; judged on the mean wrench of the tick's samples
 //!   (`Inputs::wrench_mean_ft`, `CepConfig::wrench_window_s`), the question being whether the
@@ -134,8 +135,8 @@ mod tests {
 
     #[test]
     fn a_force_above_the_threshold_stops_first_and_says_when_it_was_latched() {
-        let cfg = CepConfig::default();
-        assert_eq!(cfg.force_threshold_ticks, 2);
+        assert_eq!(CepConfig::default().force_threshold_ticks, 1, "the paper's rule");
+        let cfg = CepConfig { force_threshold_ticks: 2, ..CepConfig::default() };
         let mut m = StopMonitor { force_at_t_mv_n: Some(12.0), ..Default::default() };
         // The first tick above F_th holds (no stop, not even the goal that is reached).
         assert!(m.check(1.0, 50.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).is_none());
@@ -143,8 +144,8 @@ mod tests {
         let (reason, text) = m.check(1.1, 50.0, 50.0, 42.0, Some(&rotary(2.0)), &goal(1.0, 0.0), &cfg).unwrap();
         assert_eq!(reason, StopReason::ForceThreshold);
         assert!(text.contains("after t_mv (|F(t_mv)| = 12.0 N), 2 ticks in a row)"), "{text}");
-        // With 1 tick (the paper's rule) the first stops.
-        let paper = CepConfig { force_threshold_ticks: 1, ..CepConfig::default() };
+        // With 1 tick (the paper's rule, the default) the first stops.
+        let paper = CepConfig::default();
         let mut m = StopMonitor { force_at_t_mv_n: Some(12.0), ..Default::default() };
         let (reason, text) = m.check(1.0, 50.0, 50.0, 42.0, None, &goal(1.0, 0.0), &paper).unwrap();
         assert_eq!(
@@ -155,7 +156,7 @@ mod tests {
 
     #[test]
     fn a_one_tick_spike_over_the_threshold_holds_once_and_the_pull_goes_on() {
-        let cfg = CepConfig::default();
+        let cfg = CepConfig { force_threshold_ticks: 2, ..CepConfig::default() };
         let g = goal(0.0, 0.0);
         let mut m = StopMonitor { force_at_t_mv_n: Some(2.0), ..Default::default() };
         assert!(m.check(1.0, 10.0, 10.0, 32.0, None, &g, &cfg).is_none());

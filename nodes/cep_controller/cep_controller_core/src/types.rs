@@ -83,7 +83,9 @@ pub enum CepMode {
     StraightPull,
     /// Eq. (2) along the estimated task frame.
     Pull,
-    /// Eq. (13): near the workspace boundary m is frozen (only h acts) while the base moves.
+    /// Eq. (13): near the workspace boundary m is frozen (only h acts) while the base moves;
+    /// also the CEP held in w while only another IK branch reaches it, waiting for the base to
+    /// bring it back within reach (`branch_wait_tick_limit`).
     Boundary,
 }
 

@@ -185,8 +185,8 @@ fn force_threshold_latches_at_t_mv() {
     let (mut ctl, ow) = rig.started(&q0, HookOrientation::Up);
     // A stiff arm: the measured posture is the previous JEP, so the hook follows the CEP.
     // |F| = 20 N, except 55 N at tick 3 (below 80 N: no stop before t_mv) and 55 N from the
-    // tick after t_mv on (above the latched 20 + 30 = 50 N: that tick holds, the next stops,
-    // `force_threshold_ticks` = 2).
+    // tick after t_mv on (above the latched 20 + 30 = 50 N: that tick stops, the paper's rule,
+    // `force_threshold_ticks` = 1).
     let mut q = q0;
     let mut t_mv = None;
     for k in 1..=30 {
@@ -196,15 +196,10 @@ fn force_threshold_latches_at_t_mv() {
         let moved = (out.hook_tip_w - Point3::origin()).norm();
         if let Some(stop) = out.stop {
             assert_eq!(stop.reason, StopReason::ForceThreshold, "{}", stop.message);
-            assert_eq!(t_mv.map(|m| m + 2), Some(k), "must stop two ticks after t_mv, stopped at {k}");
+            assert_eq!(t_mv.map(|m| m + 1), Some(k), "must stop on the tick after t_mv, stopped at {k}");
             assert!((out.force_threshold_n - 50.0).abs() < 1e-6);
             assert_eq!(out.jep, q, "the held JEP");
             return;
-        }
-        if t_mv.is_some_and(|m| k == m + 1) {
-            assert_eq!(out.mode, CepMode::Hold, "the first tick above F_th holds");
-            assert_eq!(out.jep, q);
-            continue;
         }
         if moved >= 0.10 {
             assert!(t_mv.is_none(), "tick {k}: t_mv {t_mv:?} but no stop at 55 N");
@@ -234,10 +229,11 @@ fn force_above_80n_stops_before_t_mv_and_holds() {
     let b = ctl.tick(&rig.inputs(0.2, &q, rig.wrench(&q, &ow, Vector3::new(81.0, 0.0, 0.0)), None)).unwrap();
     assert_eq!(b.stop.as_ref().map(|s| s.reason), Some(StopReason::ForceThreshold));
     assert_eq!(b.mode, CepMode::Hold);
-    assert_eq!(b.jep, a.jep);
-    assert_eq!(b.cep_w.translation, a.cep_w.translation);
+    // The release (`force_stop_release` 0.5): the CEP halfway back to the measured hook tip.
+    let halfway = b.hook_tip_w.coords + (a.cep_w.translation.vector - b.hook_tip_w.coords) * 0.5;
+    assert!((b.cep_w.translation.vector - halfway).norm() < 1e-9, "{:?}", b.cep_w.translation);
     let c = ctl.tick(&rig.inputs(0.3, &q, Wrench::zero(), None)).unwrap();
-    assert_eq!(c.jep, a.jep, "a stopped controller keeps holding");
+    assert_eq!(c.jep, b.jep, "a stopped controller keeps holding");
     assert_eq!(c.stop.map(|s| s.reason), Some(StopReason::ForceThreshold));
 }
 
@@ -626,7 +622,7 @@ fn a_cep_reachable_only_on_another_ik_branch_holds_then_stops_as_ik_failed() {
             assert!(s.message.contains(&format!("for {limit} ticks")), "{}", s.message);
             return;
         }
-        assert_eq!(o.mode, CepMode::Hold, "tick {k}");
+        assert_eq!(o.mode, CepMode::Boundary, "tick {k}: the base coordination stays on (not MODE_HOLD)");
         assert_eq!(o.ik_failures, k);
     }
     panic!("never stopped");
@@ -644,14 +640,14 @@ fn waiting_on_an_ik_branch_holds_the_cep_in_w_while_the_base_moves() {
     let ow = ctl.odom_from_w().unwrap();
     let w = rig.wrench(&q, &ow, Vector3::new(10.0, 0.0, 0.0));
     let first = ctl.tick(&rig.inputs(0.1, &q, w, None)).unwrap();
-    assert_eq!((first.mode, first.ik_failures, first.jep), (CepMode::Hold, 1, q), "the new CEP needs a jump");
+    assert_eq!((first.mode, first.ik_failures, first.jep), (CepMode::Boundary, 1, q), "the new CEP needs a jump");
     let held_odom = rig.odom_from_hook(&q).translation.vector;
     let mut jep = q;
     for k in 2..=5 {
         // The base backs away 0.2 mm per tick: the hook tip must stay where it was in odom.
         rig.odom_from_base = Isometry3::translation(-0.0002 * (k - 1) as f64, 0.0, 0.0);
         let o = ctl.tick(&rig.inputs(0.1 * k as f64, &jep, w, None)).unwrap();
-        assert_eq!((o.mode, o.ik_failures), (CepMode::Hold, k), "tick {k}");
+        assert_eq!((o.mode, o.ik_failures), (CepMode::Boundary, k), "tick {k}");
         assert!(o.stop.is_none());
         let tip = rig.odom_from_hook(&o.jep).translation.vector;
         assert!(
@@ -739,4 +735,96 @@ fn without_a_rotary_estimate_the_tangent_follows_the_hooks_last_5_cm_of_motion()
     ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
     let out = ctl.tick(&rig.inputs(0.1, &q, Wrench::zero(), None)).unwrap();
     assert!((out.v_tan_w + Vector3::x()).norm() < 1e-9);
+}
+
+/// A force stop releases (`force_stop_release`): the CEP moves back towards the measured hook tip
+/// to that fraction of its offset, and the JEP published with the stop is the one of that CEP
+/// (the DDS node publishes no JEP after the stop's). 1 keeps the paper's hold.
+#[test]
+fn a_force_stop_moves_the_cep_back_towards_the_hook_tip_by_the_release_fraction() {
+    let rig = Rig::identity();
+    let q = rig.start_q(HookOrientation::Up);
+    for release in [0.0, 0.5, 1.0] {
+        let mut ctl = rig.controller_with(CepConfig { force_stop_release: release, ..CepConfig::default() });
+        ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q, Wrench::zero(), None)).unwrap();
+        let ow = ctl.odom_from_w().unwrap();
+        // Three pulling ticks with the arm held at q (a blocked mechanism): the CEP leads the tip.
+        let mut last = None;
+        for k in 1..=3 {
+            last = Some(
+                ctl.tick(&rig.inputs(0.1 * k as f64, &q, rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0)), None))
+                    .unwrap(),
+            );
+        }
+        let a = last.unwrap();
+        assert!(a.stop.is_none() && a.mode != CepMode::Hold);
+        let b = ctl.tick(&rig.inputs(0.4, &q, rig.wrench(&q, &ow, Vector3::new(85.0, 0.0, 0.0)), None)).unwrap();
+        assert_eq!(b.stop.as_ref().map(|s| s.reason), Some(StopReason::ForceThreshold));
+        let offset = a.cep_w.translation.vector - b.hook_tip_w.coords;
+        assert!(offset.norm() > 0.02, "the CEP led the tip by {:.3} m", offset.norm());
+        let want = b.hook_tip_w.coords + offset * release;
+        assert!((b.cep_w.translation.vector - want).norm() < 1e-9, "release {release}");
+        // The JEP sent with the stop reaches that CEP (the tip of its FK in w).
+        let tip_w = ow.inverse_transform_point(&Point3::from(rig.odom_from_hook(&b.jep).translation.vector));
+        let cep = Point3::from(b.cep_w.translation.vector);
+        assert!((cep - tip_w).norm() < 1e-4, "release {release}: JEP tip {tip_w:?} vs CEP {cep:?}");
+        if release < 1.0 {
+            assert_ne!(b.jep, a.jep, "release {release}: a new JEP");
+        }
+    }
+    let bad = CepConfig { force_stop_release: 1.5, ..CepConfig::default() };
+    assert!(CepController::new(&rig.model, bad).is_err(), "1.5 is refused");
+}
+
+/// With `force_threshold_ticks` 2 the first tick above F_th holds the CEP in w: its JEP is
+/// solved again for where the torso is now, so a base still moving does not carry the
+/// equilibrium point along (the held JEP of before did).
+#[test]
+fn a_force_hold_keeps_the_cep_fixed_in_w_while_the_base_moves() {
+    let mut rig = Rig::identity();
+    let q0 = rig.start_q(HookOrientation::Up);
+    let mut ctl = rig.controller_with(CepConfig { force_threshold_ticks: 2, ..CepConfig::default() });
+    ctl.start(goal(HookOrientation::Up), &rig.inputs(0.0, &q0, Wrench::zero(), None)).unwrap();
+    let ow = ctl.odom_from_w().unwrap();
+    // A stiff arm (the measured posture is the previous JEP) pulling at 20 N until t_mv latches
+    // F_th = 50 N.
+    let (mut q, mut k, mut last) = (q0, 0, None);
+    while last.as_ref().is_none_or(|o: &TickOutput| (o.hook_tip_w - Point3::origin()).norm() < 0.10) {
+        k += 1;
+        assert!(k < 30, "no t_mv");
+        let o =
+            ctl.tick(&rig.inputs(0.1 * k as f64, &q, rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0)), None)).unwrap();
+        q = o.jep;
+        last = Some(o);
+    }
+    let o = ctl
+        .tick(&rig.inputs(0.1 * (k + 1) as f64, &q, rig.wrench(&q, &ow, Vector3::new(20.0, 0.0, 0.0)), None))
+        .unwrap();
+    assert!((o.force_threshold_n - 50.0).abs() < 1e-6 && o.stop.is_none());
+    q = o.jep;
+    // The base has backed away 5 mm when 55 N comes: the tick holds, the CEP where it was in w.
+    rig.odom_from_base = Isometry3::translation(-0.005, 0.0, 0.0);
+    let held = ctl
+        .tick(&rig.inputs(0.1 * (k + 2) as f64, &q, rig.wrench(&q, &ow, Vector3::new(55.0, 0.0, 0.0)), None))
+        .unwrap();
+    assert_eq!((held.mode, held.stop.is_none()), (CepMode::Hold, true), "the first tick above F_th holds");
+    assert!((held.cep_w.translation.vector - o.cep_w.translation.vector).norm() < 1e-12, "held in w");
+    let tip_odom = rig.odom_from_hook(&held.jep).translation.vector;
+    let cep_odom = held.cep_odom.translation.vector;
+    assert!(
+        (tip_odom - cep_odom).norm() < 1e-4,
+        "the held JEP reaches the CEP from the moved base: {:.2e} m",
+        (tip_odom - cep_odom).norm()
+    );
+    assert_ne!(held.jep, q, "re-solved for the moved torso");
+    // Still above on the next tick: the stop.
+    let stop = ctl
+        .tick(&rig.inputs(
+            0.1 * (k + 3) as f64,
+            &held.jep,
+            rig.wrench(&held.jep, &ow, Vector3::new(55.0, 0.0, 0.0)),
+            None,
+        ))
+        .unwrap();
+    assert_eq!(stop.stop.map(|s| s.reason), Some(StopReason::ForceThreshold));
 }
