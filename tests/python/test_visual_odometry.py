@@ -255,7 +255,17 @@ def test_a_long_gap_and_a_motion_beyond_the_limits_are_reported_and_the_pose_hol
         spin_until(node, lambda: False, 0.02)
     assert spin_until(node, lambda: out.status[-1].in_gap and "gap: no good image for" in vo.text(), 5), vo.text()[-2000:]
     assert out.status[-1].gaps == 1 and position(out.odom[-1]) == held
+    # In the gap no odom (and no /tf) is published, only the status: a consumer's staleness
+    # check sees that the pose is held, not known.
+    n_odom, n_status = len(out.odom), len(out.status)
+    for _ in range(5):
+        cam.bad("black")
+        spin_until(node, lambda: False, 0.02)
+    assert spin_until(node, lambda: len(out.status) >= n_status + 5, 5)
+    assert out.status[-1].in_gap and len(out.odom) == n_odom, (len(out.odom), n_odom)
+    assert "odom and /tf are not published until tracking resumes" in vo.text()
     assert repeat_until(node, cam.good, lambda: not out.status[-1].in_gap, 10), vo.text()[-2000:]
+    assert spin_until(node, lambda: len(out.odom) > n_odom, 5), "odom again after the gap"
     assert out.status[-1].outcome in (Status.OUTCOME_TRACKED, Status.OUTCOME_RESTARTED)
     assert "tracking again after the gap" in vo.text() or "tracking restarted after a gap" in vo.text()
     assert vo.text().count("gap: no good image for") == 1

@@ -14,7 +14,9 @@
 //! still handed to the core, which skips it, counts it by reason and widens the covariance; a
 //! black, saturated or textureless image, one with a stamp not after the last, and one whose match
 //! implies motion beyond the base's limits are skipped the same way. A skipped image never moves
-//! the pose. No good image for `max_gap_s` is reported as a gap. Images before the first valid
+//! the pose. No good image for `max_gap_s` is reported as a gap, during which `odom` and `/tf`
+//! are not published (the status is): the pose is held, not known, and the consumers' staleness
+//! checks must see that (the base stops, the pull ends). Images before the first valid
 //! camera_info are refused (status OUTCOME_REFUSED). A camera_info or parameter change rebuilds the
 //! core at the current pose (no jump; the covariance so far is carried). `~/reset` (std_srvs/Trigger)
 //! puts the pose back at `initial_x_m`, `initial_y_m`, `initial_yaw_rad`.
@@ -221,10 +223,28 @@ impl ImageInput {
         };
         self.refused += u64::from(rule_refused);
         self.log(&report, rule_refused);
+        // In a gap the pose is not known, only held: no odom and no /tf, so that every consumer's
+        // staleness check fires (base_controller `odom_timeout_s` stops the base, cep_controller
+        // `sensor_timeout_s` ends the pull) instead of driving on a frozen pose.
+        if !report.in_gap {
+            self.publish_pose(&report, stamp, &p).await;
+        }
+        let status = status_of(&report, stamp, &p.odom_frame, method, self.images, self.refused);
+        if let Err(e) = self.outputs.status.async_publish(status).await {
+            self.logger.warn_throttled("status_pub", &format!("cannot publish visual_odometry/status: {e:?}"));
+        }
+        self.timing.process_us.push(received.elapsed().as_secs_f64() * 1e6);
+        if let Some(line) = self.timing.report(Duration::from_secs_f64(p.report_period_s)) {
+            self.logger.info(&line);
+        }
+    }
+
+    /// `odom` and (with `publish_tf`) the `odom -> base_link` transform of `report`.
+    async fn publish_pose(&self, report: &Report, stamp: i64, p: &Params) {
         if let Err(e) = self
             .outputs
             .odom
-            .async_publish(odometry_of(&report, stamp, &p.odom_frame, &p.base_frame, p.vo.covariance.planar_var))
+            .async_publish(odometry_of(report, stamp, &p.odom_frame, &p.base_frame, p.vo.covariance.planar_var))
             .await
         {
             self.logger.warn_throttled("odom_pub", &format!("cannot publish odom: {e:?}"));
@@ -234,14 +254,6 @@ impl ImageInput {
             if let Err(e) = self.outputs.tf.async_publish(tf_message(t)).await {
                 self.logger.warn_throttled("tf_pub", &format!("cannot publish /tf: {e:?}"));
             }
-        }
-        let status = status_of(&report, stamp, &p.odom_frame, method, self.images, self.refused);
-        if let Err(e) = self.outputs.status.async_publish(status).await {
-            self.logger.warn_throttled("status_pub", &format!("cannot publish visual_odometry/status: {e:?}"));
-        }
-        self.timing.process_us.push(received.elapsed().as_secs_f64() * 1e6);
-        if let Some(line) = self.timing.report(Duration::from_secs_f64(p.report_period_s)) {
-            self.logger.info(&line);
         }
     }
 
@@ -271,7 +283,7 @@ impl ImageInput {
         }
         if r.gap_started {
             self.logger.warn(&format!(
-                "gap: no good image for {:.2} s (> max_gap_s); the pose holds at {} ({} gaps so far)",
+                "gap: no good image for {:.2} s (> max_gap_s); the pose holds at {} and odom and /tf are not published until tracking resumes ({} gaps so far)",
                 r.since_good_image_s,
                 pose(&r.odom_from_base),
                 r.gaps
