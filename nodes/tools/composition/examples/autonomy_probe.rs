@@ -1,7 +1,8 @@
 //! One autonomous trial, printed: `cargo run -p composition --example autonomy_probe -- MECH [TARGET] [SEED] [moving|fixed]`.
 //! Environment: TRACE=1 (the hooking, per tick), TRACE_PULL=1 (the pull; TRACE_STEP=N every Nth),
-//! WRENCH_WINDOW_S, FRICTION_RATIO, APPROACH_CLEARANCE_M and PICK_MIN_SURFACE_POINTS override
-//! `CepConfig::wrench_window_s`, `HookingParams::max_friction_ratio`,
+//! WRENCH_WINDOW_S, FORCE_TICKS, STOP_RELEASE, FRICTION_RATIO, APPROACH_CLEARANCE_M and
+//! PICK_MIN_SURFACE_POINTS override `CepConfig::wrench_window_s`, `force_threshold_ticks`,
+//! `force_stop_release`, `HookingParams::max_friction_ratio`,
 //! `HookArmParams::approach_clearance_m` and `PickParams::min_surface_points` (to compare with
 //! and without them; a clearance of 0: no approach posture; a huge count: all candidates vote).
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig};
@@ -15,6 +16,12 @@ fn main() -> anyhow::Result<()> {
     cfg.trial.sim.seed = args.get(2).map_or(Ok(1), |s| s.parse())?;
     if let Some(w) = std::env::var("WRENCH_WINDOW_S").ok().and_then(|v| v.parse().ok()) {
         cfg.trial.cep.wrench_window_s = w;
+    }
+    if let Some(n) = std::env::var("FORCE_TICKS").ok().and_then(|v| v.parse().ok()) {
+        cfg.trial.cep.force_threshold_ticks = n;
+    }
+    if let Some(r) = std::env::var("STOP_RELEASE").ok().and_then(|v| v.parse().ok()) {
+        cfg.trial.cep.force_stop_release = r;
     }
     if let Some(r) = std::env::var("FRICTION_RATIO").ok().and_then(|v| v.parse().ok()) {
         cfg.hook_arm.hooking.max_friction_ratio = r;
@@ -77,8 +84,8 @@ fn main() -> anyhow::Result<()> {
                 .world_from_grasp_true
                 .map_or(nalgebra::Vector3::zeros(), |g| g.inverse_transform_point(&s.hook_tip_m).coords);
             println!(
-                "  pull {:4.1} |F| {:5.1} contacts {} tip in grasp frame ({:+.3}, {:+.3}, {:+.3}) opening {:.3} radius est {:.3} tip ({:+.3}, {:+.3}) base ({:+.3}, {:+.3}, {:+.2}) cmd ({:+.2}, {:+.2}, {:+.2})",
-                s.t_s, s.force_n, s.hook_contact_points, local.x, local.y, local.z, s.opening_true, s.radius_estimated_m,
+                "  pull {:4.1} |F| {:5.1} F_th {:5.1} contacts {} tip in grasp frame ({:+.3}, {:+.3}, {:+.3}) opening {:.3} radius est {:.3} tip ({:+.3}, {:+.3}) base ({:+.3}, {:+.3}, {:+.2}) cmd ({:+.2}, {:+.2}, {:+.2})",
+                s.t_s, s.force_n, s.force_threshold_n, s.hook_contact_points, local.x, local.y, local.z, s.opening_true, s.radius_estimated_m,
                 s.hook_tip_m.x, s.hook_tip_m.y, s.base_true[0], s.base_true[1], s.base_true[2], s.base_cmd[0], s.base_cmd[1], s.base_cmd[2]
             );
         }

@@ -404,7 +404,10 @@ pub fn run_autonomous_trial(spec: MechanismSpec, cfg: &AutonomyConfig) -> Result
             let inputs = BaseInputs {
                 cep_l_m: None,
                 hook_tip_l_m: None,
-                odom_from_base: Some(Stamped::new(planar_pose(&st.trial.odom_from_base()), now)),
+                odom_from_base: Some({
+                    let o = st.trial.odom_stamped(now);
+                    Stamped::new(planar_pose(&o.value), o.stamp_s)
+                }),
                 base_from_torso: st.trial.robot.base_from_torso(torso).map_err(|e| component(&e))?,
                 hook_yaw_l_rad: None,
                 door_l: None,

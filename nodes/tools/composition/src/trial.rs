@@ -31,7 +31,7 @@
 
 use arm_impedance_core::{ImpedanceController, ImpedanceGains};
 use base_controller_core::{BaseController, BaseControllerConfig, BaseInputs, Measurements, Stamped};
-use cep_controller_core::{CepConfig, CepController, Inputs, PullGoal, StopReason, TickOutput};
+use cep_controller_core::{CepConfig, CepController, CepMode, Inputs, PullGoal, StopReason, TickOutput};
 use kinematics_estimator_core::{estimate, track_estimate, EstimatorConfig, Tracker};
 use mock_hardware_core::floor_camera::{base_from_floor_camera, FloorCamera, FloorCameraConfig};
 use mock_hardware_core::mechanism::MechanismSpec;
@@ -103,6 +103,11 @@ pub struct TrialConfig {
     pub max_duration_s: f64,
     /// Settling time before the pull starts (s).
     pub settle_s: f64,
+    /// After the stop the simulation runs on this long, the controller holding and the base
+    /// off, and the force peaks include it (s): the arm settles onto the JEP of the stop tick,
+    /// and a blocked mechanism feels what it holds. The opening and the other figures are
+    /// those at the stop. Default 1.
+    pub hold_after_stop_s: f64,
     /// Fixed or moving base.
     pub base: BaseSetup,
     /// The floor camera the visual odometry sees (`OdometrySource::Visual`; its floor's
@@ -124,6 +129,7 @@ impl Default for TrialConfig {
             goal_angle_rad: 0.0,
             goal_distance_m: 0.0,
             max_duration_s: 120.0,
+            hold_after_stop_s: 1.0,
             settle_s: 0.5,
             base: BaseSetup::Fixed,
             floor_camera: FloorCameraConfig::default(),
@@ -237,10 +243,15 @@ pub struct TrialResult {
     /// |odometry - truth| of the base position at the stop (m; 0 with the base fixed or on
     /// ground truth).
     pub odom_drift_m: f64,
-    /// Largest |F| - F_th over the pull (N; > 0: the force passed its threshold before the stop).
+    /// Largest |F| - F_th over the pull and `TrialConfig::hold_after_stop_s` after its stop, at
+    /// the controller's 10 Hz ticks (the newest F/T sample, as eq. (7) sees it) (N; > 0: the force
+    /// passed its threshold).
     pub peak_force_over_threshold_n: f64,
-    /// Largest |F| over the pull (N).
+    /// Largest |F| over the same ticks (N).
     pub peak_force_n: f64,
+    /// |F| and F_th at the last tick of `TrialConfig::hold_after_stop_s` (N): what the arm
+    /// rests pressing with after the stop (`None` without a stop or a hold).
+    pub held_force_n: Option<(f64, f64)>,
     /// The estimator's fitted track at the stop (world XY, m, trajectory order).
     pub track_xy_m: Vec<nalgebra::Vector2<f64>>,
     /// Wall time of each floor-camera render (us; visual odometry only).
@@ -345,6 +356,9 @@ pub(crate) struct CameraLoop {
     drop_probability: f64,
     drops: ChaCha8Rng,
     pub(crate) dropped: u64,
+    /// Stamp (s) of the last frame the node would have published `odom` for: tracked, skipped
+    /// or held, but not in a gap (the `visual_odometry` node publishes none in a gap).
+    odom_stamp_s: Option<f64>,
 }
 
 impl CameraLoop {
@@ -378,6 +392,7 @@ impl CameraLoop {
             drop_probability: p,
             drops: ChaCha8Rng::seed_from_u64(trial.sim.seed ^ 0x0d20_9f4a_3e00_0003),
             dropped: 0,
+            odom_stamp_s: None,
         })
     }
 
@@ -408,6 +423,9 @@ impl CameraLoop {
         let out = self.vo.process(&Frame::mono8(image.width, image.height, &image.data), now_s - 0.5 * exposure_s);
         self.vo_us.push(t.elapsed().as_secs_f64() * 1e6);
         self.skipped = out.skipped.total();
+        if !out.in_gap {
+            self.odom_stamp_s = Some(out.stamp_s);
+        }
         let origin = *self.origin.get_or_insert_with(|| planar_iso(world_from_base));
         let o = out.odom_from_base;
         self.odom_from_base = origin
@@ -520,6 +538,17 @@ impl Trial {
 
     /// The base pose o the stack uses: the truth with the base fixed or on ground truth, else
     /// the wheel odometry.
+    /// The odometry as the base controller receives it at `now_s`: stamped with the last frame
+    /// the VO node would have published (its `odom_timeout_s` then stops the base in a VO gap);
+    /// `now_s` for the other sources and before the first frame.
+    pub(crate) fn odom_stamped(&self, now_s: f64) -> Stamped<Isometry3<f64>> {
+        let stamp = match self.odometry {
+            OdometrySource::Visual => self.camera.as_ref().and_then(|c| c.odom_stamp_s).unwrap_or(now_s),
+            _ => now_s,
+        };
+        Stamped::new(self.odom_from_base(), stamp)
+    }
+
     pub(crate) fn odom_from_base(&self) -> Isometry3<f64> {
         let truth = self.arm_loop.ground_truth().world_from_base_link;
         match (self.odometry, self.arm_loop.sim().omni_base()) {
@@ -538,17 +567,22 @@ impl Trial {
     /// The base controller's tick after the CEP tick `out` (10 Hz): its twist goes to the omni
     /// base; after a stop the base is disabled (zero twist).
     pub(crate) fn drive_base(&mut self, out: &TickOutput, now_s: f64) -> Result<()> {
-        let odom = self.odom_from_base();
         let s = self.arm_loop.state();
+        let odom_stamped = self.odom_stamped(now_s);
         let Some(base) = self.base.as_mut() else {
             return Ok(());
         };
-        if out.stop.is_some() {
+        // As the base_controller node does: pull coordination off on a tick that holds the CEP
+        // (MODE_HOLD: a force hold, an IK failure, a stop), on again (with a fresh standoff) when
+        // the CEP moves again.
+        if out.stop.is_some() || out.mode == CepMode::Hold {
             base.disable();
+        } else if !base.is_enabled() {
+            base.enable_pull(None);
         }
         let m = Measurements {
             joints: Some(Stamped::new((s.position_rad, s.torso_position_m), now_s)),
-            odom_from_base: Some(Stamped::new(odom, now_s)),
+            odom_from_base: Some(odom_stamped),
             cep_odom_m: Some(Stamped::new(Point3::from(out.cep_odom.translation.vector), now_s)),
             cep_odom_rotation: Some(out.cep_odom.rotation),
             rotary_estimate: self.estimate.filter(|e| e.kind == Some(MechanismKind::Rotary) && e.radius_m > 0.0).map(
@@ -594,13 +628,18 @@ impl Trial {
 
     /// The 100 Hz events: the F/T mean of the last 10 ms, one hook-tip sample into the track.
     pub(crate) fn sample(&mut self, now_s: f64) {
+        self.sample_wrench(now_s);
+        let s = self.arm_loop.state();
+        let base = self.odom_from_base();
+        self.tracker.push_joints(&self.robot, &base, s.torso_position_m, &s.position_rad, to_ns(now_s));
+    }
+
+    /// The F/T part of [`Self::sample`]: the mean of the samples since the last call.
+    fn sample_wrench(&mut self, now_s: f64) {
         if let Some(w) = self.ft.take_mean() {
             self.wrench = w;
             self.wrench_window.push(to_ns(now_s), w);
         }
-        let s = self.arm_loop.state();
-        let base = self.odom_from_base();
-        self.tracker.push_joints(&self.robot, &base, s.torso_position_m, &s.position_rad, to_ns(now_s));
     }
 
     /// The hook tip the tracker sees now (forward kinematics of the measured joints, with the
@@ -625,6 +664,12 @@ impl Trial {
     /// tick's wall time (us).
     pub(crate) fn tick(&mut self, now_s: f64) -> Result<(TickOutput, f64)> {
         let started = std::time::Instant::now();
+        // As the cep_controller node does with a stream older than `sensor_timeout_s`: here the
+        // VO's odom, which the node withholds in a gap.
+        let age_s = now_s - self.odom_stamped(now_s).stamp_s;
+        if age_s > self.cep.config().sensor_timeout_s {
+            self.cep.halt(StopReason::SensorTimeout, format!("odom: none for {age_s:.2} s (> sensor_timeout_s)"));
+        }
         let out = self.cep.tick(&self.inputs(now_s)).map_err(|e| CompositionError::Component(e.to_string()))?;
         let wall_us = started.elapsed().as_secs_f64() * 1e6;
         self.arm_loop.set_jep_position(out.jep)?;
@@ -762,8 +807,13 @@ pub(crate) fn finish(
     hook: HookOrientation,
     cfg: &TrialConfig,
 ) -> TrialResult {
+    let mut trial = trial;
     let truth = trial.arm_loop.ground_truth();
     let opening_true = truth.mechanism.as_ref().map_or(0.0, |m| m.opening);
+    let hooked_at_stop = truth.hook_contact_points > 0;
+    let world_from_base_at_stop = truth.world_from_base_link;
+    let duration_s = trial.arm_loop.time_s() - trial.t0;
+    let held = hold_after_stop(&mut trial, &rec, cfg.hold_after_stop_s);
     let track = trial.tracker.snapshot();
     // What the estimator would publish for the whole track (radius and centre only if rotary).
     let final_est = track_estimate(&track, Some(&estimate(&track.points_xy_m, &cfg.estimator)), 0);
@@ -789,8 +839,8 @@ pub(crate) fn finish(
         radius_true_m,
         success,
         reported_success: trial.cep.opened_enough(),
-        hooked_at_stop: truth.hook_contact_points > 0,
-        duration_s: trial.arm_loop.time_s() - trial.t0,
+        hooked_at_stop,
+        duration_s,
         cep_tick_us: rec.cep_tick_us,
         estimate_us: rec.estimate_us,
         jep_slew_limited_periods: trial.arm_loop.controller().slew_limited_periods(),
@@ -800,15 +850,18 @@ pub(crate) fn finish(
         base_distance_m: base_path_m(&rec.samples),
         odom_drift_m: {
             let o = planar(&trial.odom_from_base());
-            let t = planar(&truth.world_from_base_link);
+            let t = planar(&world_from_base_at_stop);
             (o[0] - t[0]).hypot(o[1] - t[1])
         },
         peak_force_over_threshold_n: rec
             .samples
             .iter()
-            .map(|s| s.force_n - s.force_threshold_n)
+            .map(|s| (s.force_n, s.force_threshold_n))
+            .chain(held.iter().copied())
+            .map(|(f, th)| f - th)
             .fold(f64::NEG_INFINITY, f64::max),
-        peak_force_n: rec.samples.iter().map(|s| s.force_n).fold(0.0, f64::max),
+        peak_force_n: rec.samples.iter().map(|s| s.force_n).chain(held.iter().map(|h| h.0)).fold(0.0, f64::max),
+        held_force_n: held.last().copied(),
         render_us: trial.camera.as_ref().map_or_else(Vec::new, |c| c.render_us.clone()),
         vo_us: trial.camera.as_ref().map_or_else(Vec::new, |c| c.vo_us.clone()),
         vo_skipped: trial.camera.as_ref().map_or(0, |c| c.skipped),
@@ -816,6 +869,32 @@ pub(crate) fn finish(
         samples: rec.samples,
         track_xy_m: track.points_xy_m,
     }
+}
+
+/// After a stop: `duration_s` more of simulation, the controller ticking (it holds) and the
+/// base off; |F| and F_th of each tick (N). Nothing after a pull that ran out of time or a
+/// tick that failed.
+fn hold_after_stop(trial: &mut Trial, rec: &Record, duration_s: f64) -> Vec<(f64, f64)> {
+    let mut held = Vec::new();
+    if rec.last.as_ref().is_none_or(|o| o.stop.is_none()) {
+        return held;
+    }
+    if trial.base.is_some() && trial.arm_loop.sim_mut().command_base(PlanarTwist::default()).is_err() {
+        return held;
+    }
+    let Ok(steps) = trial.arm_loop.steps_for(duration_s) else { return held };
+    for k in 1..=steps {
+        let s = trial.arm_loop.step();
+        trial.ft.push(&s);
+        if k % SAMPLE_EVERY == 0 {
+            trial.sample_wrench(trial.arm_loop.time_s());
+        }
+        if k % TICK_EVERY == 0 {
+            let Ok((out, _)) = trial.tick(trial.arm_loop.time_s()) else { break };
+            held.push((out.force_magnitude_n, out.force_threshold_n));
+        }
+    }
+    held
 }
 
 /// The length of the true base path over the 10 Hz samples (m).

@@ -6,7 +6,9 @@
 //! On a light door the panel's friction under the finger is not taken for the bar; on a low bar
 //! the arm takes its approach posture before the base drives up, so the hook does not land on it.
 //! With a fifth of the floor-camera frames lost (a fault of the fault matrix) a drawer still
-//! opens, and the losses are counted.
+//! opens, and the losses are counted. A drawer met at its end stop with the base backing away is
+//! pressed at most 10 N over F_th, through the stop and the second after it, and the arm then
+//! rests pressing with less than F_th (the force stop's release).
 
 use cep_controller_core::{HookArmParams, HookOrientation};
 use composition::autonomy::{run_autonomous_trial, AutonomyConfig, Phase};
@@ -183,4 +185,34 @@ fn with_a_fifth_of_the_floor_camera_frames_lost_the_drawer_still_opens_and_the_l
     cfg.trial.vo_frame_drop_probability = 1.5;
     let e = run_autonomous_trial(load_mechanism("drawer_2").unwrap(), &cfg).unwrap_err().to_string();
     assert!(e.contains("vo_frame_drop_probability 1.5 not in [0, 1]"), "{e}");
+}
+
+#[test]
+fn a_drawer_met_at_its_end_stop_is_pressed_at_most_10_n_over_its_threshold_and_then_released() {
+    // Drawer 3 target 3, seed 1023: the worst pull of the fault-free matrix before the fixes
+    // (+20.2 N over F_th): the base backs away at 0.1 m/s when the drawer meets its end stop.
+    let run = |ticks: u32, release: f64| {
+        let mut cfg = config(3, 1023);
+        cfg.trial.cep.force_threshold_ticks = ticks;
+        cfg.trial.cep.force_stop_release = release;
+        run_autonomous_trial(load_mechanism("drawer_3").unwrap(), &cfg).unwrap()
+    };
+    let r = run(1, 0.5);
+    assert!(r.success, "{:?}: {}", r.failed, r.message);
+    let p = r.pull.as_ref().unwrap();
+    assert_eq!(p.stop, Some(cep_controller_core::StopReason::ForceThreshold), "{}", p.message);
+    let (held, th) = p.held_force_n.unwrap();
+    println!(
+        "peak |F| {:.1} N ({:+.1} N over F_th), held {held:.1} N (F_th {th:.1} N)",
+        p.peak_force_n, p.peak_force_over_threshold_n
+    );
+    assert!(p.peak_force_over_threshold_n <= 10.0, "{:+.1} N over F_th", p.peak_force_over_threshold_n);
+    assert!(held < th, "the arm rests pressing with {held:.1} N >= F_th {th:.1} N");
+    // Two ticks and no release (the CEP held where it pressed): more force, and it stays.
+    let old = run(2, 1.0);
+    let po = old.pull.as_ref().unwrap();
+    let (held_old, _) = po.held_force_n.unwrap();
+    println!("before: peak {:+.1} N over F_th, held {held_old:.1} N", po.peak_force_over_threshold_n);
+    assert!(po.peak_force_over_threshold_n > p.peak_force_over_threshold_n + 3.0);
+    assert!(held_old > held + 10.0);
 }

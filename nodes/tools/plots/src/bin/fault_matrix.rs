@@ -22,7 +22,7 @@
 //!
 //! Usage: `fault_matrix [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--faults ft,slip,...]
 //! [--levels 1,2,3] [PATH ...]`. Default out `docs/faults`, seed 1, the paper's ten mechanisms,
-//! all faults and levels. Trial (mechanism m, target t) uses simulation seed `seed * 1000 + 10 m
+//! all faults and levels (`--faults none`: the fault-free row alone). Trial (mechanism m, target t) uses simulation seed `seed * 1000 + 10 m
 //! + t`, as `evaluation` does, so level 0 is `evaluation --base moving`'s run.
 
 use std::collections::BTreeMap;
@@ -134,7 +134,7 @@ struct Args {
     paths: Vec<PathBuf>,
 }
 
-const USAGE: &str = "usage: fault_matrix [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--faults ft,slip,vo_drops,poor_floor,click,stiff] [--levels 1,2,3] [PATH ...]";
+const USAGE: &str = "usage: fault_matrix [--out DIR] [--seed N] [--jobs N] [--targets 1,2,3,4] [--faults none|ft,slip,vo_drops,poor_floor,click,stiff] [--levels 1,2,3] [PATH ...]";
 
 fn list<T>(arg: Option<String>, what: &str, parse: impl Fn(&str) -> anyhow::Result<T>) -> anyhow::Result<Vec<T>> {
     let text = arg.with_context(|| format!("{what} needs a comma-separated list"))?;
@@ -158,7 +158,11 @@ fn parse_args() -> anyhow::Result<Option<Args>> {
             "--seed" => a.seed = args.next().context("--seed needs a number")?.parse().context("--seed")?,
             "--jobs" => a.jobs = args.next().context("--jobs needs a number")?.parse().context("--jobs")?,
             "--targets" => a.targets = list(args.next(), "--targets", |s| Ok(s.parse::<usize>()?))?,
-            "--faults" => a.faults = list(args.next(), "--faults", Fault::parse)?,
+            "--faults" => {
+                let text = args.next();
+                a.faults =
+                    if text.as_deref() == Some("none") { Vec::new() } else { list(text, "--faults", Fault::parse)? };
+            }
             "--levels" => a.levels = list(args.next(), "--levels", |s| Ok(s.parse::<usize>()?))?,
             "-h" | "--help" => {
                 println!("{USAGE}");
