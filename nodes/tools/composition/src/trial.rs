@@ -536,8 +536,6 @@ impl Trial {
         Ok(())
     }
 
-    /// The base pose o the stack uses: the truth with the base fixed or on ground truth, else
-    /// the wheel odometry.
     /// The odometry as the base controller receives it at `now_s`: stamped with the last frame
     /// the VO node would have published (its `odom_timeout_s` then stops the base in a VO gap);
     /// `now_s` for the other sources and before the first frame.
@@ -549,6 +547,8 @@ impl Trial {
         Stamped::new(self.odom_from_base(), stamp)
     }
 
+    /// The base pose o the stack uses: the truth with the base fixed or on ground truth, else
+    /// the wheel odometry.
     pub(crate) fn odom_from_base(&self) -> Isometry3<f64> {
         let truth = self.arm_loop.ground_truth().world_from_base_link;
         match (self.odometry, self.arm_loop.sim().omni_base()) {
@@ -811,8 +811,13 @@ pub(crate) fn finish(
     let truth = trial.arm_loop.ground_truth();
     let opening_true = truth.mechanism.as_ref().map_or(0.0, |m| m.opening);
     let hooked_at_stop = truth.hook_contact_points > 0;
-    let world_from_base_at_stop = truth.world_from_base_link;
+    let odom_drift_m = {
+        let o = planar(&trial.odom_from_base());
+        let t = planar(&truth.world_from_base_link);
+        (o[0] - t[0]).hypot(o[1] - t[1])
+    };
     let duration_s = trial.arm_loop.time_s() - trial.t0;
+    let jep_slew_limited_periods = trial.arm_loop.controller().slew_limited_periods();
     let held = hold_after_stop(&mut trial, &rec, cfg.hold_after_stop_s);
     let track = trial.tracker.snapshot();
     // What the estimator would publish for the whole track (radius and centre only if rotary).
@@ -843,16 +848,12 @@ pub(crate) fn finish(
         duration_s,
         cep_tick_us: rec.cep_tick_us,
         estimate_us: rec.estimate_us,
-        jep_slew_limited_periods: trial.arm_loop.controller().slew_limited_periods(),
+        jep_slew_limited_periods,
         center_estimated_m: (final_est.kind == Some(MechanismKind::Rotary)).then_some(final_est.center_odom_m),
         hinge_true_m: (kind == MechanismKind::Rotary).then(|| Point3::from(trial.mech0.axis_point_world_m)),
         base_moving: trial.base.is_some(),
         base_distance_m: base_path_m(&rec.samples),
-        odom_drift_m: {
-            let o = planar(&trial.odom_from_base());
-            let t = planar(&world_from_base_at_stop);
-            (o[0] - t[0]).hypot(o[1] - t[1])
-        },
+        odom_drift_m,
         peak_force_over_threshold_n: rec
             .samples
             .iter()
