@@ -252,7 +252,10 @@ def test_a_force_stop_releases_the_cep_halfway_back_to_the_hook_tip(harness, fra
     res = harness.result(handle)
     assert res.result.stop_reason == R.STOP_FORCE_THRESHOLD, res.result.message
     assert spin_until(harness.node, lambda: harness.ceps[-1].mode == CartesianEquilibriumPoint.MODE_HOLD, 5)
-    spin_until(harness.node, lambda: False, 0.5)  # the stop's JEP travels on its own topic
+    # The stop's JEP travels on its own topic: wait for the one stamped as the stop's CEP.
+    stamp = (harness.ceps[-1].header.stamp.sec, harness.ceps[-1].header.stamp.nanosec)
+    assert spin_until(harness.node, lambda: any((j.header.stamp.sec, j.header.stamp.nanosec) == stamp
+                                                for j in harness.jeps), 5), "no JEP with the stop's stamp"
 
     def in_w(c):
         p = np.array([c.pose.position.x, c.pose.position.y, c.pose.position.z])
